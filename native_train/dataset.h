@@ -1,0 +1,88 @@
+// dataset.h: labelled BVH files -> one training dataset file.
+//
+//   mg::Manifest m;           mg::manifest_load("data/manifest.tsv", &m);
+//   mg::DatasetBuild b;       mg::dataset_build(m, mg::DatasetOptions(), &b, on_progress);
+//   mg::file_write_atomic("build/bandai.mgdata", b.bytes);
+//   mg::Dataset d;            mg::dataset_load(bytes, &d);
+//
+// The dataset file is safetensors (see shared/safetensors.h):
+//   positions  F32 [N, J, 3]  root-relative joint positions (x, z minus the
+//                             Hips' x, z of the same frame; y is height above the floor)
+//   root       F32 [N, 3]     Hips ground trajectory (x, 0, z), metres
+//   clip_start, clip_frames, clip_style, clip_test  I64 [C]
+// and __metadata__: format "motiongan-dataset", version, fps, joints,
+// parents, bone_lengths, styles, clip names, normalisation statistics.
+#pragma once
+
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "skeleton.h"
+#include "status.h"
+
+namespace mg {
+
+struct ManifestRow {
+  std::string file;      // resolved path
+  std::string style;
+  std::string skeleton;  // joint map name: <skeleton_dir>/<name>.tsv
+  bool test = false;
+  int first = 0, last = -1;  // source frames, last exclusive; -1 = end
+  int line = 0;
+};
+
+struct Manifest {
+  std::string dir;  // folder of the manifest; files are relative to it
+  std::vector<ManifestRow> rows;
+};
+
+Status manifest_parse(const std::string& text, const std::string& dir, Manifest* out);
+Status manifest_load(const std::string& path, Manifest* out);
+
+struct DatasetOptions {
+  double fps = 15;
+  std::string skeleton_dir;  // default: <manifest dir>/skeletons
+};
+
+struct StyleSummary {
+  std::string style;
+  int train_clips = 0, test_clips = 0;
+  long long frames = 0;  // at the dataset's fps
+  double seconds = 0;
+};
+
+struct DatasetBuild {
+  std::string bytes;  // the safetensors file
+  std::vector<StyleSummary> summary;
+  int clips = 0;
+  long long frames = 0;
+};
+
+using ProgressFn = std::function<void(int done, int total, const std::string& file)>;
+Status dataset_build(const Manifest& m, const DatasetOptions& opt, DatasetBuild* out, const ProgressFn& progress = nullptr);
+
+// A loaded dataset, as the trainer and the evaluator use it.
+struct Clip {
+  std::string name;
+  int style = 0;
+  bool test = false;
+  long long start = 0;
+  int frames = 0;
+};
+
+struct Dataset {
+  double fps = 15;
+  Skeleton skeleton;              // canonical joints with measured bone lengths
+  std::vector<std::string> styles;
+  std::vector<Clip> clips;
+  std::vector<float> positions;   // N x J x 3
+  std::vector<float> root;        // N x 3
+  std::vector<float> pos_mean, pos_std;  // J*3
+  int num_joints() const { return skeleton.size(); }
+};
+
+Status dataset_parse(const std::string& bytes, Dataset* out);
+std::string dataset_summary_table(const std::vector<StyleSummary>& rows);
+
+}  // namespace mg

@@ -1,0 +1,22 @@
+find_package(Catch2 2 REQUIRED)
+include(Catch)
+
+add_executable(mg_tests
+  test_main.cpp
+  test_bvh.cpp
+  test_skeleton.cpp
+  test_curve.cpp
+  test_safetensors.cpp
+  test_dataset.cpp
+)
+target_link_libraries(mg_tests PRIVATE mg_data Catch2::Catch2)
+target_compile_definitions(mg_tests PRIVATE MG_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+catch_discover_tests(mg_tests WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+
+add_test(NAME cli_data_build
+  COMMAND ${CMAKE_COMMAND} -DMG=$<TARGET_FILE:mg> -DSRC=${PROJECT_SOURCE_DIR} -DOUT=${CMAKE_CURRENT_BINARY_DIR}
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/cli_data_build.cmake)
+
+if(MG_FUZZ)
+  add_subdirectory(fuzz)
+endif()

@@ -1,0 +1,21 @@
+# Runs `mg data build` on the test manifest as a user would and checks its output.
+execute_process(COMMAND ${MG} data build --manifest ${SRC}/tests/data/manifest.tsv --skeletons ${SRC}/data/skeletons
+                        --out ${OUT}/cli_dataset.safetensors
+                RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+if(NOT rc EQUAL 0)
+  message(FATAL_ERROR "mg data build failed (${rc}): ${err}")
+endif()
+foreach(want "| happy" "| total" "wrote ")
+  string(FIND "${out}" "${want}" at)
+  if(at EQUAL -1)
+    message(FATAL_ERROR "mg data build output lacks '${want}':\n${out}")
+  endif()
+endforeach()
+execute_process(COMMAND ${MG} data info ${OUT}/cli_dataset.safetensors RESULT_VARIABLE rc OUTPUT_VARIABLE out)
+if(NOT rc EQUAL 0 OR NOT out MATCHES "21 joints, 4 styles, 6 clips")
+  message(FATAL_ERROR "mg data info: ${out}")
+endif()
+execute_process(COMMAND ${MG} data build --manifest ${SRC}/no/such/manifest.tsv RESULT_VARIABLE rc ERROR_VARIABLE err)
+if(rc EQUAL 0 OR NOT err MATCHES "cannot open")
+  message(FATAL_ERROR "a missing manifest must fail with a message: ${err}")
+endif()

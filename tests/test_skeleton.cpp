@@ -1,0 +1,189 @@
+#include <catch2/catch.hpp>
+#include <dirent.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "bvh.h"
+#include "skeleton.h"
+#include "test_util.h"
+
+namespace {
+
+mg::Skeleton canonical() {
+  mg::Skeleton s;
+  REQUIRE(mg::skeleton_parse(read_src("data/skeletons/canonical.tsv"), &s).ok());
+  return s;
+}
+
+mg::JointMap joint_map(const mg::Skeleton& canon, const std::string& name) {
+  mg::JointMap m;
+  mg::Status st = mg::jointmap_parse(read_src("data/skeletons/" + name + ".tsv"), canon, &m);
+  INFO(st.message());
+  REQUIRE(st.ok());
+  return m;
+}
+
+std::vector<std::string> list_bvh(const std::string& rel) {
+  std::vector<std::string> out;
+  DIR* d = opendir(src_path(rel).c_str());
+  REQUIRE(d != nullptr);
+  while (dirent* e = readdir(d)) {
+    std::string n = e->d_name;
+    if (n.size() > 4 && n.substr(n.size() - 4) == ".bvh") out.push_back(rel + "/" + n);
+  }
+  closedir(d);
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+// Max over bones of (max - min) of the bone's length across frames, metres.
+double bone_length_spread(const mg::Motion& m, const mg::Skeleton& canon) {
+  double worst = 0;
+  for (int j = 1; j < canon.size(); ++j) {
+    double lo = 1e9, hi = -1e9;
+    for (int f = 0; f < m.num_frames; ++f) {
+      double l = mg::norm(m.at(f, j) - m.at(f, canon.parents[j]));
+      lo = std::min(lo, l);
+      hi = std::max(hi, l);
+    }
+    worst = std::max(worst, hi - lo);
+  }
+  return worst;
+}
+
+}  // namespace
+
+TEST_CASE("skeleton: canonical joint list", "[skeleton]") {
+  mg::Skeleton s = canonical();
+  CHECK(s.size() == 21);
+  CHECK(s.names[0] == "Hips");
+  CHECK(s.parents[0] == -1);
+  for (int j = 1; j < s.size(); ++j) CHECK(s.parents[j] < j);
+}
+
+TEST_CASE("skeleton: every sample retargets to metres with a human hip height", "[skeleton]") {
+  mg::Skeleton canon = canonical();
+  struct Case {
+    const char* file;
+    const char* map;
+  } cases[] = {{"bandai_walk_happy.bvh", "bandai"},       {"bandai_cycle_normal.bvh", "bandai"},
+               {"cmu_mb_07_01.bvh", "cmu_motionbuilder"}, {"cmu_3dsmax_131_01.bvh", "cmu_3dsmax"},
+               {"cmu142_02.bvh", "cmu_motionbuilder"},   {"xia_angry_01.bvh", "cmu_motionbuilder"},
+               {"style100_neutral_fw.bvh", "style100"}};
+  for (const Case& c : cases) {
+    INFO(c.file);
+    mg::Bvh b;
+    REQUIRE(mg::bvh_parse(read_src(std::string("tests/data/") + c.file), &b).ok());
+    mg::Motion m;
+    mg::Status st = mg::motion_from_bvh(b, canon, joint_map(canon, c.map), &m);
+    INFO(st.message());
+    REQUIRE(st.ok());
+    CHECK(m.num_frames == 24);
+    double hip = m.at(m.num_frames - 1, 0).y;
+    CHECK(hip > 0.6);
+    CHECK(hip < 1.3);
+    // FK of the source skeleton keeps every source bone rigid.
+    std::vector<mg::Vec3> world;
+    mg::bvh_forward_kinematics(b, &world);
+    double worst = 0;
+    const size_t nj = b.joints.size();
+    for (size_t j = 0; j < nj; ++j) {
+      int p = b.joints[j].parent;
+      // A joint whose position channels really move it (Bandai's Hips) is not a rigid bone;
+      // Bandai's other joints repeat their offsets in position channels and are checked.
+      bool translates = false;
+      for (int f = 0; f < b.num_frames; ++f)
+        translates |= mg::norm(mg::bvh_joint_translation(b, f, static_cast<int>(j)) - b.joints[j].offset) > 1e-3;
+      if (p < 0 || translates) continue;
+      double l0 = mg::norm(world[j] - world[p]);
+      for (int f = 1; f < b.num_frames; ++f) worst = std::max(worst, std::fabs(mg::norm(world[f * nj + j] - world[f * nj + p]) - l0));
+    }
+    CHECK(worst * joint_map(canon, c.map).scale <= 1e-4);
+    // Canonical bones that skip a source joint (CMU's Neck1) may flex a little.
+    CHECK(bone_length_spread(m, canon) < 2e-3);
+    // Legs: thigh + shin between 0.6 and 1.1 m in every set.
+    std::vector<double> bl = mg::motion_bone_lengths(m, canon);
+    double leg = bl[canon.find("LeftLeg")] + bl[canon.find("LeftFoot")];
+    CHECK(leg > 0.6);
+    CHECK(leg < 1.1);
+  }
+}
+
+TEST_CASE("skeleton: a set without toes says so", "[skeleton][bad]") {
+  mg::Skeleton canon = canonical();
+  mg::Bvh b;
+  REQUIRE(mg::bvh_parse(read_src("tests/data/aalto_k_walk_sad.bvh"), &b).ok());
+  mg::Motion m;
+  mg::Status st = mg::motion_from_bvh(b, canon, joint_map(canon, "aalto"), &m);
+  REQUIRE_FALSE(st.ok());
+  CHECK_THAT(st.message(), Catch::Contains("LeftToe"));
+}
+
+TEST_CASE("skeleton: bad joint maps are refused with a reason", "[skeleton][bad]") {
+  mg::Skeleton canon = canonical();
+  mg::JointMap m;
+  CHECK_THAT(mg::jointmap_parse("Hips\tHips\n", canon, &m).message(), Catch::Contains("scale"));
+  CHECK_THAT(mg::jointmap_parse("scale\t0.01\nHips\tHips\n", canon, &m).message(), Catch::Contains("not listed"));
+  CHECK_THAT(mg::jointmap_parse("scale\t0.01\nPelvis\tHips\n", canon, &m).message(), Catch::Contains("not a canonical joint"));
+  CHECK_THAT(mg::jointmap_parse("scale\t-1\n", canon, &m).message(), Catch::Contains("positive"));
+  mg::Skeleton s;
+  CHECK_THAT(mg::skeleton_parse("A\t-\t0 0 0\nB\tC\t0 1 0\n", &s).message(), Catch::Contains("not defined above"));
+}
+
+TEST_CASE("skeleton: the in-place Bandai cycle keeps its root motion", "[skeleton]") {
+  mg::Skeleton canon = canonical();
+  mg::Bvh b;
+  REQUIRE(mg::bvh_parse(read_src("tests/data/bandai_cycle_normal.bvh"), &b).ok());
+  mg::Motion m;
+  REQUIRE(mg::motion_from_bvh(b, canon, joint_map(canon, "bandai"), &m).ok());
+  mg::Vec3 d = m.at(m.num_frames - 1, 0) - m.at(0, 0);
+  CHECK(std::hypot(d.x, d.z) > 0.5);  // walks forward although Hips alone stays near z = 0
+}
+
+TEST_CASE("skeleton: resampling keeps duration and endpoints", "[skeleton]") {
+  mg::Motion m;
+  m.num_frames = 31;
+  m.num_joints = 1;
+  m.fps = 30;
+  for (int f = 0; f < 31; ++f) m.positions.push_back({f * 0.1, 0, 0});
+  mg::Motion r = mg::motion_resample(m, 30, 15);
+  CHECK(r.num_frames == 16);
+  CHECK(r.at(15, 0).x == Approx(3.0));
+  mg::Motion fast = mg::motion_resample(m, 45, 15);  // 1.5x speed-up augmentation
+  CHECK(fast.num_frames == 11);
+  CHECK(fast.at(10, 0).x == Approx(3.0));
+}
+
+// The project's training data: every BVH under data/ parses, its frame count
+// matches the header, FK bone lengths are constant, the hips are at human height.
+TEST_CASE("skeleton: every BVH under data/ is sound", "[skeleton][data]") {
+  mg::Skeleton canon = canonical();
+  mg::JointMap map = joint_map(canon, "bandai");
+  int files = 0;
+  for (const char* set : {"data/bandai-namco-1", "data/bandai-namco-2"}) {
+    for (const std::string& rel : list_bvh(set)) {
+      INFO(rel);
+      std::string text = read_src(rel);
+      mg::Bvh b;
+      mg::Status st = mg::bvh_parse(text, &b);
+      INFO(st.message());
+      REQUIRE(st.ok());
+      size_t at = text.find("Frames:");
+      REQUIRE(at != std::string::npos);
+      CHECK(b.num_frames == std::atoi(text.c_str() + at + 7));
+      CHECK(b.motion.size() == static_cast<size_t>(b.num_frames) * b.num_channels);
+      mg::Motion m;
+      REQUIRE(mg::motion_from_bvh(b, canon, map, &m).ok());
+      CHECK(bone_length_spread(m, canon) <= 1e-4);
+      std::vector<double> hips;
+      for (int f = 0; f < m.num_frames; ++f) hips.push_back(m.at(f, 0).y);
+      std::sort(hips.begin(), hips.end());
+      double median = hips[hips.size() / 2];
+      CHECK(median > 0.6);
+      CHECK(median < 1.2);
+      ++files;
+    }
+  }
+  CHECK(files == 114);
+}
