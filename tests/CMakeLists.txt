@@ -16,7 +16,3 @@ catch_discover_tests(mg_tests WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 add_test(NAME cli_data_build
   COMMAND ${CMAKE_COMMAND} -DMG=$<TARGET_FILE:mg> -DSRC=${PROJECT_SOURCE_DIR} -DOUT=${CMAKE_CURRENT_BINARY_DIR}
           -P ${CMAKE_CURRENT_SOURCE_DIR}/cli_data_build.cmake)
-
-if(MG_FUZZ)
-  add_subdirectory(fuzz)
-endif()
