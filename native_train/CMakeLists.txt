@@ -8,3 +8,21 @@ target_link_libraries(mg_data PUBLIC mg_core)
 
 add_executable(mg mg.cpp)
 target_link_libraries(mg PRIVATE mg_data CLI11::CLI11)
+
+# The trainer needs LibTorch (Debian's libtorch-dev); without it `mg` still
+# builds with data, generate and bench, and says how to get training.
+if(MG_WITH_TORCH)
+  find_package(Torch QUIET)
+endif()
+if(Torch_FOUND)
+  message(STATUS "LibTorch found: building the trainer")
+  add_library(mg_train STATIC model.cpp train.cpp plot.cpp)
+  target_include_directories(mg_train PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(mg_train PUBLIC mg_data ${TORCH_LIBRARIES} ${CMAKE_DL_LIBS})
+  target_compile_options(mg_train PRIVATE -Wno-unused-parameter)
+  target_link_libraries(mg PRIVATE mg_train)
+  target_compile_definitions(mg PRIVATE MG_HAVE_TORCH=1)
+  set(MG_HAVE_TORCH ON PARENT_SCOPE)
+else()
+  message(STATUS "LibTorch not found (or MG_WITH_TORCH=OFF): the trainer is skipped; install libtorch-dev (scripts/deps.sh) to train")
+endif()

@@ -6,6 +6,9 @@
 #include "dataset.h"
 #include "io.h"
 #include "progress.h"
+#ifdef MG_HAVE_TORCH
+#include "train.h"
+#endif
 
 namespace {
 
@@ -76,7 +79,24 @@ int main(int argc, char** argv) {
   CLI::App* info = data->add_subcommand("info", "print a dataset's summary table");
   info->add_option("dataset", info_path, "dataset file")->required();
 
+  mg::TrainOptions topt;
+  CLI::App* train = app.add_subcommand("train", "train a MotionGAN model (LibTorch, CPU)");
+  train->add_option("--config", topt.config_path, "model + training config (configs/*.json)");
+  train->add_option("--data", topt.data_path, "dataset file from `mg data build`")->required();
+  train->add_option("--out", topt.run_dir, "run folder (checkpoint, log.csv, loss.svg)")->required();
+  train->add_option("--iters", topt.iters, "total iterations (overrides the config)");
+  train->add_flag("--resume", topt.resume, "continue the run in --out from its checkpoint");
+
   CLI11_PARSE(app, argc, argv);
+  if (train->parsed()) {
+#ifdef MG_HAVE_TORCH
+    if (!topt.resume && topt.config_path.empty()) return fail(mg::Status::error("--config is required unless --resume"));
+    mg::Status st = mg::train_run(topt);
+    return st ? 0 : fail(st);
+#else
+    return fail(mg::Status::error("this mg was built without LibTorch; install libtorch-dev (scripts/deps.sh) and rebuild"));
+#endif
+  }
   if (build->parsed()) return cmd_data_build(manifest, out, skel_dir, fps);
   if (info->parsed()) return cmd_data_info(info_path);
   return 0;

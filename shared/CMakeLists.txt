@@ -6,6 +6,7 @@ add_library(mg_core STATIC
   skeleton.cpp
   curve.cpp
   safetensors.cpp
+  model_config.cpp
 )
 target_include_directories(mg_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(mg_core PUBLIC nlohmann_json::nlohmann_json Eigen3::Eigen)

@@ -117,3 +117,68 @@ Status curve_resample(const double* xz, size_t n, const CurveOptions& opt, Curve
 }
 
 }  // namespace mg
+
+namespace mg {
+
+void path_headings(const Vec3* p, int n, std::vector<double>* heading) {
+  heading->assign(static_cast<size_t>(std::max(n, 0)), 0.0);
+  if (n < 2) return;
+  std::vector<bool> known(n, false);
+  for (int t = 0; t < n; ++t) {
+    Vec3 d = p[std::min(t + 1, n - 1)] - p[std::max(t - 1, 0)];
+    if (std::hypot(d.x, d.z) > 1e-4) {
+      (*heading)[t] = std::atan2(d.x, d.z);
+      known[t] = true;
+    }
+  }
+  int first = -1;
+  for (int t = 0; t < n && first < 0; ++t)
+    if (known[t]) first = t;
+  if (first < 0) return;  // never moves: face +Z
+  for (int t = 0; t < first; ++t) (*heading)[t] = (*heading)[first];
+  for (int t = first + 1; t < n; ++t)
+    if (!known[t]) (*heading)[t] = (*heading)[t - 1];
+}
+
+void path_features(const Vec3* p, const double* heading, int n, float* out) {
+  if (n <= 0) return;
+  auto speed = [&](int t) {
+    if (t >= n - 1) t = n - 2;
+    if (t < 0) return 0.0;
+    Vec3 d = p[t + 1] - p[t];
+    return std::hypot(d.x, d.z);
+  };
+  auto yaw = [&](int t) {
+    if (t >= n - 1) t = n - 2;
+    if (t < 0) return 0.0;
+    double a = heading[t + 1] - heading[t];
+    return std::remainder(a, 2 * kPi);
+  };
+  for (int t = 0; t < n; ++t) {
+    out[t * kPathFeatures + 0] = static_cast<float>(speed(t) * 10);
+    out[t * kPathFeatures + 1] = static_cast<float>(yaw(t) * 10);
+    int u = std::min(t, n - 3);
+    out[t * kPathFeatures + 2] = static_cast<float>(u >= 0 ? (speed(u + 1) - speed(u)) * 100 : 0.0);
+  }
+}
+
+void path_smooth(const Vec3* p, int n, double sigma, std::vector<Vec3>* out) {
+  out->assign(static_cast<size_t>(std::max(n, 0)), Vec3{});
+  int r = static_cast<int>(std::ceil(3 * sigma));
+  std::vector<double> w(2 * r + 1);
+  for (int k = -r; k <= r; ++k) w[k + r] = sigma > 0 ? std::exp(-0.5 * k * k / (sigma * sigma)) : (k == 0);
+  for (int t = 0; t < n; ++t) {
+    Vec3 acc;
+    double ws = 0;
+    for (int k = -r; k <= r; ++k) {
+      int u = t + k;
+      if (u < 0 || u >= n) continue;
+      acc = acc + p[u] * w[k + r];
+      ws += w[k + r];
+    }
+    (*out)[t] = acc * (1.0 / ws);
+    (*out)[t].y = 0;
+  }
+}
+
+}  // namespace mg

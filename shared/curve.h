@@ -50,3 +50,42 @@ Status curve_resample(const double* xz, size_t num_points, const CurveOptions& o
 Status curve_polyline(const double* xz, size_t num_points, const CurveOptions& opt, std::vector<Vec3>* out);
 
 }  // namespace mg
+
+namespace mg {
+
+// ---- The path frame: how motion is expressed relative to a path ----------
+//
+// The generator never sees world coordinates. At every frame the path has a
+// point p_t and a heading theta_t (the direction of its tangent; 0 faces +Z,
+// positive turns towards +X). Joint positions are given in that frame
+// (x: to the path's left, z: along it, y: up), and the network's input is the
+// path's own motion in that frame: speed, yaw rate and acceleration. A walk is
+// thus the same input wherever and whichever way it goes, so the model needs
+// no yaw augmentation and cannot drift off a rotated path.
+
+// Headings from the central-difference tangent; where the path stands still
+// (steps under 0.1 mm) the heading is carried over from the neighbours.
+void path_headings(const Vec3* p, int frames, std::vector<double>* heading);
+
+// Network input, frames x kPathFeatures, row-major:
+//   speed along the path (m/frame) * 10, yaw rate (rad/frame) * 10,
+//   speed change (m/frame^2) * 100. The last frame repeats the one before.
+constexpr int kPathFeatures = 3;
+void path_features(const Vec3* p, const double* heading, int frames, float* out);
+
+// Gaussian smoothing of a ground trajectory (sigma in frames), renormalised
+// at the ends; turns a captured root path into the path a user would draw.
+void path_smooth(const Vec3* p, int frames, double sigma, std::vector<Vec3>* out);
+
+// World <-> path frame for one point.
+inline Vec3 path_to_local(Vec3 world, Vec3 origin, double heading) {
+  double c = std::cos(heading), s = std::sin(heading);
+  Vec3 d = world - origin;
+  return {d.x * c - d.z * s, world.y, d.x * s + d.z * c};
+}
+inline Vec3 path_to_world(Vec3 local, Vec3 origin, double heading) {
+  double c = std::cos(heading), s = std::sin(heading);
+  return {origin.x + local.x * c + local.z * s, local.y, origin.z - local.x * s + local.z * c};
+}
+
+}  // namespace mg

@@ -1,0 +1,609 @@
+#include "train.h"
+
+#include <dlfcn.h>
+#include <sys/stat.h>
+
+#include <atomic>
+#include <mutex>
+#include <numeric>
+#include <cmath>
+#include <csignal>
+#include <cstdio>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <sstream>
+
+#include "curve.h"
+#include "io.h"
+#include "plot.h"
+#include "progress.h"
+
+namespace mg {
+
+using json = nlohmann::json;
+namespace F = torch::nn::functional;
+
+namespace {
+
+std::atomic<int> g_signal{0};
+void on_signal(int sig) { g_signal = sig; }
+
+template <class T>
+Status read_num(const json& j, const char* k, T* v) {
+  if (!j.contains(k)) return Status();
+  if (!j[k].is_number()) return errorf("train config '%s' must be a number", k);
+  *v = j[k].get<T>();
+  return Status();
+}
+
+}  // namespace
+
+void train_set_threads(int threads) {
+  using SetFn = void (*)(int);
+  if (auto fn = reinterpret_cast<SetFn>(dlsym(RTLD_DEFAULT, "openblas_set_num_threads"))) fn(1);
+  torch::set_num_threads(threads);
+}
+
+Status run_config_parse(const std::string& text, RunConfig* out) {
+  json j = json::parse(text, nullptr, false);
+  if (j.is_discarded() || !j.is_object()) return Status::error("config is not a JSON object");
+  RunConfig rc;
+  rc.text = text;
+  if (!j.contains("model")) return Status::error("config has no 'model' section");
+  MG_TRY(model_config_parse(j["model"].dump(), &rc.model));
+  if (j.contains("train")) {
+    const json& t = j["train"];
+    if (!t.is_object()) return Status::error("config 'train' must be an object");
+    TrainConfig& c = rc.train;
+    MG_TRY(read_num(t, "batch", &c.batch));
+    MG_TRY(read_num(t, "iters", &c.iters));
+    MG_TRY(read_num(t, "lr_g", &c.lr_g));
+    MG_TRY(read_num(t, "lr_d", &c.lr_d));
+    MG_TRY(read_num(t, "beta1", &c.beta1));
+    MG_TRY(read_num(t, "beta2", &c.beta2));
+    MG_TRY(read_num(t, "w_adv", &c.w_adv));
+    MG_TRY(read_num(t, "w_style", &c.w_style));
+    MG_TRY(read_num(t, "w_curve", &c.w_curve));
+    MG_TRY(read_num(t, "w_bone", &c.w_bone));
+    MG_TRY(read_num(t, "w_d_style", &c.w_d_style));
+    MG_TRY(read_num(t, "real_target", &c.real_target));
+    MG_TRY(read_num(t, "fake_target", &c.fake_target));
+    MG_TRY(read_num(t, "smooth_sigma", &c.smooth_sigma));
+    MG_TRY(read_num(t, "curve_pool", &c.curve_pool));
+    MG_TRY(read_num(t, "checkpoint_minutes", &c.checkpoint_minutes));
+    MG_TRY(read_num(t, "checkpoint_every", &c.checkpoint_every));
+    MG_TRY(read_num(t, "log_every", &c.log_every));
+    MG_TRY(read_num(t, "seed", &c.seed));
+    MG_TRY(read_num(t, "threads", &c.threads));
+    if (t.contains("speed_factors")) {
+      if (!t["speed_factors"].is_array() || t["speed_factors"].empty()) return Status::error("train 'speed_factors' must be a list");
+      c.speed_factors.clear();
+      for (const json& f : t["speed_factors"]) {
+        if (!f.is_number() || f.get<double>() < 0.25 || f.get<double>() > 4) return Status::error("speed factors must be in [0.25, 4]");
+        c.speed_factors.push_back(f.get<double>());
+      }
+    }
+    if (t.contains("license") && t["license"].is_string()) c.license = t["license"].get<std::string>();
+    if (t.contains("disc_widths")) {
+      c.disc.widths.clear();
+      for (const json& w : t["disc_widths"]) {
+        if (!w.is_number_integer() || w.get<int>() < 1) return Status::error("train 'disc_widths' must be positive integers");
+        c.disc.widths.push_back(w.get<int>());
+      }
+    }
+    if (c.batch < 1 || c.batch > 4096) return Status::error("train 'batch' must be in [1, 4096]");
+    if (c.threads < 1 || c.threads > 256) return Status::error("train 'threads' must be in [1, 256]");
+    if (c.log_every < 1) c.log_every = 1;
+    if (c.curve_pool < 1) c.curve_pool = 1;
+  }
+  *out = std::move(rc);
+  return Status();
+}
+
+void clip_to_path_frame(const Dataset& d, const Clip& c, double factor, double sigma, TrainData::Entry* e) {
+  const int J = d.num_joints();
+  Motion m;
+  m.num_frames = c.frames;
+  m.num_joints = J;
+  m.fps = d.fps;
+  m.positions.resize(static_cast<size_t>(c.frames) * J);
+  for (int f = 0; f < c.frames; ++f) {
+    const float* r = &d.root[static_cast<size_t>(c.start + f) * 3];
+    for (int j = 0; j < J; ++j) {
+      const float* p = &d.positions[(static_cast<size_t>(c.start + f) * J + j) * 3];
+      m.at(f, j) = {p[0] + r[0], p[1], p[2] + r[2]};
+    }
+  }
+  Motion rs = factor == 1.0 ? m : motion_resample(m, d.fps * factor, d.fps);
+  const int T = rs.num_frames;
+  std::vector<Vec3> root(T), path;
+  for (int f = 0; f < T; ++f) root[f] = {rs.at(f, 0).x, 0, rs.at(f, 0).z};
+  path_smooth(root.data(), T, sigma, &path);
+  std::vector<double> heading;
+  path_headings(path.data(), T, &heading);
+  e->style = c.style;
+  e->frames = T;
+  e->feat.resize(static_cast<size_t>(T) * kPathFeatures);
+  path_features(path.data(), heading.data(), T, e->feat.data());
+  e->pose.resize(static_cast<size_t>(T) * J * 3);
+  for (int f = 0; f < T; ++f)
+    for (int j = 0; j < J; ++j) {
+      Vec3 l = path_to_local(rs.at(f, j), path[f], heading[f]);
+      float* o = &e->pose[(static_cast<size_t>(f) * J + j) * 3];
+      o[0] = static_cast<float>(l.x);
+      o[1] = static_cast<float>(l.y);
+      o[2] = static_cast<float>(l.z);
+    }
+}
+
+TrainData train_data_build(const Dataset& d, const TrainConfig& tc, int window, bool test_split) {
+  TrainData td;
+  td.num_joints = d.num_joints();
+  td.by_style.resize(d.styles.size());
+  for (const Clip& c : d.clips) {
+    if (c.test != test_split) continue;
+    for (double f : tc.speed_factors) {
+      TrainData::Entry e;
+      clip_to_path_frame(d, c, f, tc.smooth_sigma, &e);
+      if (e.frames < window) continue;
+      td.by_style[c.style].push_back(static_cast<int>(td.entries.size()));
+      td.entries.push_back(std::move(e));
+    }
+  }
+  return td;
+}
+
+namespace {
+
+struct Batch {
+  torch::Tensor pose, feat, style;  // [B, 3J, T] (normalised), [B, 3, T], [B]
+};
+
+class Sampler {
+ public:
+  Sampler(const TrainData& td, int window, torch::Tensor mean, torch::Tensor std)
+      : td_(td), window_(window), mean_(mean.view({1, -1, 1})), std_(std.view({1, -1, 1})) {
+    for (size_t s = 0; s < td.by_style.size(); ++s)
+      if (!td.by_style[s].empty()) styles_.push_back(static_cast<int>(s));
+  }
+  bool ok() const { return !styles_.empty(); }
+  int styles_available() const { return static_cast<int>(styles_.size()); }
+
+  // Style-balanced real windows: a style uniformly, then a clip of it, then an offset.
+  Batch real(int B, std::mt19937_64& rng) {
+    std::vector<int> idx(B), off(B);
+    for (int b = 0; b < B; ++b) {
+      int s = styles_[rng() % styles_.size()];
+      const std::vector<int>& es = td_.by_style[s];
+      idx[b] = es[rng() % es.size()];
+      off[b] = static_cast<int>(rng() % (td_.entries[idx[b]].frames - window_ + 1));
+    }
+    return make(idx, off);
+  }
+  // Curves from any clip, for the generator.
+  Batch any(int B, std::mt19937_64& rng) {
+    std::vector<int> idx(B), off(B);
+    for (int b = 0; b < B; ++b) {
+      idx[b] = static_cast<int>(rng() % td_.entries.size());
+      off[b] = static_cast<int>(rng() % (td_.entries[idx[b]].frames - window_ + 1));
+    }
+    return make(idx, off);
+  }
+
+ private:
+  Batch make(const std::vector<int>& idx, const std::vector<int>& off) {
+    const int B = static_cast<int>(idx.size()), T = window_, C = td_.num_joints * 3;
+    auto pose = torch::empty({B, T, C});
+    auto feat = torch::empty({B, T, kPathFeatures});
+    auto style = torch::empty({B}, torch::kLong);
+    for (int b = 0; b < B; ++b) {
+      const TrainData::Entry& e = td_.entries[idx[b]];
+      std::memcpy(pose[b].data_ptr<float>(), &e.pose[static_cast<size_t>(off[b]) * C], sizeof(float) * T * C);
+      std::memcpy(feat[b].data_ptr<float>(), &e.feat[static_cast<size_t>(off[b]) * kPathFeatures], sizeof(float) * T * kPathFeatures);
+      style[b] = e.style;
+    }
+    return {(pose.transpose(1, 2) - mean_) / std_, feat.transpose(1, 2).contiguous(), style};
+  }
+  const TrainData& td_;
+  int window_;
+  torch::Tensor mean_, std_;
+  std::vector<int> styles_;
+};
+
+struct Losses {
+  double d_total = 0, d_real = 0, d_fake = 0, d_style = 0, d_acc = 0;
+  double g_total = 0, g_adv = 0, g_style = 0, g_curve = 0, g_bone = 0, g_acc = 0;
+};
+
+const char* kLogHeader = "iter,seconds,d_total,d_real,d_fake,d_style,d_style_acc,g_total,g_adv,g_style,g_curve_cm,g_bone_pct,g_style_acc";
+
+torch::Tensor bce(const torch::Tensor& logit, double target) {
+  return F::binary_cross_entropy_with_logits(logit, torch::full_like(logit, target));
+}
+
+// Bone-length error in percent of each bone and root drift from the path in cm.
+std::pair<torch::Tensor, torch::Tensor> shape_losses(const torch::Tensor& pose_norm, const torch::Tensor& mean, const torch::Tensor& std,
+                                                     const Skeleton& sk, const torch::Tensor& lengths, int pool) {
+  auto p = pose_norm * std.view({1, -1, 1}) + mean.view({1, -1, 1});  // [B, 3J, T] metres
+  const int64_t B = p.size(0), T = p.size(2), J = sk.size();
+  auto pj = p.view({B, J, 3, T});
+  std::vector<int64_t> child, parent;
+  for (int j = 1; j < J; ++j) {
+    child.push_back(j);
+    parent.push_back(sk.parents[j]);
+  }
+  auto ci = torch::tensor(child), pi = torch::tensor(parent);
+  auto bone = pj.index_select(1, ci) - pj.index_select(1, pi);  // [B, J-1, 3, T]
+  auto len = bone.pow(2).sum(2).add(1e-12).sqrt();               // [B, J-1, T]
+  auto L = lengths.index_select(0, ci).view({1, -1, 1});
+  auto bone_pct = ((len - L).abs() / L).mean() * 100;
+  auto hips_xz = torch::stack({pj.select(1, 0).select(1, 0), pj.select(1, 0).select(1, 2)}, 1);  // [B, 2, T]
+  auto drift = F::avg_pool1d(hips_xz, F::AvgPool1dFuncOptions(pool).stride(pool));
+  auto curve_cm = drift.abs().mean() * 100;
+  return {curve_cm, bone_pct};
+}
+
+std::string losses_csv(long long it, double secs, const Losses& l) {
+  char buf[512];
+  std::snprintf(buf, sizeof buf, "%lld,%.1f,%.5f,%.5f,%.5f,%.5f,%.4f,%.5f,%.5f,%.5f,%.5f,%.5f,%.4f\n", it, secs, l.d_total, l.d_real,
+                l.d_fake, l.d_style, l.d_acc, l.g_total, l.g_adv, l.g_style, l.g_curve, l.g_bone, l.g_acc);
+  return buf;
+}
+
+Status mkdir_p(const std::string& dir) {
+  std::string cur;
+  for (size_t i = 0; i <= dir.size(); ++i) {
+    if (i == dir.size() || dir[i] == '/') {
+      if (!cur.empty() && mkdir(cur.c_str(), 0755) != 0 && errno != EEXIST) return errorf("cannot create folder '%s'", cur.c_str());
+    }
+    if (i < dir.size()) cur += dir[i];
+  }
+  return Status();
+}
+
+std::string rng_to_string(const std::mt19937_64& rng) {
+  std::ostringstream s;
+  s << rng;
+  return s.str();
+}
+
+struct Trainer {
+  RunState st;
+  torch::optim::Adam* opt_g = nullptr;
+  torch::optim::Adam* opt_d = nullptr;
+  std::mt19937_64 rng;
+  double seconds = 0;  // training time before this process
+  torch::Tensor lengths;
+};
+
+Status checkpoint_save(const std::string& run_dir, Trainer& t) {
+  try {
+    torch::serialize::OutputArchive ar, ag, ad, aog, aod;
+    t.st.g->save(ag);
+    t.st.d->save(ad);
+    t.opt_g->save(aog);
+    t.opt_d->save(aod);
+    ar.write("G", ag);
+    ar.write("D", ad);
+    ar.write("opt_g", aog);
+    ar.write("opt_d", aod);
+    ar.write("iter", torch::tensor(static_cast<int64_t>(t.st.iter)));
+    ar.write("seconds", torch::tensor(t.seconds));
+    ar.write("pos_mean", t.st.pos_mean);
+    ar.write("pos_std", t.st.pos_std);
+    ar.write("rng", c10::IValue(rng_to_string(t.rng)));
+    ar.write("torch_rng", at::detail::getDefaultCPUGenerator().get_state());
+    std::string tmp = run_dir + "/checkpoint.pt.tmp";
+    ar.save_to(tmp);
+    if (std::rename(tmp.c_str(), (run_dir + "/checkpoint.pt").c_str()) != 0) return Status::error("cannot rename the checkpoint into place");
+  } catch (const std::exception& e) {
+    return errorf("writing the checkpoint failed: %s", e.what());
+  }
+  return Status();
+}
+
+Status meta_write(const std::string& run_dir, const Dataset& d) {
+  json dirs = json::array();
+  for (const Vec3& v : d.skeleton.rest_dir) dirs.push_back({v.x, v.y, v.z});
+  json m = {{"joints", d.skeleton.names}, {"parents", d.skeleton.parents}, {"bone_lengths", d.skeleton.bone_length},
+            {"rest_dirs", dirs},          {"styles", d.styles},           {"fps", d.fps}};
+  return file_write_atomic(run_dir + "/meta.json", m.dump(1) + "\n");
+}
+
+Status meta_read(const std::string& run_dir, RunState* s) {
+  std::string text;
+  MG_TRY(file_read(run_dir + "/meta.json", &text));
+  json m = json::parse(text, nullptr, false);
+  if (m.is_discarded() || !m.is_object()) return Status::error(run_dir + "/meta.json is not JSON");
+  try {
+    s->skeleton = Skeleton();
+    s->skeleton.names = m.at("joints").get<std::vector<std::string>>();
+    s->skeleton.parents = m.at("parents").get<std::vector<int>>();
+    s->skeleton.bone_length = m.at("bone_lengths").get<std::vector<double>>();
+    for (const json& v : m.at("rest_dirs")) s->skeleton.rest_dir.push_back({v.at(0).get<double>(), v.at(1).get<double>(), v.at(2).get<double>()});
+    s->styles = m.at("styles").get<std::vector<std::string>>();
+    s->fps = m.at("fps").get<double>();
+  } catch (const std::exception& e) {
+    return errorf("%s/meta.json: %s", run_dir.c_str(), e.what());
+  }
+  return Status();
+}
+
+Status models_make(RunState* s) {
+  ModelConfig& mc = s->cfg.model;
+  mc.num_joints = s->skeleton.size();
+  mc.num_styles = static_cast<int>(s->styles.size());
+  torch::manual_seed(s->cfg.train.seed);
+  s->g = Generator(mc);
+  s->d = Discriminator(s->cfg.train.disc, mc.out_channels() + kPathFeatures, mc.num_styles);
+  return Status();
+}
+
+Status checkpoint_load(const std::string& run_dir, Trainer* t, bool with_opt) {
+  try {
+    torch::serialize::InputArchive ar, ag, ad;
+    ar.load_from(run_dir + "/checkpoint.pt");
+    ar.read("G", ag);
+    ar.read("D", ad);
+    t->st.g->load(ag);
+    t->st.d->load(ad);
+    torch::Tensor it, secs;
+    ar.read("iter", it);
+    ar.read("seconds", secs);
+    t->st.iter = it.item<int64_t>();
+    t->seconds = secs.item<double>();
+    ar.read("pos_mean", t->st.pos_mean);
+    ar.read("pos_std", t->st.pos_std);
+    if (with_opt) {
+      torch::serialize::InputArchive aog, aod;
+      ar.read("opt_g", aog);
+      ar.read("opt_d", aod);
+      t->opt_g->load(aog);
+      t->opt_d->load(aod);
+      c10::IValue rs;
+      ar.read("rng", rs);
+      std::istringstream in(rs.toStringRef());
+      in >> t->rng;
+      torch::Tensor trng;
+      ar.read("torch_rng", trng);
+      at::Generator gen = at::detail::getDefaultCPUGenerator();
+      std::lock_guard<std::mutex> lock(gen.mutex());
+      gen.set_state(trng);
+    }
+  } catch (const std::exception& e) {
+    return errorf("cannot read %s/checkpoint.pt: %s", run_dir.c_str(), e.what());
+  }
+  return Status();
+}
+
+}  // namespace
+
+Status run_load(const std::string& run_dir, RunState* out) {
+  std::string text;
+  MG_TRY(file_read(run_dir + "/config.json", &text));
+  Trainer t;
+  MG_TRY(run_config_parse(text, &t.st.cfg));
+  MG_TRY(meta_read(run_dir, &t.st));
+  MG_TRY(models_make(&t.st));
+  MG_TRY(checkpoint_load(run_dir, &t, false));
+  t.st.g->eval();
+  t.st.d->eval();
+  *out = t.st;
+  return Status();
+}
+
+Status train_run_impl(const TrainOptions& o);
+
+Status train_run(const TrainOptions& o) {
+  try {
+    return train_run_impl(o);
+  } catch (const c10::Error& e) {
+    return errorf("training failed: %s", e.what_without_backtrace());
+  } catch (const std::exception& e) {
+    return errorf("training failed: %s", e.what());
+  }
+}
+
+Status train_run_impl(const TrainOptions& o) {
+  Trainer t;
+  std::string text;
+  MG_TRY(mkdir_p(o.run_dir));
+  if (o.resume) {
+    MG_TRY(file_read(o.run_dir + "/config.json", &text));
+  } else {
+    MG_TRY(file_read(o.config_path, &text));
+  }
+  MG_TRY(run_config_parse(text, &t.st.cfg));
+  TrainConfig& tc = t.st.cfg.train;
+  if (o.iters >= 0) tc.iters = o.iters;
+  train_set_threads(tc.threads);
+
+  std::string bytes;
+  MG_TRY(file_read(o.data_path, &bytes));
+  Dataset data;
+  Status ds = dataset_parse(bytes, &data);
+  if (!ds) return Status::error(o.data_path + ": " + ds.message());
+  t.st.skeleton = data.skeleton;
+  t.st.styles = data.styles;
+  t.st.fps = data.fps;
+  if (std::fabs(data.fps - t.st.cfg.model.fps) > 1e-6)
+    return errorf("the dataset is at %g fps but the model config expects %g", data.fps, t.st.cfg.model.fps);
+  MG_TRY(models_make(&t.st));
+  const ModelConfig& mc = t.st.cfg.model;
+  const int window = mc.window;
+
+  TrainData td = train_data_build(data, tc, window, false);
+  if (td.entries.empty()) return errorf("no training clip is at least %d frames long", window);
+
+  torch::optim::Adam opt_g(t.st.g->parameters(), torch::optim::AdamOptions(tc.lr_g).betas({tc.beta1, tc.beta2}));
+  torch::optim::Adam opt_d(t.st.d->parameters(), torch::optim::AdamOptions(tc.lr_d).betas({tc.beta1, tc.beta2}));
+  t.opt_g = &opt_g;
+  t.opt_d = &opt_d;
+  t.rng.seed(tc.seed);
+
+  if (o.resume) {
+    MG_TRY(checkpoint_load(o.run_dir, &t, true));
+  } else {
+    // Normalisation statistics of path-frame poses over training windows (speed factor 1 and others alike).
+    const int C = td.num_joints * 3;
+    std::vector<double> s(C, 0), s2(C, 0);
+    long long n = 0;
+    for (const TrainData::Entry& e : td.entries)
+      for (int f = 0; f < e.frames; ++f, ++n)
+        for (int k = 0; k < C; ++k) {
+          double v = e.pose[static_cast<size_t>(f) * C + k];
+          s[k] += v;
+          s2[k] += v * v;
+        }
+    t.st.pos_mean = torch::empty({C});
+    t.st.pos_std = torch::empty({C});
+    for (int k = 0; k < C; ++k) {
+      double mu = s[k] / n;
+      t.st.pos_mean[k] = mu;
+      t.st.pos_std[k] = std::sqrt(std::max(s2[k] / n - mu * mu, 1e-6));
+    }
+    MG_TRY(file_write_atomic(o.run_dir + "/config.json", text));
+    MG_TRY(meta_write(o.run_dir, data));
+    MG_TRY(file_write_atomic(o.run_dir + "/log.csv", std::string(kLogHeader) + "\n"));
+  }
+  t.lengths = torch::tensor(t.st.skeleton.bone_length).to(torch::kFloat);
+
+  // Keep the log consistent with the checkpoint: drop rows written after it.
+  {
+    std::string log;
+    if (file_read(o.run_dir + "/log.csv", &log).ok()) {
+      std::istringstream in(log);
+      std::string line, kept;
+      while (std::getline(in, line)) {
+        if (kept.empty() || std::atoll(line.c_str()) <= t.st.iter) kept += line + "\n";
+      }
+      MG_TRY(file_write_atomic(o.run_dir + "/log.csv", kept.empty() ? std::string(kLogHeader) + "\n" : kept));
+    }
+  }
+
+  Sampler sampler(td, window, t.st.pos_mean, t.st.pos_std);
+  long long d_params = 0;
+  for (const torch::Tensor& p : t.st.d->parameters()) d_params += p.numel();
+  if (!o.quiet) {
+    std::fprintf(stderr,
+                 "train: %s: G %lld parameters, %.1f MMAC per 10 s clip (%d frames), %.1f MMAC per %d-frame window; "
+                 "D %lld parameters; %zu windows sources, %d of %zu styles; batch %d; threads %d\n",
+                 mc.name.c_str(), static_cast<long long>(model_parameters(mc)), model_macs(mc, static_cast<int>(std::ceil(mc.fps * 10 / mc.time_multiple())) * mc.time_multiple()) / 1e6,
+                 static_cast<int>(mc.fps * 10), model_macs(mc, window) / 1e6, window,
+                 d_params,
+                 td.entries.size(), sampler.styles_available(), data.styles.size(), tc.batch, tc.threads);
+  }
+
+  g_signal = 0;
+  auto old_int = std::signal(SIGINT, on_signal);
+  auto old_term = std::signal(SIGTERM, on_signal);
+  Progress bar("train", tc.iters);
+  const long long start_iter = t.st.iter;
+  auto last_ckpt = std::chrono::steady_clock::now();
+  std::string log_buf;
+  Losses acc;
+  int acc_n = 0;
+  Status result;
+  t.st.g->train();
+  t.st.d->train();
+  while (t.st.iter < tc.iters) {
+    const int B = tc.batch;
+    Batch real = sampler.real(B, t.rng);
+    Batch cond = sampler.any(B, t.rng);
+    auto style_fake = torch::randint(static_cast<int64_t>(data.styles.size()), {B}, torch::kLong);
+    auto z = torch::randn({B, mc.z_dim});
+
+    // Discriminator step.
+    Losses l;
+    {
+      torch::Tensor fake;
+      {
+        torch::NoGradGuard ng;
+        fake = t.st.g->forward(cond.feat, t.st.g->mapping->forward(style_fake, z));
+      }
+      auto [r_logit, r_cls] = t.st.d->forward(torch::cat({real.pose, real.feat}, 1));
+      auto [f_logit, f_cls] = t.st.d->forward(torch::cat({fake, cond.feat}, 1));
+      auto ld_real = bce(r_logit, tc.real_target), ld_fake = bce(f_logit, tc.fake_target);
+      auto ld_style = F::cross_entropy(r_cls, real.style);
+      auto ld = ld_real + ld_fake + tc.w_d_style * ld_style;
+      opt_d.zero_grad();
+      ld.backward();
+      opt_d.step();
+      l.d_total = ld.item<double>();
+      l.d_real = ld_real.item<double>();
+      l.d_fake = ld_fake.item<double>();
+      l.d_style = ld_style.item<double>();
+      l.d_acc = (r_cls.argmax(1) == real.style).to(torch::kFloat).mean().item<double>();
+    }
+    // Generator step.
+    {
+      auto fake = t.st.g->forward(cond.feat, t.st.g->mapping->forward(style_fake, z));
+      auto [f_logit, f_cls] = t.st.d->forward(torch::cat({fake, cond.feat}, 1));
+      auto lg_adv = bce(f_logit, 1.0);
+      auto lg_style = F::cross_entropy(f_cls, style_fake);
+      auto [lg_curve, lg_bone] = shape_losses(fake, t.st.pos_mean, t.st.pos_std, t.st.skeleton, t.lengths, tc.curve_pool);
+      auto lg = tc.w_adv * lg_adv + tc.w_style * lg_style + tc.w_curve * lg_curve + tc.w_bone * lg_bone;
+      opt_g.zero_grad();
+      lg.backward();
+      opt_g.step();
+      l.g_total = lg.item<double>();
+      l.g_adv = lg_adv.item<double>();
+      l.g_style = lg_style.item<double>();
+      l.g_curve = lg_curve.item<double>();
+      l.g_bone = lg_bone.item<double>();
+      l.g_acc = (f_cls.argmax(1) == style_fake).to(torch::kFloat).mean().item<double>();
+    }
+    if (!std::isfinite(l.g_total) || !std::isfinite(l.d_total)) {
+      result = errorf("losses became non-finite at iteration %lld (G %g, D %g); the last checkpoint is kept", t.st.iter + 1, l.g_total, l.d_total);
+      break;
+    }
+    ++t.st.iter;
+    double* a = &acc.d_total;
+    const double* b = &l.d_total;
+    for (size_t k = 0; k < sizeof(Losses) / sizeof(double); ++k) a[k] += b[k];
+    ++acc_n;
+    double secs = t.seconds + bar.elapsed_s();
+    if (t.st.iter % tc.log_every == 0 || t.st.iter == tc.iters) {
+      for (size_t k = 0; k < sizeof(Losses) / sizeof(double); ++k) a[k] /= acc_n;
+      log_buf += losses_csv(t.st.iter, secs, acc);
+      char note[200];
+      double its = (t.st.iter - start_iter) / std::max(bar.elapsed_s(), 1e-9);
+      std::snprintf(note, sizeof note, "%.2f it/s D %.3f G %.3f adv %.3f sty %.3f curve %.2fcm bone %.2f%%", its, acc.d_total,
+                    acc.g_total, acc.g_adv, acc.g_style, acc.g_curve, acc.g_bone);
+      if (!o.quiet) bar.update(t.st.iter, note);
+      acc = Losses();
+      acc_n = 0;
+    }
+    bool time_ckpt = std::chrono::duration<double>(std::chrono::steady_clock::now() - last_ckpt).count() > tc.checkpoint_minutes * 60;
+    bool iter_ckpt = tc.checkpoint_every > 0 && t.st.iter % tc.checkpoint_every == 0;
+    if (time_ckpt || iter_ckpt || g_signal || t.st.iter == tc.iters) {
+      t.seconds = secs;
+      std::string log;
+      MG_TRY(file_read(o.run_dir + "/log.csv", &log));
+      MG_TRY(file_write_atomic(o.run_dir + "/log.csv", log + log_buf));
+      log_buf.clear();
+      MG_TRY(checkpoint_save(o.run_dir, t));
+      t.seconds -= bar.elapsed_s();  // seconds is "before this process" plus elapsed
+      last_ckpt = std::chrono::steady_clock::now();
+      if (g_signal) break;
+    }
+  }
+  std::signal(SIGINT, old_int);
+  std::signal(SIGTERM, old_term);
+  if (!o.quiet) std::fprintf(stderr, "\n");
+  if (!result) return result;
+  if (g_signal) {
+    std::fprintf(stderr, "train: stopped by signal at iteration %lld; checkpoint saved. Continue with --resume.\n", t.st.iter);
+    return Status();
+  }
+  std::string log;
+  if (file_read(o.run_dir + "/log.csv", &log).ok()) {
+    std::string svg;
+    if (plot_losses_svg(log, &svg).ok()) MG_TRY(file_write_atomic(o.run_dir + "/loss.svg", svg));
+  }
+  if (!o.quiet) std::fprintf(stderr, "train: done, %lld iterations, %s of training\n", t.st.iter, format_duration(t.seconds + bar.elapsed_s()).c_str());
+  return Status();
+}
+
+}  // namespace mg

@@ -1,0 +1,93 @@
+// train.h: the MotionGAN training loop, checkpoints and resume.
+//
+//   mg::TrainOptions opt;  opt.config_path = "configs/default.json"; opt.data_path = ...; opt.run_dir = "runs/default";
+//   mg::Status st = mg::train_run(opt);      // progress on stderr, log.csv + loss.svg in run_dir
+//
+// A run folder holds config.json (model + training settings), meta.json
+// (skeleton, styles, fps of the dataset), checkpoint.pt (written atomically
+// every few minutes, on SIGINT/SIGTERM and at the end), log.csv and loss.svg.
+// `resume` restores models, optimisers, both RNGs and the iteration, so an
+// interrupted run continues exactly where it stopped.
+#pragma once
+
+#include <torch/torch.h>
+
+#include <string>
+#include <vector>
+
+#include "dataset.h"
+#include "model.h"
+#include "model_config.h"
+#include "status.h"
+
+namespace mg {
+
+struct TrainConfig {
+  int batch = 32;
+  long long iters = 12000;
+  double lr_g = 2e-4, lr_d = 1e-4, beta1 = 0.5, beta2 = 0.999;
+  double w_adv = 1.0, w_style = 5.0, w_curve = 0.1, w_bone = 0.1, w_d_style = 1.0;
+  double real_target = 0.9, fake_target = 0.1;
+  std::vector<double> speed_factors = {0.8, 1.0, 1.25};
+  double smooth_sigma = 6;  // frames: turns captured root paths into drawn-like paths
+  int curve_pool = 8;       // frames: the curve loss compares the root's drift, not its sway
+  double checkpoint_minutes = 5;
+  long long checkpoint_every = 0;  // iterations; 0 = by time only
+  int log_every = 10;
+  uint64_t seed = 1;
+  int threads = 2;
+  std::string license;
+  DiscriminatorConfig disc;
+};
+
+// The whole config file: {"model": {...}, "train": {...}}.
+struct RunConfig {
+  ModelConfig model;
+  TrainConfig train;
+  std::string text;  // as read
+};
+Status run_config_parse(const std::string& json_text, RunConfig* out);
+
+struct TrainOptions {
+  std::string config_path, data_path, run_dir;
+  long long iters = -1;  // overrides the config when >= 0
+  bool resume = false;
+  bool quiet = false;
+};
+
+Status train_run(const TrainOptions& opt);
+
+// What export, eval and tests need from a finished or running run.
+struct RunState {
+  RunConfig cfg;
+  Generator g{nullptr};
+  Discriminator d{nullptr};
+  long long iter = 0;
+  torch::Tensor pos_mean, pos_std;  // [3J]
+  Skeleton skeleton;
+  std::vector<std::string> styles;
+  double fps = 15;
+};
+Status run_load(const std::string& run_dir, RunState* out);
+
+// Sets OpenBLAS to one thread (LibTorch's own threads parallelise) and
+// LibTorch to `threads`.
+void train_set_threads(int threads);
+
+// Training windows built from a dataset: path-frame poses and path features.
+struct TrainData {
+  struct Entry {
+    int style;
+    int frames;
+    std::vector<float> pose;  // frames x 3J, path frame, metres
+    std::vector<float> feat;  // frames x 3
+  };
+  std::vector<Entry> entries;
+  std::vector<std::vector<int>> by_style;
+  int num_joints = 0;
+};
+TrainData train_data_build(const Dataset& d, const TrainConfig& tc, int window, bool test_split);
+// Poses of a dataset clip range in the path frame (shared with eval).
+void clip_to_path_frame(const Dataset& d, const Clip& c, double speed_factor, double sigma, TrainData::Entry* e);
+
+}  // namespace mg

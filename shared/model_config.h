@@ -1,0 +1,69 @@
+// model_config.h: the generator's configuration and its tensor names, the
+// contract between the trainer and the inference core.
+//
+//   mg::ModelConfig cfg;
+//   mg::Status st = mg::model_config_parse(json_text, &cfg);   // configs/*.json or weight-file metadata
+//   for (const mg::TensorSpec& t : mg::model_tensor_specs(cfg)) ...   // every tensor, name and shape
+//
+// The generator (see generator.h for the graph) is a 2-D convolutional U-Net
+// over (joint axis H, time W), after MotionGAN (Watanabe, Nakazawa, Komura):
+//   input      [1, H=3, T]   the path features (speed, yaw rate, acceleration)
+//   enc0       conv k=(3, K), stride 1                      -> [c0, 3, T]
+//   enc{i}     conv k=(3, K), stride (1, 2), i = 1..n        -> [ci, 3, T / 2^i]
+//   up{i}      transposed conv k=(u_i, 4), stride (u_i, 2), padding (0, 1):
+//              H grows by u_i, time doubles                 -> [c_{i-1}, H_{i-1}, T / 2^(i-1)]
+//   dec{i}     concat(up{i}, enc{i-1} repeated along H) then conv k=(3, K)
+//   out        conv k=(H_0, 1): the joint axis folds into 3J output channels
+// with AdaIN (instance norm, then gamma, beta = affine(w)) and LeakyReLU after
+// every conv but `out`. Reflect padding in time, zero padding on the joint
+// axis. The style w comes from an MLP over (style embedding, noise z).
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "status.h"
+
+namespace mg {
+
+struct ModelConfig {
+  std::string name = "default";
+  std::vector<int> widths = {12, 24, 32, 48};  // c0..cn: n = widths.size() - 1 downsamplings
+  std::vector<int> joint_up = {3, 3, 1};       // u_1..u_n: joint-axis growth of up{i} (product = H_0 / 3)
+  int kernel = 5;                              // K, odd
+  int style_dim = 32;                          // w
+  int z_dim = 16;
+  int embed_dim = 32;
+  int mlp_layers = 3;
+  int num_joints = 21;
+  int num_styles = 16;
+  int window = 64;                             // training window, frames
+  double fps = 15;
+  float leaky_slope = 0.2f;
+  float norm_eps = 1e-5f;
+
+  int levels() const { return static_cast<int>(widths.size()) - 1; }
+  int time_multiple() const { return 1 << levels(); }
+  int joint_axis(int level) const;  // H at decoder level (3 at the deepest)
+  int out_channels() const { return 3 * num_joints; }
+};
+
+Status model_config_parse(const std::string& json_text, ModelConfig* out);
+std::string model_config_to_json(const ModelConfig& c);
+
+struct TensorSpec {
+  std::string name;
+  std::vector<int64_t> shape;
+};
+// Every generator tensor in the order the trainer registers them, with
+// PyTorch shapes (Conv2d: [out, in, kh, kw]; ConvTranspose2d: [in, out, kh, kw];
+// Linear: [out, in]).
+std::vector<TensorSpec> model_tensor_specs(const ModelConfig& c);
+
+// Multiply-accumulates of one generator forward over `frames` frames (conv
+// layers and style affines; the MLP is counted once).
+int64_t model_macs(const ModelConfig& c, int frames);
+int64_t model_parameters(const ModelConfig& c);
+
+}  // namespace mg
