@@ -7,6 +7,7 @@
 #include "io.h"
 #include "progress.h"
 #ifdef MG_HAVE_TORCH
+#include "export.h"
 #include "train.h"
 #endif
 
@@ -87,7 +88,26 @@ int main(int argc, char** argv) {
   train->add_option("--iters", topt.iters, "total iterations (overrides the config)");
   train->add_flag("--resume", topt.resume, "continue the run in --out from its checkpoint");
 
+#ifdef MG_HAVE_TORCH
+  mg::ExportOptions eopt;
+#else
+  struct { std::string run_dir, out, golden; bool f16 = false; } eopt;
+#endif
+  CLI::App* exp = app.add_subcommand("export", "write a run's generator as a weight file (+ golden test vectors)");
+  exp->add_option("run", eopt.run_dir, "run folder of `mg train`")->required();
+  exp->add_option("--out", eopt.out, "weight file to write (.safetensors)")->required();
+  exp->add_option("--golden", eopt.golden, "golden vectors file (default: <out>.golden.safetensors)");
+  exp->add_flag("--f16", eopt.f16, "store weights as F16 (half the size)");
+
   CLI11_PARSE(app, argc, argv);
+  if (exp->parsed()) {
+#ifdef MG_HAVE_TORCH
+    mg::Status st = mg::model_export(eopt);
+    return st ? 0 : fail(st);
+#else
+    return fail(mg::Status::error("this mg was built without LibTorch; install libtorch-dev (scripts/deps.sh) and rebuild"));
+#endif
+  }
   if (train->parsed()) {
 #ifdef MG_HAVE_TORCH
     if (!topt.resume && topt.config_path.empty()) return fail(mg::Status::error("--config is required unless --resume"));

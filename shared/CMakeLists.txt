@@ -7,6 +7,9 @@ add_library(mg_core STATIC
   curve.cpp
   safetensors.cpp
   model_config.cpp
+  model_file.cpp
+  gemm.cpp
+  generator.cpp
 )
 target_include_directories(mg_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(mg_core PUBLIC nlohmann_json::nlohmann_json Eigen3::Eigen)

@@ -1,0 +1,140 @@
+#include "export.h"
+
+#include <cmath>
+#include <nlohmann/json.hpp>
+
+#include "curve.h"
+#include "io.h"
+#include "safetensors.h"
+
+namespace mg {
+
+using json = nlohmann::json;
+
+namespace {
+
+std::vector<float> to_vec(const torch::Tensor& t) {
+  auto c = t.detach().contiguous().to(torch::kFloat);
+  return std::vector<float>(c.data_ptr<float>(), c.data_ptr<float>() + c.numel());
+}
+
+// Path features of a fixed test curve: a quarter circle then an S, sampled
+// as the core samples drawn paths.
+torch::Tensor golden_features(int frames, int variant) {
+  std::vector<double> xz;
+  if (variant == 0) {
+    for (int i = 0; i <= 8; ++i) xz.insert(xz.end(), {3 * std::sin(i * kPi / 16), 3 - 3 * std::cos(i * kPi / 16)});
+  } else {
+    for (int i = 0; i <= 20; ++i) xz.insert(xz.end(), {0.8 * std::sin(i * 0.6), i * 0.7});
+  }
+  CurveOptions co;
+  co.speed = variant == 0 ? 1.2 : 1.5;
+  CurveSamples c;
+  curve_resample(xz.data(), xz.size() / 2, co, &c);
+  std::vector<Vec3> p(frames);
+  for (int t = 0; t < frames; ++t) p[t] = c.position[std::min(t, c.num_frames() - 1)];
+  std::vector<double> h;
+  path_headings(p.data(), frames, &h);
+  std::vector<float> f(static_cast<size_t>(frames) * kPathFeatures);
+  path_features(p.data(), h.data(), frames, f.data());
+  return torch::from_blob(f.data(), {1, frames, kPathFeatures}).transpose(1, 2).contiguous().clone();
+}
+
+}  // namespace
+
+Status model_export_bytes(RunState& st, bool f16, int samples, std::string* weights, std::string* golden) {
+  torch::NoGradGuard ng;
+  st.g->eval();
+  const ModelConfig& mc = st.cfg.model;
+  std::vector<TensorSpec> specs = model_tensor_specs(mc);
+  auto params = st.g->named_parameters(true);
+  if (params.size() != specs.size())
+    return errorf("the generator has %zu tensors but the tensor-name contract lists %zu", params.size(), specs.size());
+  StWriter w;
+  for (size_t i = 0; i < specs.size(); ++i) {
+    const auto& p = params[i];
+    if (p.key() != specs[i].name) return errorf("generator tensor %zu is '%s'; the contract says '%s'", i, p.key().c_str(), specs[i].name.c_str());
+    if (p.value().sizes().vec() != specs[i].shape) return errorf("generator tensor '%s' has an unexpected shape", p.key().c_str());
+    std::vector<float> v = to_vec(p.value());
+    if (f16) w.add_f16(specs[i].name, specs[i].shape, v.data());
+    else w.add_f32(specs[i].name, specs[i].shape, v.data());
+  }
+  // Mean w per style over many z (fixed seed: exports are reproducible).
+  torch::manual_seed(12345);
+  auto z = torch::randn({samples, mc.z_dim});
+  json mean_w = json::array();
+  for (int s = 0; s < mc.num_styles; ++s) {
+    auto ws = st.g->mapping->forward(torch::full({samples}, s, torch::kLong), z).mean(0);
+    mean_w.push_back(to_vec(ws));
+  }
+  json dirs = json::array();
+  for (const Vec3& d : st.skeleton.rest_dir) dirs.push_back({d.x, d.y, d.z});
+  json skel = {{"joints", st.skeleton.names}, {"parents", st.skeleton.parents}, {"bone_lengths", st.skeleton.bone_length}, {"rest_dirs", dirs}};
+  w.metadata["format"] = "motiongan-model";
+  w.metadata["version"] = "1";
+  w.metadata["config"] = model_config_to_json(mc);
+  w.metadata["skeleton"] = skel.dump();
+  w.metadata["styles"] = json(st.styles).dump();
+  w.metadata["style_mean_w"] = mean_w.dump();
+  w.metadata["pos_mean"] = json(to_vec(st.pos_mean)).dump();
+  w.metadata["pos_std"] = json(to_vec(st.pos_std)).dump();
+  w.metadata["license"] = st.cfg.train.license;
+  w.metadata["iterations"] = std::to_string(st.iter);
+  w.metadata["producer"] = "motiongan-cpp mg export";
+  *weights = w.serialize();
+
+  // Golden vectors from the F32 weights held by the trainer.
+  StWriter g;
+  const int T0 = mc.time_multiple() * std::max(2, 64 / mc.time_multiple()), T1 = mc.time_multiple() * ((152 + mc.time_multiple() - 1) / mc.time_multiple());
+  torch::manual_seed(777);
+  auto z0 = torch::randn({1, mc.z_dim});
+  auto style0 = torch::zeros({1}, torch::kLong);
+  auto w0 = st.g->mapping->forward(style0, z0);
+  auto f0 = golden_features(T0, 0);
+  auto y0 = st.g->forward(f0, w0);
+  auto w1 = torch::tensor(mean_w[std::min(1, mc.num_styles - 1)].get<std::vector<float>>()).view({1, -1});
+  auto f1 = golden_features(T1, 1);
+  auto y1 = st.g->forward(f1, w1);
+  auto add = [&](const std::string& n, const torch::Tensor& t) {
+    std::vector<float> v = to_vec(t);
+    g.add_f32(n, t.sizes().vec(), v.data());
+  };
+  add("case0.z", z0);
+  add("case0.w", w0);
+  add("case0.features", f0);
+  add("case0.output", y0);
+  add("case1.w", w1);
+  add("case1.features", f1);
+  add("case1.output", y1);
+  std::vector<int64_t> s0 = {0};
+  g.add_i64("case0.style", {1}, s0.data());
+  g.metadata["format"] = "motiongan-golden";
+  g.metadata["version"] = "1";
+  *golden = g.serialize();
+  return Status();
+}
+
+Status model_export(const ExportOptions& o) {
+  RunState st;
+  MG_TRY(run_load(o.run_dir, &st));
+  std::string weights, golden;
+  try {
+    MG_TRY(model_export_bytes(st, o.f16, o.mean_w_samples, &weights, &golden));
+  } catch (const c10::Error& e) {
+    return errorf("export failed: %s", e.what_without_backtrace());
+  }
+  MG_TRY(file_write_atomic(o.out, weights));
+  std::string gpath = o.golden;
+  if (gpath.empty()) {
+    gpath = o.out;
+    const std::string ext = ".safetensors";
+    if (gpath.size() > ext.size() && gpath.compare(gpath.size() - ext.size(), ext.size(), ext) == 0) gpath.resize(gpath.size() - ext.size());
+    gpath += ".golden.safetensors";
+  }
+  MG_TRY(file_write_atomic(gpath, golden));
+  std::fprintf(stderr, "export: %s (%s, %.2f MB, %lld iterations) and %s\n", o.out.c_str(), o.f16 ? "F16" : "F32", weights.size() / 1e6,
+               st.iter, gpath.c_str());
+  return Status();
+}
+
+}  // namespace mg

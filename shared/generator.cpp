@@ -1,0 +1,346 @@
+#include "generator.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+
+#include "gemm.h"
+
+#if MG_HAVE_XNNPACK
+#include "backend_xnnpack.h"
+#endif
+
+namespace mg {
+
+const char* backend_name(Backend b) {
+  switch (b) {
+    case Backend::Auto: return "auto";
+    case Backend::Portable: return "portable";
+    case Backend::Xnnpack: return "xnnpack";
+  }
+  return "?";
+}
+
+bool backend_available(Backend b) {
+#if MG_HAVE_XNNPACK
+  return true;
+#else
+  return b != Backend::Xnnpack;
+#endif
+}
+
+Status backend_parse(const std::string& name, Backend* out) {
+  if (name == "auto") *out = Backend::Auto;
+  else if (name == "portable") *out = Backend::Portable;
+  else if (name == "xnnpack") *out = Backend::Xnnpack;
+  else return errorf("unknown backend '%s' (auto, portable, xnnpack)", name.c_str());
+  if (!backend_available(*out)) return errorf("backend '%s' is not built into this binary", name.c_str());
+  return Status();
+}
+
+namespace {
+
+enum class Kind { Conv, ConvT, Out };
+
+struct Layer {
+  Kind kind;
+  int cin, cout, kh, kw, stride_t, up;
+  int level;                 // time level of the output: T >> level
+  int h_in, h_out;
+  PackedA a;                 // Conv: [cout][cin*kh*kw]; ConvT: [cout*kh*kw][cin]; Out: [cout][cin*kh]
+  std::vector<float> bias;   // [cout]
+  std::vector<float> aff_w, aff_b;  // AdaIN affine [2*cout][W], [2*cout]; empty for Out
+  std::vector<float> gamma_beta;    // [2*cout] for the current w
+};
+
+inline int reflect(int t, int T) {
+  if (T == 1) return 0;
+  while (t < 0 || t >= T) t = t < 0 ? -t : 2 * T - 2 - t;
+  return t;
+}
+
+}  // namespace
+
+struct Generator::Impl {
+  const Model* model = nullptr;
+  ModelConfig cfg;
+  Backend backend = Backend::Portable;
+  int max_frames = 0;
+  std::vector<Layer> enc, up, dec;  // up/dec indexed by level 1..n (0 unused)
+  Layer out;
+  // Planned buffers.
+  std::vector<std::vector<float>> enc_out;  // e_i [c_i][3][T_i]
+  std::vector<std::vector<float>> cat_buf;  // per level i: [2 c_{i-1}][H_{i-1}][T_{i-1}]
+  std::vector<std::vector<float>> dec_out;  // per level i: [c_{i-1}][H_{i-1}][T_{i-1}]
+  std::vector<float> input, result, panels, scratch;
+  std::vector<int> tindex;
+#if MG_HAVE_XNNPACK
+  std::unique_ptr<XnnpackPlan> xnn;
+#endif
+
+  Status build(const Model& m, int frames);
+  void conv(Layer& L, const float* x, int T_in, float* y);
+  void conv_t(Layer& L, const float* x, int T_in, float* y);
+  void adain(const Layer& L, float* y, int n) const;
+  void run(int T);
+};
+
+namespace {
+
+Layer make_layer(const Model& m, const std::string& prefix, Kind kind, int cin, int cout, int kh, int kw, int stride_t, int up, int level,
+                 int h_in, int h_out) {
+  Layer L{kind, cin, cout, kh, kw, stride_t, up, level, h_in, h_out, {}, {}, {}, {}, {}};
+  const std::vector<float>& w = m.tensor(kind == Kind::Out ? prefix + ".weight" : prefix + ".conv.weight");
+  L.bias = m.tensor(kind == Kind::Out ? prefix + ".bias" : prefix + ".conv.bias");
+  if (kind == Kind::ConvT) {
+    // PyTorch [cin][cout][kh][kw] -> A[(cout, kh, kw)][cin].
+    const int rows = cout * kh * kw;
+    std::vector<float> a(static_cast<size_t>(rows) * cin);
+    for (int ci = 0; ci < cin; ++ci)
+      for (int r = 0; r < rows; ++r) a[static_cast<size_t>(r) * cin + ci] = w[static_cast<size_t>(ci) * rows + r];
+    gemm_pack_a(rows, cin, a.data(), &L.a);
+  } else {
+    gemm_pack_a(cout, cin * kh * kw, w.data(), &L.a);  // [cout][cin][kh][kw] is already row-major M x K
+  }
+  if (kind != Kind::Out) {
+    L.aff_w = m.tensor(prefix + ".affine.weight");
+    L.aff_b = m.tensor(prefix + ".affine.bias");
+    L.gamma_beta.resize(2 * static_cast<size_t>(cout));
+  }
+  return L;
+}
+
+}  // namespace
+
+Status Generator::Impl::build(const Model& m, int frames) {
+  model = &m;
+  cfg = m.config;
+  const int n = cfg.levels(), K = cfg.kernel;
+  if (frames < cfg.time_multiple() * 2 || frames % cfg.time_multiple() != 0)
+    return errorf("max_frames %d must be a multiple of %d and at least %d", frames, cfg.time_multiple(), 2 * cfg.time_multiple());
+  if (frames > (1 << 16)) return errorf("max_frames %d is above the limit of 65536", frames);
+  max_frames = frames;
+  enc.clear();
+  up.assign(n + 1, Layer{});
+  dec.assign(n + 1, Layer{});
+  for (int i = 0; i <= n; ++i)
+    enc.push_back(make_layer(m, "enc" + std::to_string(i), Kind::Conv, i == 0 ? 1 : cfg.widths[i - 1], cfg.widths[i], 3, K, i == 0 ? 1 : 2, 1, i, 3, 3));
+  for (int i = n; i >= 1; --i) {
+    const int hin = cfg.joint_axis(i), hout = cfg.joint_axis(i - 1), c = cfg.widths[i - 1];
+    up[i] = make_layer(m, "up" + std::to_string(i), Kind::ConvT, cfg.widths[i], c, cfg.joint_up[i - 1], 4, 2, cfg.joint_up[i - 1], i - 1, hin, hout);
+    dec[i] = make_layer(m, "dec" + std::to_string(i), Kind::Conv, 2 * c, c, 3, K, 1, 1, i - 1, hout, hout);
+  }
+  out = make_layer(m, "out", Kind::Out, cfg.widths[0], cfg.out_channels(), cfg.joint_axis(0), 1, 1, 1, 0, cfg.joint_axis(0), 1);
+
+  // Buffers for the largest T.
+  enc_out.assign(n + 1, {});
+  cat_buf.assign(n + 1, {});
+  dec_out.assign(n + 1, {});
+  size_t panel_max = 0, scratch_max = 0;
+  auto need_panels = [&](int Kdim, int N) { panel_max = std::max(panel_max, gemm_b_size(Kdim, N)); };
+  for (int i = 0; i <= n; ++i) {
+    const int T = frames >> i;
+    enc_out[i].resize(static_cast<size_t>(cfg.widths[i]) * 3 * T);
+    need_panels(enc[i].cin * 3 * K, 3 * T);
+  }
+  for (int i = n; i >= 1; --i) {
+    const int T = frames >> (i - 1), H = cfg.joint_axis(i - 1), c = cfg.widths[i - 1];
+    cat_buf[i].resize(static_cast<size_t>(2 * c) * H * T);
+    dec_out[i].resize(static_cast<size_t>(c) * H * T);
+    need_panels(cfg.widths[i], cfg.joint_axis(i) * (frames >> i));  // up: B = X [cin][Hin*Tin]
+    scratch_max = std::max(scratch_max, static_cast<size_t>(c) * cfg.joint_up[i - 1] * 4 * cfg.joint_axis(i) * (frames >> i));
+    need_panels(2 * c * 3 * K, H * T);
+  }
+  need_panels(cfg.widths[0] * cfg.joint_axis(0), frames);
+  panels.resize(panel_max);
+  scratch.resize(scratch_max);
+  input.resize(static_cast<size_t>(3) * frames);
+  result.resize(static_cast<size_t>(cfg.out_channels()) * frames);
+  tindex.resize(static_cast<size_t>(K) * frames);
+  return Status();
+}
+
+// Conv2d with zero padding on H (kh / 2) and reflect padding on T (kw / 2):
+// im2col straight into packed B panels, then one GEMM.
+void Generator::Impl::conv(Layer& L, const float* x, int T_in, float* y) {
+  const int H = L.h_in, Ho = L.h_out, kh = L.kh, kw = L.kw, ph = kh / 2, pt = kw / 2, st = L.stride_t;
+  const int To = T_in / st, N = Ho * To, Kd = L.cin * kh * kw;
+  for (int dw = 0; dw < kw; ++dw)
+    for (int to = 0; to < To; ++to) tindex[static_cast<size_t>(dw) * To + to] = reflect(to * st + dw - pt, T_in);
+  const int np = (N + kNR - 1) / kNR;
+  float* dst = panels.data();
+  for (int p = 0; p < np; ++p) {
+    const int n0 = p * kNR, w = std::min(kNR, N - n0);
+    for (int ci = 0; ci < L.cin; ++ci)
+      for (int dh = 0; dh < kh; ++dh)
+        for (int dw = 0; dw < kw; ++dw, dst += kNR) {
+          const int* ti = &tindex[static_cast<size_t>(dw) * To];
+          int ho = n0 / To, to = n0 % To;
+          for (int j = 0; j < w; ++j) {
+            const int hi = ho + dh - ph;
+            dst[j] = (hi >= 0 && hi < H) ? x[(static_cast<size_t>(ci) * H + hi) * T_in + ti[to]] : 0.f;
+            if (++to == To) { to = 0; ++ho; }
+          }
+          for (int j = w; j < kNR; ++j) dst[j] = 0.f;
+        }
+  }
+  (void)Kd;
+  gemm_run(L.a, N, panels.data(), L.bias.data(), y, N);
+}
+
+// ConvTranspose2d, kernel (u, 4), stride (u, 2), padding (0, 1): a GEMM to
+// columns, then col2im.
+void Generator::Impl::conv_t(Layer& L, const float* x, int T_in, float* y) {
+  const int Hin = L.h_in, u = L.up, To = 2 * T_in, Ho = Hin * u, Nin = Hin * T_in;
+  gemm_pack_b(L.cin, Nin, x, Nin, panels.data());
+  gemm_run(L.a, Nin, panels.data(), nullptr, scratch.data(), Nin);
+  for (int co = 0; co < L.cout; ++co) {
+    float* yc = y + static_cast<size_t>(co) * Ho * To;
+    std::fill(yc, yc + static_cast<size_t>(Ho) * To, L.bias[co]);
+    for (int kh = 0; kh < u; ++kh)
+      for (int kw = 0; kw < 4; ++kw) {
+        const float* col = &scratch[((static_cast<size_t>(co) * u + kh) * 4 + kw) * Nin];
+        for (int hi = 0; hi < Hin; ++hi) {
+          float* row = yc + static_cast<size_t>(hi * u + kh) * To;
+          const float* src = col + static_cast<size_t>(hi) * T_in;
+          for (int ti = 0; ti < T_in; ++ti) {
+            const int to = 2 * ti + kw - 1;
+            if (to >= 0 && to < To) row[to] += src[ti];
+          }
+        }
+      }
+  }
+}
+
+// AdaIN then LeakyReLU, in place over n = H * T values per channel.
+void Generator::Impl::adain(const Layer& L, float* y, int n) const {
+  const float slope = cfg.leaky_slope, eps = cfg.norm_eps;
+  for (int c = 0; c < L.cout; ++c) {
+    float* v = y + static_cast<size_t>(c) * n;
+    double s = 0;
+    for (int i = 0; i < n; ++i) s += v[i];
+    const float mean = static_cast<float>(s / n);
+    double q = 0;
+    for (int i = 0; i < n; ++i) q += static_cast<double>(v[i] - mean) * (v[i] - mean);
+    const float inv = 1.0f / std::sqrt(static_cast<float>(q / n) + eps);
+    const float g = L.gamma_beta[c] * inv, b = L.gamma_beta[L.cout + c] - mean * g;
+    for (int i = 0; i < n; ++i) {
+      float t = v[i] * g + b;
+      v[i] = t >= 0 ? t : t * slope;
+    }
+  }
+}
+
+void Generator::Impl::run(int T) {
+  const int n = cfg.levels();
+  const float* x = input.data();
+  int Tcur = T;
+  for (int i = 0; i <= n; ++i) {
+    Layer& L = enc[i];
+    const int To = Tcur / L.stride_t;
+    conv(L, x, Tcur, enc_out[i].data());
+    adain(L, enc_out[i].data(), 3 * To);
+    x = enc_out[i].data();
+    Tcur = To;
+  }
+  for (int i = n; i >= 1; --i) {
+    const int c = cfg.widths[i - 1], H = cfg.joint_axis(i - 1), To = Tcur * 2;
+    float* cat = cat_buf[i].data();
+    conv_t(up[i], x, Tcur, cat);
+    adain(up[i], cat, H * To);
+    // Skip: encoder features of level i-1 ([c][3][To]) tiled along H.
+    const float* e = enc_out[i - 1].data();
+    float* dst = cat + static_cast<size_t>(c) * H * To;
+    for (int ch = 0; ch < c; ++ch)
+      for (int h = 0; h < H; ++h)
+        std::memcpy(dst + (static_cast<size_t>(ch) * H + h) * To, e + (static_cast<size_t>(ch) * 3 + h % 3) * To, sizeof(float) * To);
+    conv(dec[i], cat, To, dec_out[i].data());
+    adain(dec[i], dec_out[i].data(), H * To);
+    x = dec_out[i].data();
+    Tcur = To;
+  }
+  const int Kd = out.cin * out.kh;
+  gemm_pack_b(Kd, T, x, T, panels.data());
+  gemm_run(out.a, T, panels.data(), out.bias.data(), result.data(), T);
+}
+
+Generator::Generator() : impl_(new Impl) {}
+Generator::~Generator() = default;
+
+Status Generator::init(const Model& model, int max_frames, Backend backend) {
+  if (backend == Backend::Auto) backend = backend_available(Backend::Xnnpack) ? Backend::Xnnpack : Backend::Portable;
+  if (!backend_available(backend)) return errorf("backend '%s' is not built into this binary", backend_name(backend));
+  MG_TRY(impl_->build(model, max_frames));
+  impl_->backend = backend;
+#if MG_HAVE_XNNPACK
+  impl_->xnn.reset();
+  if (backend == Backend::Xnnpack) {
+    impl_->xnn.reset(new XnnpackPlan);
+    MG_TRY(impl_->xnn->init(model, max_frames));
+  }
+#endif
+  return Status();
+}
+
+void Generator::style_w(int style, const float* z, float* w) const {
+  const ModelConfig& c = impl_->cfg;
+  const Model& m = *impl_->model;
+  const std::vector<float>& emb = m.tensor("mapping.embed.weight");
+  std::vector<float> x(static_cast<size_t>(c.embed_dim + c.z_dim)), y;
+  std::memcpy(x.data(), &emb[static_cast<size_t>(style) * c.embed_dim], sizeof(float) * c.embed_dim);
+  std::memcpy(x.data() + c.embed_dim, z, sizeof(float) * c.z_dim);
+  for (int i = 0; i < c.mlp_layers; ++i) {
+    const std::vector<float>& W = m.tensor("mapping.fc" + std::to_string(i) + ".weight");
+    const std::vector<float>& b = m.tensor("mapping.fc" + std::to_string(i) + ".bias");
+    const int in = static_cast<int>(x.size());
+    y.assign(c.style_dim, 0.f);
+    for (int o = 0; o < c.style_dim; ++o) {
+      float s = b[o];
+      for (int k = 0; k < in; ++k) s += W[static_cast<size_t>(o) * in + k] * x[k];
+      y[o] = (i + 1 < c.mlp_layers && s < 0) ? s * c.leaky_slope : s;
+    }
+    x.swap(y);
+  }
+  std::memcpy(w, x.data(), sizeof(float) * c.style_dim);
+}
+
+Status Generator::forward(const float* features, int T, const float* w) {
+  Impl& I = *impl_;
+  if (!I.model) return Status::error("the generator is not initialised");
+  if (T < 2 * I.cfg.time_multiple() || T > I.max_frames || T % I.cfg.time_multiple() != 0)
+    return errorf("%d frames: the generator takes a multiple of %d frames between %d and %d", T, I.cfg.time_multiple(),
+                  2 * I.cfg.time_multiple(), I.max_frames);
+  for (int i = 0; i < 3 * T; ++i)
+    if (!std::isfinite(features[i])) return Status::error("the path features hold a non-finite value");
+  const int W = I.cfg.style_dim;
+  for (int k = 0; k < W; ++k)
+    if (!std::isfinite(w[k])) return Status::error("the style vector holds a non-finite value");
+  auto set_gb = [&](Layer& L) {
+    for (int r = 0; r < 2 * L.cout; ++r) {
+      float s = L.aff_b[r];
+      for (int k = 0; k < W; ++k) s += L.aff_w[static_cast<size_t>(r) * W + k] * w[k];
+      L.gamma_beta[r] = s;
+    }
+  };
+  for (Layer& L : I.enc) set_gb(L);
+  for (int i = 1; i <= I.cfg.levels(); ++i) {
+    set_gb(I.up[i]);
+    set_gb(I.dec[i]);
+  }
+#if MG_HAVE_XNNPACK
+  if (I.backend == Backend::Xnnpack) {
+    std::vector<const float*> gb;
+    return I.xnn->forward(features, T, I.enc, I.up, I.dec, I.result.data());
+  }
+#endif
+  std::memcpy(I.input.data(), features, sizeof(float) * 3 * T);
+  I.run(T);
+  return Status();
+}
+
+const float* Generator::output() const { return impl_->result.data(); }
+int Generator::max_frames() const { return impl_->max_frames; }
+Backend Generator::backend() const { return impl_->backend; }
+const Model* Generator::model() const { return impl_->model; }
+
+}  // namespace mg

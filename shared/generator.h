@@ -1,0 +1,50 @@
+// generator.h: MotionGAN's generator network, run on the CPU by the core.
+//
+//   mg::Generator g;
+//   mg::Status st = g.init(model, /*max_frames=*/1024);          // plans every buffer
+//   g.style_w(style_index, z, w);                               // w = mapping(style, z)
+//   st = g.forward(features_ct, T, w);                          // features [3][T], T % time_multiple == 0
+//   const float* y = g.output();                                // [3J][T], normalised as trained
+//
+// The graph is the one of shared/model_config.h. Backends: `portable` (im2col
+// into packed panels + the vector-extension GEMM of gemm.h; the wasm backend)
+// and `xnnpack` (Debian's libxnnpack, native builds only). Every buffer is
+// planned in init() for the largest T; forward() allocates nothing.
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include "model_file.h"
+#include "status.h"
+
+namespace mg {
+
+enum class Backend { Auto, Portable, Xnnpack };
+const char* backend_name(Backend b);
+bool backend_available(Backend b);
+Status backend_parse(const std::string& name, Backend* out);
+
+class Generator {
+ public:
+  Generator();
+  ~Generator();
+  Generator(const Generator&) = delete;
+  Generator& operator=(const Generator&) = delete;
+
+  Status init(const Model& model, int max_frames, Backend backend = Backend::Auto);
+  // The style MLP: w[style_dim] = mapping(style, z[z_dim]).
+  void style_w(int style, const float* z, float* w) const;
+  Status forward(const float* features_ct, int frames, const float* w);
+  const float* output() const;
+
+  int max_frames() const;
+  Backend backend() const;
+  const Model* model() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace mg

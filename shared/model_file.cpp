@@ -1,0 +1,136 @@
+#include "model_file.h"
+
+#include <cmath>
+#include <nlohmann/json.hpp>
+
+#include "safetensors.h"
+
+namespace mg {
+
+using json = nlohmann::json;
+
+int Model::style_index(const std::string& name) const {
+  for (size_t i = 0; i < styles.size(); ++i) {
+    const std::string& s = styles[i];
+    if (s.size() != name.size()) continue;
+    bool eq = true;
+    for (size_t k = 0; k < s.size() && eq; ++k) eq = std::tolower(static_cast<unsigned char>(s[k])) == std::tolower(static_cast<unsigned char>(name[k]));
+    if (eq) return static_cast<int>(i);
+  }
+  return -1;
+}
+
+namespace {
+
+Status float_list(const json& j, size_t n, const char* what, std::vector<float>* out) {
+  if (!j.is_array() || j.size() != n) return errorf("metadata '%s' must be a list of %zu numbers", what, n);
+  out->clear();
+  for (const json& v : j) {
+    if (!v.is_number() || !std::isfinite(v.get<double>())) return errorf("metadata '%s' holds a non-number or non-finite value", what);
+    out->push_back(v.get<float>());
+  }
+  return Status();
+}
+
+}  // namespace
+
+Status model_load(const uint8_t* bytes, size_t size, Model* out) {
+  StFile f;
+  MG_TRY(safetensors_parse(bytes, size, &f));
+  auto meta = [&](const char* k, const std::string** v) -> Status {
+    auto it = f.metadata.find(k);
+    if (it == f.metadata.end()) return errorf("the weight file's metadata lacks '%s' (not a MotionGAN model?)", k);
+    *v = &it->second;
+    return Status();
+  };
+  const std::string *format, *version, *config, *skel, *styles, *mean_w, *pmean, *pstd;
+  MG_TRY(meta("format", &format));
+  if (*format != kModelFormat) return errorf("the weight file's format is '%s', not '%s'", format->substr(0, 64).c_str(), kModelFormat);
+  MG_TRY(meta("version", &version));
+  if (*version != std::to_string(kModelVersion))
+    return errorf("the weight file is version %s; this build reads version %d", version->substr(0, 16).c_str(), kModelVersion);
+  MG_TRY(meta("config", &config));
+  MG_TRY(meta("skeleton", &skel));
+  MG_TRY(meta("styles", &styles));
+  MG_TRY(meta("style_mean_w", &mean_w));
+  MG_TRY(meta("pos_mean", &pmean));
+  MG_TRY(meta("pos_std", &pstd));
+
+  Model m;
+  Status st = model_config_parse(*config, &m.config);
+  if (!st) return Status::error("weight file: " + st.message());
+  const ModelConfig& c = m.config;
+
+  json sk = json::parse(*skel, nullptr, false);
+  if (!sk.is_object()) return Status::error("metadata 'skeleton' is not a JSON object");
+  for (const char* k : {"joints", "parents", "bone_lengths", "rest_dirs"})
+    if (!sk.contains(k) || !sk[k].is_array() || sk[k].size() != static_cast<size_t>(c.num_joints))
+      return errorf("metadata skeleton '%s' must list %d joints", k, c.num_joints);
+  for (int j = 0; j < c.num_joints; ++j) {
+    const json &n = sk["joints"][j], &p = sk["parents"][j], &l = sk["bone_lengths"][j], &d = sk["rest_dirs"][j];
+    if (!n.is_string() || !p.is_number_integer() || !l.is_number() || !d.is_array() || d.size() != 3)
+      return errorf("metadata skeleton joint %d is malformed", j);
+    int parent = p.get<int>();
+    if ((j == 0) != (parent == -1) || parent >= j) return errorf("metadata skeleton joint %d has parent %d; parents must come first", j, parent);
+    double len = l.get<double>();
+    if (!std::isfinite(len) || len < 0 || len > 10) return errorf("metadata skeleton bone %d has length %g m", j, len);
+    Vec3 dir;
+    double* dd[3] = {&dir.x, &dir.y, &dir.z};
+    for (int k = 0; k < 3; ++k) {
+      if (!d[k].is_number()) return errorf("metadata skeleton joint %d has a bad rest direction", j);
+      *dd[k] = d[k].get<double>();
+    }
+    if (!std::isfinite(norm(dir)) || (j > 0 && norm(dir) < 1e-9)) return errorf("metadata skeleton joint %d has a bad rest direction", j);
+    m.skeleton.names.push_back(n.get<std::string>());
+    m.skeleton.parents.push_back(parent);
+    m.skeleton.bone_length.push_back(len);
+    m.skeleton.rest_dir.push_back(j > 0 ? dir * (1.0 / norm(dir)) : Vec3{});
+  }
+
+  json sj = json::parse(*styles, nullptr, false);
+  if (!sj.is_array() || sj.size() != static_cast<size_t>(c.num_styles)) return errorf("metadata 'styles' must list %d names", c.num_styles);
+  for (const json& s : sj) {
+    if (!s.is_string() || s.get<std::string>().empty()) return Status::error("metadata 'styles' holds an empty or non-string name");
+    m.styles.push_back(s.get<std::string>());
+  }
+  json wj = json::parse(*mean_w, nullptr, false);
+  if (!wj.is_array() || wj.size() != static_cast<size_t>(c.num_styles)) return errorf("metadata 'style_mean_w' must have %d rows", c.num_styles);
+  for (const json& row : wj) {
+    std::vector<float> v;
+    MG_TRY(float_list(row, c.style_dim, "style_mean_w", &v));
+    m.style_mean_w.push_back(std::move(v));
+  }
+  MG_TRY(float_list(json::parse(*pmean, nullptr, false), c.out_channels(), "pos_mean", &m.pos_mean));
+  MG_TRY(float_list(json::parse(*pstd, nullptr, false), c.out_channels(), "pos_std", &m.pos_std));
+  for (float s : m.pos_std)
+    if (!(s > 0)) return Status::error("metadata 'pos_std' must be positive");
+  auto it = f.metadata.find("license");
+  if (it != f.metadata.end()) m.license = it->second;
+  it = f.metadata.find("iterations");
+  if (it != f.metadata.end()) m.iterations = std::atoll(it->second.c_str());
+
+  std::vector<TensorSpec> specs = model_tensor_specs(c);
+  if (f.tensors.size() != specs.size())
+    return errorf("the weight file holds %zu tensors; config '%s' needs %zu", f.tensors.size(), c.name.c_str(), specs.size());
+  for (const TensorSpec& s : specs) {
+    const StTensor* t = f.find(s.name);
+    if (!t) return errorf("the weight file lacks tensor '%s'", s.name.c_str());
+    if (t->shape != s.shape) {
+      std::string want, got;
+      for (int64_t d : s.shape) want += (want.empty() ? "" : ", ") + std::to_string(d);
+      for (int64_t d : t->shape) got += (got.empty() ? "" : ", ") + std::to_string(d);
+      return errorf("tensor '%s' has shape [%s]; the config needs [%s]", s.name.c_str(), got.c_str(), want.c_str());
+    }
+    if (t->dtype != StDtype::F32 && t->dtype != StDtype::F16) return errorf("tensor '%s' is %s; weights must be F32 or F16", s.name.c_str(), st_dtype_name(t->dtype));
+    if (t->dtype == StDtype::F16) m.f16 = true;
+    std::vector<float> v;
+    MG_TRY(safetensors_to_f32(f, *t, &v));
+    for (float x : v)
+      if (!std::isfinite(x)) return errorf("tensor '%s' holds a non-finite value", s.name.c_str());
+    m.tensors[s.name] = std::move(v);
+  }
+  *out = std::move(m);
+  return Status();
+}
+
+}  // namespace mg

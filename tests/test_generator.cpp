@@ -1,0 +1,85 @@
+#include <catch2/catch.hpp>
+#include <cmath>
+
+#include "gemm.h"
+#include "generator.h"
+#include "model_file.h"
+#include "safetensors.h"
+#include "test_util.h"
+
+namespace {
+
+struct Golden {
+  std::string bytes;
+  mg::StFile f;
+  std::vector<float> get(const std::string& n) const {
+    std::vector<float> v;
+    const mg::StTensor* t = f.find(n);
+    REQUIRE(t != nullptr);
+    REQUIRE(mg::safetensors_to_f32(f, *t, &v).ok());
+    return v;
+  }
+};
+
+Golden load_golden(const std::string& rel) {
+  Golden g;
+  g.bytes = read_src(rel);
+  REQUIRE(mg::safetensors_parse(reinterpret_cast<const uint8_t*>(g.bytes.data()), g.bytes.size(), &g.f).ok());
+  return g;
+}
+
+mg::Model load_model(const std::string& rel, std::string* keep) {
+  *keep = read_src(rel);
+  mg::Model m;
+  mg::Status st = mg::model_load(reinterpret_cast<const uint8_t*>(keep->data()), keep->size(), &m);
+  INFO(st.message());
+  REQUIRE(st.ok());
+  return m;
+}
+
+double max_rel_err(const float* a, const std::vector<float>& ref) {
+  double scale = 0, worst = 0;
+  for (float r : ref) scale = std::max(scale, static_cast<double>(std::fabs(r)));
+  for (size_t i = 0; i < ref.size(); ++i) worst = std::max(worst, std::fabs(a[i] - ref[i]) / scale);
+  return worst;
+}
+
+}  // namespace
+
+TEST_CASE("gemm: packed micro-kernel matches the naive reference", "[gemm]") {
+  for (int M : {1, 3, 4, 7, 16, 33})
+    for (int N : {1, 5, mg::kNR, mg::kNR + 3, 100})
+      for (int K : {1, 2, 15, 64}) {
+        std::vector<float> a(M * K), b(K * N), bias(M), c(M * N), ref(M * N);
+        for (size_t i = 0; i < a.size(); ++i) a[i] = std::sin(i * 0.37f);
+        for (size_t i = 0; i < b.size(); ++i) b[i] = std::cos(i * 0.11f);
+        for (int i = 0; i < M; ++i) bias[i] = 0.1f * i;
+        mg::PackedA pa;
+        mg::gemm_pack_a(M, K, a.data(), &pa);
+        std::vector<float> panels(mg::gemm_b_size(K, N));
+        mg::gemm_pack_b(K, N, b.data(), N, panels.data());
+        mg::gemm_run(pa, N, panels.data(), bias.data(), c.data(), N);
+        mg::gemm_naive(M, N, K, a.data(), b.data(), bias.data(), ref.data());
+        for (int i = 0; i < M * N; ++i) REQUIRE(c[i] == Approx(ref[i]).margin(1e-4));
+      }
+}
+
+TEST_CASE("generator: portable backend matches the trainer's golden vectors", "[generator][golden]") {
+  std::string keep;
+  mg::Model m = load_model("models/tiny.safetensors", &keep);
+  Golden g = load_golden("models/tiny.golden.safetensors");
+  mg::Generator gen;
+  REQUIRE(gen.init(m, 256, mg::Backend::Portable).ok());
+  std::vector<float> z = g.get("case0.z"), w(m.config.style_dim);
+  gen.style_w(0, z.data(), w.data());
+  std::vector<float> w_ref = g.get("case0.w");
+  CHECK(max_rel_err(w.data(), w_ref) <= 1e-5);
+  for (int c = 0; c < 2; ++c) {
+    std::string p = "case" + std::to_string(c);
+    std::vector<float> feat = g.get(p + ".features"), ww = g.get(p + ".w"), ref = g.get(p + ".output");
+    const int T = static_cast<int>(feat.size() / 3);
+    REQUIRE(gen.forward(feat.data(), T, ww.data()).ok());
+    INFO(p << " T=" << T);
+    CHECK(max_rel_err(gen.output(), ref) <= 1e-4);
+  }
+}
