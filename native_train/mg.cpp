@@ -3,7 +3,14 @@
 #include <CLI/CLI.hpp>
 #include <cstdio>
 
+#include <cmath>
+#include <nlohmann/json.hpp>
+
+#include "bvh.h"
+#include "curve.h"
 #include "dataset.h"
+#include "style.h"
+#include "walk.h"
 #include "io.h"
 #include "progress.h"
 #ifdef MG_HAVE_TORCH
@@ -61,6 +68,87 @@ int cmd_data_info(const std::string& path) {
   return 0;
 }
 
+struct GenerateArgs {
+  std::string model = "models/default.safetensors", style = "normal", path = "0,0;4,0", path_file, out = "walk.bvh", backend = "auto";
+  double speed = 1.3, fps = 30, strength = 1.0;
+  uint32_t seed = 1;
+  bool list_styles = false, no_cleanup = false;
+};
+
+mg::Status parse_path(const std::string& text, std::vector<double>* xz) {
+  xz->clear();
+  size_t i = 0;
+  while (i < text.size()) {
+    size_t semi = text.find(';', i);
+    std::string pt = text.substr(i, semi == std::string::npos ? std::string::npos : semi - i);
+    i = semi == std::string::npos ? text.size() : semi + 1;
+    if (pt.find_first_not_of(" \t") == std::string::npos) continue;
+    double x, z;
+    char extra;
+    if (std::sscanf(pt.c_str(), " %lf , %lf %c", &x, &z, &extra) != 2 || !std::isfinite(x) || !std::isfinite(z))
+      return mg::errorf("--path: '%s' is not 'x,z' (metres; points separated by ';')", pt.c_str());
+    xz->push_back(x);
+    xz->push_back(z);
+  }
+  return mg::Status();
+}
+
+mg::Status read_path_file(const std::string& path, std::vector<double>* xz) {
+  std::string text;
+  MG_TRY(mg::file_read(path, &text, 64u << 20));
+  nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
+  if (j.is_object() && j.contains("points")) j = j["points"];
+  if (!j.is_array()) return mg::Status::error(path + ": expected a JSON list of [x, z] points (or {\"points\": [...]})");
+  xz->clear();
+  for (const auto& p : j) {
+    if (!p.is_array() || p.size() != 2 || !p[0].is_number() || !p[1].is_number())
+      return mg::Status::error(path + ": every point must be [x, z] in metres");
+    xz->push_back(p[0].get<double>());
+    xz->push_back(p[1].get<double>());
+  }
+  return mg::Status();
+}
+
+int cmd_generate(const GenerateArgs& a) {
+  std::string bytes;
+  mg::Status st = mg::file_read(a.model, &bytes);
+  if (!st) return fail(st);
+  mg::Model model;
+  st = mg::model_load(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size(), &model);
+  if (!st) return fail(mg::Status::error(a.model + ": " + st.message()));
+  if (a.list_styles) {
+    for (const std::string& s : model.styles) std::printf("%s\n", s.c_str());
+    return 0;
+  }
+  mg::Backend backend;
+  if (!(st = mg::backend_parse(a.backend, &backend))) return fail(st);
+  std::vector<double> xz;
+  st = a.path_file.empty() ? parse_path(a.path, &xz) : read_path_file(a.path_file, &xz);
+  if (!st) return fail(st);
+  mg::CurveOptions co;
+  co.speed = a.speed;
+  co.fps = model.config.fps;
+  mg::CurveSamples curve;
+  if (!(st = mg::curve_resample(xz.data(), xz.size() / 2, co, &curve))) return fail(st);
+  mg::Walker walker;
+  if (!(st = walker.init(model, backend))) return fail(st);
+  std::vector<float> mix, w(model.config.style_dim);
+  if (!(st = mg::style_parse(model, a.style, &mix))) return fail(st);
+  mg::style_w(walker.generator(), model, mix, a.seed, static_cast<float>(a.strength), w.data());
+  mg::WalkOptions wo;
+  wo.foot_cleanup = !a.no_cleanup;
+  mg::Walk walk;
+  if (!(st = walker.generate(curve, w.data(), wo, &walk))) return fail(st);
+  std::string out;
+  const bool json = a.out.size() > 5 && a.out.compare(a.out.size() - 5, 5, ".json") == 0;
+  out = json ? mg::walk_to_json(walk, model.skeleton) : mg::bvh_write(mg::walk_to_bvh(walk, model.skeleton, a.fps));
+  if (!(st = mg::file_write_atomic(a.out, out))) return fail(st);
+  std::printf("wrote %s: %d frames (%.1f s along a %.1f m path), style %s, seed %u, backend %s\n", a.out.c_str(), walk.frames,
+              (walk.frames - 1) / model.config.fps, curve.length, mg::style_format(model, mix).c_str(), a.seed,
+              mg::backend_name(walker.generator().backend()));
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -99,7 +187,23 @@ int main(int argc, char** argv) {
   exp->add_option("--golden", eopt.golden, "golden vectors file (default: <out>.golden.safetensors)");
   exp->add_flag("--f16", eopt.f16, "store weights as F16 (half the size)");
 
+  GenerateArgs ga;
+  CLI::App* gen = app.add_subcommand("generate", "generate a walk along a path in a style (or a mix) -> BVH or JSON");
+  gen->add_option("--model", ga.model, "weight file")->capture_default_str();
+  gen->add_option("--style", ga.style, "style, weights or arithmetic: \"happy\", \"happy:0.8,sad:0.2\", \"old - normal + proud\"")->capture_default_str();
+  gen->add_option("--path", ga.path, "control points in metres on the ground: \"x,z;x,z;...\"")->capture_default_str();
+  gen->add_option("--path-file", ga.path_file, "JSON file of [[x, z], ...] control points (instead of --path)");
+  gen->add_option("--speed", ga.speed, "walking speed along the path, m/s")->capture_default_str()->check(CLI::Range(0.2, 5.0));
+  gen->add_option("--seed", ga.seed, "noise seed (0: each style's mean)")->capture_default_str();
+  gen->add_option("--strength", ga.strength, "style strength (1 = as trained)")->capture_default_str()->check(CLI::Range(-3.0, 3.0));
+  gen->add_option("--fps", ga.fps, "BVH frame rate (15 as generated, 30, 60)")->capture_default_str()->check(CLI::Range(1.0, 240.0));
+  gen->add_option("--backend", ga.backend, "auto, portable or xnnpack")->capture_default_str();
+  gen->add_option("--out", ga.out, "output .bvh or .json")->capture_default_str();
+  gen->add_flag("--no-cleanup", ga.no_cleanup, "skip the foot-contact cleanup");
+  gen->add_flag("--list-styles", ga.list_styles, "print the model's styles and exit");
+
   CLI11_PARSE(app, argc, argv);
+  if (gen->parsed()) return cmd_generate(ga);
   if (exp->parsed()) {
 #ifdef MG_HAVE_TORCH
     mg::Status st = mg::model_export(eopt);

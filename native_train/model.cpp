@@ -55,7 +55,7 @@ torch::Tensor MappingImpl::forward(const torch::Tensor& style, const torch::Tens
   return x;
 }
 
-GeneratorImpl::GeneratorImpl(const ModelConfig& c) : cfg(c) {
+GenNetImpl::GenNetImpl(const ModelConfig& c) : cfg(c) {
   mapping = register_module("mapping", Mapping(c));
   const int n = c.levels(), K = c.kernel;
   for (int i = 0; i <= n; ++i) {
@@ -74,7 +74,7 @@ GeneratorImpl::GeneratorImpl(const ModelConfig& c) : cfg(c) {
   out = register_module("out", torch::nn::Conv2d(torch::nn::Conv2dOptions(c.widths[0], c.out_channels(), {c.joint_axis(0), 1})));
 }
 
-torch::Tensor GeneratorImpl::forward(const torch::Tensor& feat, const torch::Tensor& w) {
+torch::Tensor GenNetImpl::forward(const torch::Tensor& feat, const torch::Tensor& w) {
   const int n = cfg.levels();
   TORCH_CHECK(feat.dim() == 3 && feat.size(1) == 3, "generator input must be [B, 3, T]");
   TORCH_CHECK(feat.size(2) % cfg.time_multiple() == 0, "generator input length must be a multiple of ", cfg.time_multiple());

@@ -1,6 +1,6 @@
 // model.h: MotionGAN's generator and discriminator in LibTorch.
 //
-//   mg::Generator g(cfg);                       // cfg: mg::ModelConfig (shared/model_config.h)
+//   mg::GenNet g(cfg);                       // cfg: mg::ModelConfig (shared/model_config.h)
 //   torch::Tensor w = g->mapping(style, z);     // [B] int64, [B, z_dim] -> [B, style_dim]
 //   torch::Tensor y = g->forward(feat, w);      // [B, 3, T] path features -> [B, 3J, T] normalised poses
 //   mg::Discriminator d(dcfg, in_channels, num_styles);
@@ -40,8 +40,8 @@ struct MappingImpl : torch::nn::Module {
 };
 TORCH_MODULE(Mapping);
 
-struct GeneratorImpl : torch::nn::Module {
-  explicit GeneratorImpl(const ModelConfig& c);
+struct GenNetImpl : torch::nn::Module {
+  explicit GenNetImpl(const ModelConfig& c);
   // feat: [B, 3, T] (T a multiple of cfg.time_multiple()); w: [B, style_dim].
   torch::Tensor forward(const torch::Tensor& feat, const torch::Tensor& w);
   ModelConfig cfg;
@@ -49,7 +49,7 @@ struct GeneratorImpl : torch::nn::Module {
   std::vector<ConvAdaIN> enc, up, dec;  // up[i], dec[i] for level i = 1..n (index 0 unused)
   torch::nn::Conv2d out{nullptr};
 };
-TORCH_MODULE(Generator);
+TORCH_MODULE(GenNet);
 
 // Spectrally normalised weight: one power-iteration step per training forward
 // (Miyato et al. 2018); u and v are buffers, so they are checkpointed.

@@ -335,7 +335,7 @@ Status models_make(RunState* s) {
   mc.num_joints = s->skeleton.size();
   mc.num_styles = static_cast<int>(s->styles.size());
   torch::manual_seed(s->cfg.train.seed);
-  s->g = Generator(mc);
+  s->g = GenNet(mc);
   s->d = Discriminator(s->cfg.train.disc, mc.out_channels() + kPathFeatures, mc.num_styles);
   return Status();
 }

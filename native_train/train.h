@@ -60,7 +60,7 @@ Status train_run(const TrainOptions& opt);
 // What export, eval and tests need from a finished or running run.
 struct RunState {
   RunConfig cfg;
-  Generator g{nullptr};
+  GenNet g{nullptr};
   Discriminator d{nullptr};
   long long iter = 0;
   torch::Tensor pos_mean, pos_std;  // [3J]

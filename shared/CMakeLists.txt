@@ -10,6 +10,8 @@ add_library(mg_core STATIC
   model_file.cpp
   gemm.cpp
   generator.cpp
+  walk.cpp
+  style.cpp
 )
 target_include_directories(mg_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(mg_core PUBLIC nlohmann_json::nlohmann_json Eigen3::Eigen)

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <cmath>
 
 namespace mg {
 namespace {
@@ -192,6 +193,189 @@ Motion motion_resample(const Motion& m, double src_fps, double dst_fps) {
     for (int j = 0; j < r.num_joints; ++j) r.at(f, j) = m.at(a, j) * (1 - t) + m.at(b, j) * t;
   }
   return r;
+}
+
+}  // namespace mg
+
+namespace mg {
+namespace {
+
+// Rotation (3x3, columns = images of X, Y, Z) <-> quaternion.
+struct Mat3 {
+  double m[3][3];
+};
+Quat quat_from_mat(const Mat3& R) {
+  const auto& m = R.m;
+  double tr = m[0][0] + m[1][1] + m[2][2];
+  Quat q;
+  if (tr > 0) {
+    double s = std::sqrt(tr + 1.0) * 2;
+    q = {0.25 * s, (m[2][1] - m[1][2]) / s, (m[0][2] - m[2][0]) / s, (m[1][0] - m[0][1]) / s};
+  } else if (m[0][0] > m[1][1] && m[0][0] > m[2][2]) {
+    double s = std::sqrt(1.0 + m[0][0] - m[1][1] - m[2][2]) * 2;
+    q = {(m[2][1] - m[1][2]) / s, 0.25 * s, (m[0][1] + m[1][0]) / s, (m[0][2] + m[2][0]) / s};
+  } else if (m[1][1] > m[2][2]) {
+    double s = std::sqrt(1.0 + m[1][1] - m[0][0] - m[2][2]) * 2;
+    q = {(m[0][2] - m[2][0]) / s, (m[0][1] + m[1][0]) / s, 0.25 * s, (m[1][2] + m[2][1]) / s};
+  } else {
+    double s = std::sqrt(1.0 + m[2][2] - m[0][0] - m[1][1]) * 2;
+    q = {(m[1][0] - m[0][1]) / s, (m[0][2] + m[2][0]) / s, (m[1][2] + m[2][1]) / s, 0.25 * s};
+  }
+  return quat_normalize(q);
+}
+Mat3 mat_from_quat(Quat q) {
+  Vec3 x = rotate(q, {1, 0, 0}), y = rotate(q, {0, 1, 0}), z = rotate(q, {0, 0, 1});
+  return {{{x.x, y.x, z.x}, {x.y, y.y, z.y}, {x.z, y.z, z.z}}};
+}
+Vec3 unit(Vec3 v) {
+  double n = norm(v);
+  return n > 1e-12 ? v * (1.0 / n) : Vec3{0, 1, 0};
+}
+// Orthonormal frame with `up` exact and `side` orthogonalised against it.
+Mat3 frame(Vec3 up, Vec3 side) {
+  Vec3 y = unit(up);
+  Vec3 x = side - y * dot(side, y);
+  if (norm(x) < 1e-9) x = std::fabs(y.x) < 0.9 ? Vec3{1, 0, 0} - y * y.x : Vec3{0, 0, 1} - y * y.z;
+  x = unit(x);
+  Vec3 z = cross(x, y);
+  return {{{x.x, y.x, z.x}, {x.y, y.y, z.y}, {x.z, y.z, z.z}}};
+}
+Quat frame_quat(Vec3 up, Vec3 side) { return quat_from_mat(frame(up, side)); }
+
+// Smallest rotation taking unit a to unit b.
+Quat quat_between(Vec3 a, Vec3 b) {
+  double d = dot(a, b);
+  if (d < -0.999999) {
+    Vec3 axis = cross({1, 0, 0}, a);
+    if (norm(axis) < 1e-6) axis = cross({0, 1, 0}, a);
+    return quat_axis_angle(unit(axis), kPi);
+  }
+  Vec3 c = cross(a, b);
+  return quat_normalize({1 + d, c.x, c.y, c.z});
+}
+
+struct Children {
+  std::vector<std::vector<int>> of;
+  std::vector<int> left, right;  // per joint: a Left*/Right* child pair, or -1
+};
+Children children_of(const Skeleton& s) {
+  Children c;
+  c.of.resize(s.size());
+  c.left.assign(s.size(), -1);
+  c.right.assign(s.size(), -1);
+  for (int j = 1; j < s.size(); ++j) {
+    int p = s.parents[j];
+    c.of[p].push_back(j);
+    if (s.names[j].rfind("Left", 0) == 0 && c.left[p] < 0) c.left[p] = j;
+    if (s.names[j].rfind("Right", 0) == 0 && c.right[p] < 0) c.right[p] = j;
+  }
+  return c;
+}
+
+}  // namespace
+
+void skeleton_rest_offsets(const Skeleton& s, const Vec3* mean_pose, std::vector<Vec3>* rest) {
+  rest->assign(s.size(), Vec3{});
+  for (int j = 1; j < s.size(); ++j) {
+    Vec3 d = mean_pose[j] - mean_pose[s.parents[j]];
+    (*rest)[j] = (norm(d) > 1e-9 ? unit(d) : s.rest_dir[j]) * s.bone_length[j];
+  }
+}
+
+void skeleton_solve(const Skeleton& s, const std::vector<Vec3>& rest, const Vec3* p, Quat* g) {
+  // Children found by scanning parents: O(J^2) per frame, no allocation.
+  const int J = s.size();
+  for (int j = 0; j < J; ++j) {
+    int first = -1, left = -1, right = -1, count = 0;
+    for (int k = j + 1; k < J; ++k) {
+      if (s.parents[k] != j) continue;
+      if (first < 0) first = k;
+      ++count;
+      if (left < 0 && s.names[k].rfind("Left", 0) == 0) left = k;
+      if (right < 0 && s.names[k].rfind("Right", 0) == 0) right = k;
+    }
+    Quat parent = j == 0 ? Quat{} : g[s.parents[j]];
+    if (count == 0) {
+      g[j] = parent;
+    } else if (count == 1 || left < 0 || right < 0) {
+      Vec3 want = unit(p[first] - p[j]);
+      Vec3 have = unit(rotate(parent, rest[first]));
+      g[j] = quat_normalize(quat_between(have, want) * parent);
+    } else {
+      Quat obs = frame_quat(p[first] - p[j], p[left] - p[right]);
+      Quat rst = frame_quat(rest[first], rest[left] - rest[right]);
+      g[j] = quat_normalize(obs * conj(rst));
+    }
+  }
+}
+
+void skeleton_fk(const Skeleton& s, const std::vector<Vec3>& rest, Vec3 root, const Quat* g, Vec3* p) {
+  p[0] = root;
+  for (int j = 1; j < s.size(); ++j) p[j] = p[s.parents[j]] + rotate(g[s.parents[j]], rest[j]);
+}
+
+Vec3 quat_to_euler_zxy(Quat q, const Vec3* prev) {
+  Mat3 R = mat_from_quat(q);
+  const auto& m = R.m;
+  double b = std::asin(std::clamp(m[2][1], -1.0, 1.0));
+  double a, c;
+  if (std::fabs(m[2][1]) < 0.9999999) {
+    a = std::atan2(-m[0][1], m[1][1]);
+    c = std::atan2(-m[2][0], m[2][2]);
+  } else {  // gimbal lock: put everything in a
+    a = std::atan2(m[1][0], m[0][0]);
+    c = 0;
+  }
+  const double k = 180.0 / kPi;
+  Vec3 e{a * k, b * k, c * k};  // (Z, X, Y)
+  if (prev) {
+    auto near = [](double v, double ref) { return v + 360.0 * std::round((ref - v) / 360.0); };
+    e = {near(e.x, prev->x), near(e.y, prev->y), near(e.z, prev->z)};
+  }
+  return e;
+}
+
+Bvh skeleton_to_bvh(const Skeleton& s, const std::vector<Vec3>& rest, const Vec3* roots, const Quat* g, int frames, double fps) {
+  const double cm = 100.0;
+  Bvh b;
+  Children ch = children_of(s);
+  for (int j = 0; j < s.size(); ++j) {
+    BvhJoint jt;
+    jt.name = s.names[j];
+    jt.parent = s.parents[j];
+    jt.offset = j == 0 ? Vec3{} : rest[j] * cm;
+    if (j == 0) jt.channels = {BvhChannel::Xposition, BvhChannel::Yposition, BvhChannel::Zposition};
+    jt.channels.insert(jt.channels.end(), {BvhChannel::Zrotation, BvhChannel::Xrotation, BvhChannel::Yrotation});
+    jt.first_channel = b.num_channels;
+    b.num_channels += static_cast<int>(jt.channels.size());
+    if (ch.of[j].empty()) {
+      jt.has_end_site = true;
+      Vec3 d = j > 0 ? unit(rest[j]) : Vec3{0, 1, 0};
+      jt.end_site = d * (0.08 * cm);
+    }
+    b.joints.push_back(jt);
+  }
+  b.num_frames = frames;
+  b.frame_time = 1.0 / fps;
+  b.motion.resize(static_cast<size_t>(frames) * b.num_channels);
+  std::vector<Vec3> prev(s.size());
+  for (int f = 0; f < frames; ++f) {
+    const Quat* gf = g + static_cast<size_t>(f) * s.size();
+    double* row = &b.motion[static_cast<size_t>(f) * b.num_channels];
+    row[0] = roots[f].x * cm;
+    row[1] = roots[f].y * cm;
+    row[2] = roots[f].z * cm;
+    for (int j = 0; j < s.size(); ++j) {
+      Quat local = j == 0 ? gf[0] : conj(gf[s.parents[j]]) * gf[j];
+      Vec3 e = quat_to_euler_zxy(local, f > 0 ? &prev[j] : nullptr);
+      prev[j] = e;
+      double* o = row + b.joints[j].first_channel + (j == 0 ? 3 : 0);
+      o[0] = e.x;
+      o[1] = e.y;
+      o[2] = e.z;
+    }
+  }
+  return b;
 }
 
 }  // namespace mg

@@ -76,3 +76,31 @@ std::vector<double> motion_bone_lengths(const Motion& m, const Skeleton& canon);
 Motion motion_resample(const Motion& m, double src_fps, double dst_fps);
 
 }  // namespace mg
+
+namespace mg {
+
+// ---- Positions -> rotations, for BVH export ------------------------------
+//
+//   std::vector<Vec3> rest;  skeleton_rest_offsets(sk, mean_pose, &rest);
+//   skeleton_solve(sk, rest, positions_of_frame, prev_or_null, globals);  // per frame
+//   skeleton_fk(sk, rest, root_position, globals, positions);
+//   Bvh b = skeleton_to_bvh(sk, rest, roots, globals, frames, fps);
+//
+// The rest pose is the model's mean pose (a natural stance facing +Z), with
+// the skeleton's bone lengths. A joint with one child turns by the smallest
+// rotation that aligns its bone, starting from its parent's rotation, so twist
+// is inherited and smooth over time; a joint with several children (Hips,
+// Chest) takes its frame from the first child (up) and its Left*/Right*
+// children (side). FK of the solved rotations gives a rigid skeleton.
+
+void skeleton_rest_offsets(const Skeleton& s, const Vec3* mean_pose, std::vector<Vec3>* rest);
+void skeleton_solve(const Skeleton& s, const std::vector<Vec3>& rest, const Vec3* positions, Quat* globals);
+void skeleton_fk(const Skeleton& s, const std::vector<Vec3>& rest, Vec3 root, const Quat* globals, Vec3* positions);
+// Euler angles (degrees) of a rotation for channels Zrotation Xrotation Yrotation,
+// nearest to `prev` (unwrapped) when given.
+Vec3 quat_to_euler_zxy(Quat q, const Vec3* prev);
+// frames x J globals and frames roots -> a BVH in centimetres, 6 channels on
+// the root and 3 (Z X Y) on every other joint, End Sites on leaves.
+Bvh skeleton_to_bvh(const Skeleton& s, const std::vector<Vec3>& rest, const Vec3* roots, const Quat* globals, int frames, double fps);
+
+}  // namespace mg

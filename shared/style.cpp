@@ -1,0 +1,332 @@
+#include "style.h"
+
+#include <cctype>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+
+namespace mg {
+
+namespace {
+
+bool name_char(char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-'; }
+
+bool parse_number(const std::string& s, size_t* pos, double* v) {
+  size_t b = *pos, e = b;
+  while (e < s.size() && (std::isdigit(static_cast<unsigned char>(s[e])) || s[e] == '.' || s[e] == 'e' || s[e] == 'E' ||
+                          ((s[e] == '-' || s[e] == '+') && e > b && (s[e - 1] == 'e' || s[e - 1] == 'E'))))
+    ++e;
+  if (e == b || e - b > 32) return false;
+  char buf[40];
+  std::memcpy(buf, s.data() + b, e - b);
+  buf[e - b] = 0;
+  char* end = nullptr;
+  *v = std::strtod(buf, &end);
+  if (end != buf + (e - b) || !std::isfinite(*v)) return false;
+  *pos = e;
+  return true;
+}
+
+}  // namespace
+
+Status style_parse(const Model& m, const std::string& spec, std::vector<float>* weights) {
+  if (spec.size() > 4096) return Status::error("the style text is longer than 4096 characters");
+  std::vector<double> w(m.styles.size(), 0.0);
+  size_t i = 0;
+  int terms = 0;
+  auto ws = [&] { while (i < spec.size() && std::isspace(static_cast<unsigned char>(spec[i]))) ++i; };
+  while (true) {
+    ws();
+    while (i < spec.size() && spec[i] == ',') { ++i; ws(); }
+    if (i >= spec.size()) break;
+    double sign = 1;
+    while (i < spec.size() && (spec[i] == '+' || spec[i] == '-')) {
+      if (spec[i] == '-') sign = -sign;
+      ++i;
+      ws();
+    }
+    double coef = 1;
+    if (i < spec.size() && (std::isdigit(static_cast<unsigned char>(spec[i])) || spec[i] == '.')) {
+      if (!parse_number(spec, &i, &coef)) return errorf("style text, column %zu: expected a number", i + 1);
+      ws();
+      if (i < spec.size() && spec[i] == '*') { ++i; ws(); }
+    }
+    // Longest style name matching here (names may contain '-', as "not-confident").
+    int best = -1;
+    size_t best_len = 0;
+    for (size_t s = 0; s < m.styles.size(); ++s) {
+      const std::string& n = m.styles[s];
+      if (n.size() <= best_len || i + n.size() > spec.size()) continue;
+      bool eq = true;
+      for (size_t k = 0; k < n.size() && eq; ++k) eq = std::tolower(static_cast<unsigned char>(spec[i + k])) == std::tolower(static_cast<unsigned char>(n[k]));
+      size_t e = i + n.size();
+      bool boundary = e == spec.size() || !std::isalnum(static_cast<unsigned char>(spec[e]));
+      if (eq && boundary) { best = static_cast<int>(s); best_len = n.size(); }
+    }
+    if (best < 0) {
+      size_t e = i;
+      while (e < spec.size() && name_char(spec[e])) ++e;
+      std::string known;
+      for (const std::string& n : m.styles) known += (known.empty() ? "" : ", ") + n;
+      if (e == i) return errorf("style text, column %zu: expected a style name, found '%c'", i + 1, spec[i]);
+      return errorf("unknown style '%s' (this model knows: %s)", spec.substr(i, std::min<size_t>(e - i, 64)).c_str(), known.c_str());
+    }
+    i += best_len;
+    ws();
+    if (i < spec.size() && spec[i] == ':') {
+      ++i;
+      ws();
+      double x;
+      bool neg = false;
+      if (i < spec.size() && spec[i] == '-') { neg = true; ++i; }
+      if (!parse_number(spec, &i, &x)) return errorf("style text, column %zu: expected a weight after ':'", i + 1);
+      coef *= neg ? -x : x;
+    }
+    if (std::fabs(coef) > 100) return errorf("style weight %g is outside [-100, 100]", coef);
+    w[best] += sign * coef;
+    if (++terms > 1024) return Status::error("the style text has more than 1024 terms");
+    ws();
+    if (i < spec.size() && spec[i] != ',' && spec[i] != '+' && spec[i] != '-')
+      return errorf("style text, column %zu: expected ',', '+' or '-' after a style", i + 1);
+  }
+  if (terms == 0) return Status::error("the style text names no style");
+  double sum = 0;
+  for (double x : w) sum += std::fabs(x);
+  if (sum < 1e-6) return Status::error("the style weights cancel out to zero");
+  weights->assign(w.begin(), w.end());
+  return Status();
+}
+
+std::string style_format(const Model& m, const std::vector<float>& weights) {
+  std::string s;
+  char buf[32];
+  for (size_t i = 0; i < weights.size() && i < m.styles.size(); ++i) {
+    if (std::fabs(weights[i]) < 1e-6) continue;
+    std::snprintf(buf, sizeof buf, "%.4g", weights[i]);
+    s += (s.empty() ? "" : ",") + m.styles[i] + ":" + buf;
+  }
+  return s;
+}
+
+void style_noise(uint32_t seed, int n, float* z) {
+  uint64_t x = 0x9E3779B97F4A7C15ull * (seed + 1);
+  auto next = [&]() {  // splitmix64
+    uint64_t r = (x += 0x9E3779B97F4A7C15ull);
+    r = (r ^ (r >> 30)) * 0xBF58476D1CE4E5B9ull;
+    r = (r ^ (r >> 27)) * 0x94D049BB133111EBull;
+    return r ^ (r >> 31);
+  };
+  for (int i = 0; i < n; i += 2) {  // Box-Muller
+    double u1 = ((next() >> 11) + 1.0) / 9007199254740993.0, u2 = (next() >> 11) / 9007199254740992.0;
+    double r = std::sqrt(-2 * std::log(u1));
+    z[i] = static_cast<float>(r * std::cos(2 * kPi * u2));
+    if (i + 1 < n) z[i + 1] = static_cast<float>(r * std::sin(2 * kPi * u2));
+  }
+}
+
+void style_w(const Generator& g, const Model& m, const std::vector<float>& a, uint32_t seed, float strength, float* w) {
+  const int D = m.config.style_dim, S = static_cast<int>(m.styles.size());
+  std::vector<float> z(m.config.z_dim), wi(D), mix(D, 0.f), bar(D, 0.f);
+  if (seed) style_noise(seed, m.config.z_dim, z.data());
+  for (int s = 0; s < S; ++s)
+    for (int k = 0; k < D; ++k) bar[k] += m.style_mean_w[s][k] / S;
+  for (int s = 0; s < S && s < static_cast<int>(a.size()); ++s) {
+    if (a[s] == 0) continue;
+    if (seed) g.style_w(s, z.data(), wi.data());
+    else wi = m.style_mean_w[s];
+    for (int k = 0; k < D; ++k) mix[k] += a[s] * wi[k];
+  }
+  for (int k = 0; k < D; ++k) w[k] = bar[k] + strength * (mix[k] - bar[k]);
+}
+
+// ---- URL state ------------------------------------------------------------
+
+namespace {
+
+const char* kB64 = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789-_";
+
+std::string b64url(const std::string& in) {
+  std::string o;
+  size_t i = 0;
+  for (; i + 2 < in.size(); i += 3) {
+    uint32_t v = (uint8_t)in[i] << 16 | (uint8_t)in[i + 1] << 8 | (uint8_t)in[i + 2];
+    for (int k = 18; k >= 0; k -= 6) o += kB64[(v >> k) & 63];
+  }
+  if (i + 1 == in.size()) {
+    uint32_t v = (uint8_t)in[i] << 16;
+    o += kB64[(v >> 18) & 63];
+    o += kB64[(v >> 12) & 63];
+  } else if (i + 2 == in.size()) {
+    uint32_t v = (uint8_t)in[i] << 16 | (uint8_t)in[i + 1] << 8;
+    for (int k = 18; k >= 6; k -= 6) o += kB64[(v >> k) & 63];
+  }
+  return o;
+}
+
+Status unb64url(const std::string& in, std::string* out) {
+  if (in.size() % 4 == 1) return Status::error("the path code has a bad length (not base64url)");
+  out->clear();
+  uint32_t acc = 0;
+  int bits = 0;
+  for (char c : in) {
+    const char* p = c ? std::strchr(kB64, c) : nullptr;
+    if (!p) return errorf("the path code holds '%c', which is not base64url", std::isprint(static_cast<unsigned char>(c)) ? c : '?');
+    acc = acc << 6 | static_cast<uint32_t>(p - kB64);
+    bits += 6;
+    if (bits >= 8) {
+      bits -= 8;
+      *out += static_cast<char>((acc >> bits) & 0xff);
+    }
+  }
+  return Status();
+}
+
+void put_varint(std::string& s, int64_t v) {
+  uint64_t z = (static_cast<uint64_t>(v) << 1) ^ static_cast<uint64_t>(v >> 63);
+  do {
+    uint8_t b = z & 0x7f;
+    z >>= 7;
+    s += static_cast<char>(b | (z ? 0x80 : 0));
+  } while (z);
+}
+
+bool get_varint(const std::string& s, size_t* i, int64_t* v) {
+  uint64_t z = 0;
+  for (int shift = 0; shift < 64; shift += 7) {
+    if (*i >= s.size()) return false;
+    uint8_t b = static_cast<uint8_t>(s[(*i)++]);
+    z |= static_cast<uint64_t>(b & 0x7f) << shift;
+    if (!(b & 0x80)) {
+      *v = static_cast<int64_t>(z >> 1) ^ -static_cast<int64_t>(z & 1);
+      return true;
+    }
+  }
+  return false;
+}
+
+std::string url_unescape(const std::string& s, bool* ok) {
+  std::string o;
+  *ok = true;
+  for (size_t i = 0; i < s.size(); ++i) {
+    if (s[i] == '%') {
+      if (i + 2 >= s.size() || !std::isxdigit(static_cast<unsigned char>(s[i + 1])) || !std::isxdigit(static_cast<unsigned char>(s[i + 2]))) {
+        *ok = false;
+        return o;
+      }
+      o += static_cast<char>(std::strtol(s.substr(i + 1, 2).c_str(), nullptr, 16));
+      i += 2;
+    } else {
+      o += s[i] == '+' ? ' ' : s[i];
+    }
+  }
+  return o;
+}
+
+std::string url_escape(const std::string& s) {
+  std::string o;
+  char buf[4];
+  for (unsigned char c : s) {
+    if (std::isalnum(c) || c == '-' || c == '_' || c == '.' || c == ':' || c == ',' || c == '*') o += static_cast<char>(c);
+    else {
+      std::snprintf(buf, sizeof buf, "%%%02X", c);
+      o += buf;
+    }
+  }
+  return o;
+}
+
+}  // namespace
+
+std::string url_state_encode(const UrlState& s) {
+  std::string raw;
+  int64_t px = 0, pz = 0;
+  for (size_t i = 0; i + 1 < s.path_xz.size(); i += 2) {
+    int64_t x = std::llround(s.path_xz[i] * 100), z = std::llround(s.path_xz[i + 1] * 100);
+    put_varint(raw, x - px);
+    put_varint(raw, z - pz);
+    px = x;
+    pz = z;
+  }
+  char num[64];
+  std::string o = "v=" + std::to_string(kUrlStateVersion) + "&m=" + url_escape(s.model) + "&p=" + b64url(raw) + "&s=" + url_escape(s.style);
+  std::snprintf(num, sizeof num, "&sp=%.3g&seed=%u&k=%.3g", s.speed, s.seed, s.strength);
+  return o + num;
+}
+
+Status url_state_decode(const std::string& text_in, UrlState* out) {
+  if (text_in.size() > 65536) return errorf("the link's state is %zu characters; at most 65536 are accepted", text_in.size());
+  std::string text = text_in;
+  if (!text.empty() && (text[0] == '#' || text[0] == '?')) text.erase(0, 1);
+  UrlState s;
+  bool have_v = false;
+  size_t i = 0;
+  while (i <= text.size()) {
+    size_t amp = text.find('&', i);
+    std::string kv = text.substr(i, amp == std::string::npos ? std::string::npos : amp - i);
+    i = amp == std::string::npos ? text.size() + 1 : amp + 1;
+    if (kv.empty()) continue;
+    size_t eq = kv.find('=');
+    if (eq == std::string::npos) return errorf("the link's state has '%s' without '='", kv.substr(0, 32).c_str());
+    std::string key = kv.substr(0, eq);
+    bool ok;
+    std::string val = url_unescape(kv.substr(eq + 1), &ok);
+    if (!ok) return errorf("the link's '%s' value has a bad %%-escape", key.substr(0, 16).c_str());
+    auto number = [&](double lo, double hi, double* v) -> Status {
+      char* end = nullptr;
+      double x = std::strtod(val.c_str(), &end);
+      if (val.empty() || *end || !std::isfinite(x) || x < lo || x > hi)
+        return errorf("the link's '%s' is '%s'; expected a number in [%g, %g]", key.c_str(), val.substr(0, 32).c_str(), lo, hi);
+      *v = x;
+      return Status();
+    };
+    if (key == "v") {
+      double v;
+      MG_TRY(number(1, 1000, &v));
+      if (static_cast<int>(v) != kUrlStateVersion || v != std::floor(v)) return errorf("the link is state version %g; this page reads version %d", v, kUrlStateVersion);
+      have_v = true;
+    } else if (key == "m") {
+      if (val.size() > 64) return Status::error("the link's model name is longer than 64 characters");
+      for (char c : val)
+        if (!name_char(c) && c != '.') return Status::error("the link's model name has characters other than letters, digits, '-', '_' and '.'");
+      s.model = val;
+    } else if (key == "p") {
+      if (val.size() > 40000) return Status::error("the link's path is too long");
+      std::string raw;
+      MG_TRY(unb64url(val, &raw));
+      size_t k = 0;
+      int64_t x = 0, z = 0;
+      s.path_xz.clear();
+      while (k < raw.size()) {
+        int64_t dx, dz;
+        if (!get_varint(raw, &k, &dx) || !get_varint(raw, &k, &dz)) return Status::error("the link's path code is cut short");
+        if (std::llabs(dx) > 10000000 || std::llabs(dz) > 10000000) return Status::error("the link's path jumps more than 100 km");
+        x += dx;
+        z += dz;
+        if (std::llabs(x) > 10000000 || std::llabs(z) > 10000000) return Status::error("the link's path goes more than 100 km from the origin");
+        s.path_xz.push_back(x / 100.0);
+        s.path_xz.push_back(z / 100.0);
+        if (s.path_xz.size() > 2 * 10000) return Status::error("the link's path has more than 10000 points");
+      }
+    } else if (key == "s") {
+      if (val.empty() || val.size() > 1024) return Status::error("the link's style is empty or longer than 1024 characters");
+      for (char c : val)
+        if (!std::isprint(static_cast<unsigned char>(c))) return Status::error("the link's style has unprintable characters");
+      s.style = val;
+    } else if (key == "sp") {
+      MG_TRY(number(0.2, 5, &s.speed));
+    } else if (key == "seed") {
+      double v;
+      MG_TRY(number(0, 4294967295.0, &v));
+      if (v != std::floor(v)) return Status::error("the link's seed must be a whole number");
+      s.seed = static_cast<uint32_t>(v);
+    } else if (key == "k") {
+      MG_TRY(number(-3, 3, &s.strength));
+    }  // unknown keys are ignored: newer pages may add some
+  }
+  if (!have_v) return Status::error("the link's state has no version ('v=')");
+  *out = std::move(s);
+  return Status();
+}
+
+}  // namespace mg

@@ -1,0 +1,49 @@
+// style.h: from what a user types (or a URL holds) to the style vector w.
+//
+//   std::vector<float> mix;                                   // one weight per model style
+//   mg::style_parse(model, "old - normal + proud", &mix);     // or "happy:0.8,sad:0.2", "0.5*happy + 0.5*sad"
+//   std::vector<float> w(model.config.style_dim);
+//   mg::style_w(gen, model, mix, /*seed=*/7, /*strength=*/1.0f, w.data());
+//
+// w = wbar + strength * (sum_i a_i w_i - wbar), where w_i = mapping(style i,
+// z(seed)) is that style's vector for the seed's noise (seed 0: the style's
+// mean w over many z, stored in the model), and wbar is the mean over styles.
+// Mixing and arithmetic happen in w-space, as in the paper.
+//
+// The URL state codec keeps the page's whole state in its hash, as key=value
+// pairs (the same keys the CLI takes):
+//   v=1&m=default&p=<path>&s=happy:0.8,sad:0.2&sp=1.3&seed=7&k=1
+// p is the control points in centimetres, delta-coded as zigzag varints and
+// base64url'd. Decoding checks every field and fails with a sentence.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "generator.h"
+#include "model_file.h"
+#include "status.h"
+
+namespace mg {
+
+Status style_parse(const Model& m, const std::string& spec, std::vector<float>* weights);
+// Canonical text of a mix: "happy:0.8,sad:0.2" (zero weights left out).
+std::string style_format(const Model& m, const std::vector<float>& weights);
+// Deterministic standard-normal noise for a seed (identical natively and in wasm).
+void style_noise(uint32_t seed, int n, float* z);
+void style_w(const Generator& g, const Model& m, const std::vector<float>& weights, uint32_t seed, float strength, float* w);
+
+constexpr int kUrlStateVersion = 1;
+struct UrlState {
+  std::string model = "default";
+  std::vector<double> path_xz;  // metres, x z x z ...
+  std::string style = "normal";
+  double speed = 1.3;
+  uint32_t seed = 1;
+  double strength = 1.0;
+};
+std::string url_state_encode(const UrlState& s);
+Status url_state_decode(const std::string& text, UrlState* out);  // accepts a leading '#' or '?'
+
+}  // namespace mg

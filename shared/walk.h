@@ -1,0 +1,74 @@
+// walk.h: a path and a style vector in, a walking skeleton out.
+//
+//   mg::Walker walker;
+//   mg::Status st = walker.init(model);                       // plans the generator's buffers
+//   mg::CurveSamples c;  mg::curve_resample(xz, n, opts, &c);  // the drawn path
+//   mg::Walk walk;
+//   st = walker.generate(c, w, mg::WalkOptions(), &walk);      // w: see style.h
+//   std::string bvh = mg::bvh_write(mg::walk_to_bvh(walk, model.skeleton, 30));
+//
+// Steps: path features -> generator (in overlapping windows when the path is
+// longer than one window, blended linearly) -> path-frame poses back to the
+// world -> rotations solved on the model's rigid skeleton (exact bone
+// lengths) -> foot-contact cleanup (planted feet locked with two-bone IK,
+// blended in and out) -> final positions and rotations.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "bvh.h"
+#include "curve.h"
+#include "generator.h"
+#include "model_file.h"
+#include "skeleton.h"
+#include "status.h"
+
+namespace mg {
+
+struct WalkOptions {
+  bool foot_cleanup = true;
+  double contact_height = 0.06;  // m: a toe lower than this ...
+  double contact_speed = 0.45;   // m/s: ... and slower than this is planted
+  int blend_frames = 3;          // lock blends in and out over this many frames
+};
+
+struct Walk {
+  int frames = 0;
+  int joints = 0;
+  double fps = 15;
+  std::vector<Vec3> raw;        // frames x J: the network's positions in the world
+  std::vector<Vec3> positions;  // frames x J: rigid skeleton, after cleanup
+  std::vector<Quat> globals;    // frames x J: world rotations of the rigid skeleton
+  std::vector<Vec3> path;       // frames: the path point of each frame
+  std::vector<uint8_t> contact; // frames x 2: left, right foot planted
+  std::vector<Vec3> rest;       // J: rest offsets (the model's mean pose)
+  const Vec3& at(int f, int j) const { return positions[static_cast<size_t>(f) * joints + j]; }
+};
+
+class Walker {
+ public:
+  // window: frames per generator pass (a multiple of the model's time
+  // multiple); longer paths run in windows overlapping by window / 8.
+  Status init(const Model& model, Backend backend = Backend::Auto, int window = 512);
+  Status generate(const CurveSamples& curve, const float* w, const WalkOptions& opt, Walk* out);
+  Generator& generator() { return gen_; }
+  const Model* model() const { return model_; }
+
+ private:
+  const Model* model_ = nullptr;
+  Generator gen_;
+  int window_ = 0;
+  std::vector<float> feat_, win_;
+};
+
+// Foot cleanup alone, on a walk's positions (used by generate; public for tests).
+void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w);
+
+// BVH of the walk at out_fps (15: as generated; 30 or 60: root lerp and
+// rotation slerp between frames), centimetres.
+Bvh walk_to_bvh(const Walk& w, const Skeleton& s, double out_fps);
+// JSON: {"fps", "joints", "parents", "frames", "positions": [x, y, z, ...] per frame, "contact"}.
+std::string walk_to_json(const Walk& w, const Skeleton& s);
+
+}  // namespace mg
