@@ -4,7 +4,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 secs="${1:-60}"; shift || true
-targets=("${@:-bvh safetensors}")
+targets=("${@:-bvh safetensors model url}")
 bash scripts/deps.sh --no-web >/dev/null
 cmake --preset fuzz >/dev/null && cmake --build build/fuzz
 mkdir -p tests/fuzz/artifacts

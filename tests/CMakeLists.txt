@@ -9,6 +9,9 @@ add_executable(mg_tests
   test_safetensors.cpp
   test_dataset.cpp
   test_generator.cpp
+  test_walk.cpp
+  test_style.cpp
+  test_model_file.cpp
 )
 target_link_libraries(mg_tests PRIVATE mg_data Catch2::Catch2)
 target_compile_definitions(mg_tests PRIVATE MG_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

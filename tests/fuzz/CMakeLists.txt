@@ -2,7 +2,7 @@
 # Each also runs as a short CTest smoke (MG_FUZZ_SECONDS, default 10 s) over its
 # committed seed corpus; scripts/fuzz.sh runs longer sessions.
 set(MG_FUZZ_SECONDS 10 CACHE STRING "seconds per fuzz target in ctest")
-foreach(target bvh safetensors)
+foreach(target bvh safetensors model url)
   add_executable(fuzz_${target} fuzz_${target}.cpp)
   target_compile_options(fuzz_${target} PRIVATE -fsanitize=fuzzer,address,undefined)
   target_link_options(fuzz_${target} PRIVATE -fsanitize=fuzzer,address,undefined)

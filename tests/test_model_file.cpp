@@ -1,0 +1,93 @@
+#include <catch2/catch.hpp>
+#include <cstring>
+#include <nlohmann/json.hpp>
+
+#include "model_file.h"
+#include "safetensors.h"
+#include "test_util.h"
+
+namespace {
+mg::Status load(const std::string& b) {
+  mg::Model m;
+  return mg::model_load(reinterpret_cast<const uint8_t*>(b.data()), b.size(), &m);
+}
+
+// Rewrites the tiny model with one change to its header (JSON) or metadata.
+std::string edit_header(const std::string& bytes, const std::function<void(nlohmann::json&)>& f) {
+  uint64_t n;
+  std::memcpy(&n, bytes.data(), 8);
+  nlohmann::json h = nlohmann::json::parse(bytes.substr(8, n));
+  f(h);
+  std::string hs = h.dump();
+  std::string out(8, '\0');
+  uint64_t m = hs.size();
+  std::memcpy(&out[0], &m, 8);
+  return out + hs + bytes.substr(8 + n);
+}
+}  // namespace
+
+TEST_CASE("model file: the tiny model loads", "[model_file]") {
+  std::string b = read_src("models/tiny.safetensors");
+  mg::Model m;
+  REQUIRE(mg::model_load(reinterpret_cast<const uint8_t*>(b.data()), b.size(), &m).ok());
+  CHECK(m.config.name == "tiny");
+  CHECK(m.skeleton.size() == 21);
+  CHECK(m.styles.size() == 16);
+  CHECK(m.style_index("HAPPY") == m.style_index("happy"));
+  CHECK(m.tensors.size() == mg::model_tensor_specs(m.config).size());
+}
+
+TEST_CASE("model file: truncations and flips never crash", "[model_file][bad]") {
+  std::string b = read_src("models/tiny.safetensors");
+  for (size_t n = 0; n < b.size(); n += 1 + n / 8) {
+    mg::Status st = load(b.substr(0, n));
+    CHECK_FALSE(st.ok());
+    CHECK_FALSE(st.message().empty());
+  }
+  uint64_t hn;
+  std::memcpy(&hn, b.data(), 8);
+  for (size_t i = 0; i < 8 + hn; i += 3) {
+    std::string t = b;
+    t[i] = static_cast<char>(t[i] ^ 0x5a);
+    mg::Status st = load(t);
+    if (!st.ok()) CHECK_FALSE(st.message().empty());
+  }
+}
+
+TEST_CASE("model file: wrong contents name the problem", "[model_file][bad]") {
+  std::string b = read_src("models/tiny.safetensors");
+  auto err = [&](const std::function<void(nlohmann::json&)>& f) { return load(edit_header(b, f)).message(); };
+  CHECK_THAT(err([](nlohmann::json& h) { h["__metadata__"]["format"] = "gguf"; }), Catch::Contains("format"));
+  CHECK_THAT(err([](nlohmann::json& h) { h["__metadata__"]["version"] = "9"; }), Catch::Contains("version 9"));
+  CHECK_THAT(err([](nlohmann::json& h) { h["__metadata__"].erase("styles"); }), Catch::Contains("lacks 'styles'"));
+  CHECK_THAT(err([](nlohmann::json& h) { h["__metadata__"]["styles"] = "[\"a\"]"; }), Catch::Contains("styles"));
+  CHECK_THAT(err([](nlohmann::json& h) { h["__metadata__"]["config"] = "{\"kernel\": 4}"; }), Catch::Contains("odd"));
+  CHECK_THAT(err([](nlohmann::json& h) { h["__metadata__"]["pos_std"] = "[1,2]"; }), Catch::Contains("pos_std"));
+  CHECK_THAT(err([](nlohmann::json& h) { h["out.bias"]["shape"] = {62}; }), Catch::Contains("do not hold"));
+  CHECK_THAT(err([](nlohmann::json& h) {
+               auto v = h["out.bias"];
+               h.erase("out.bias");
+               h["out.extra"] = v;
+             }),
+             Catch::Contains("lacks tensor 'out.bias'"));
+  CHECK_THAT(err([](nlohmann::json& h) { h["out.bias"]["dtype"] = "I32"; }), Catch::Contains("F32 or F16"));
+  CHECK_THAT(err([](nlohmann::json& h) {
+               auto s = h["out.weight"]["shape"];
+               h["out.weight"]["shape"] = {s[1], s[0], s[2], s[3]};
+             }),
+             Catch::Contains("has shape"));
+  CHECK_THAT(load(std::string(7, 'x')).message(), Catch::Contains("8-byte"));
+  CHECK_THAT(load("\xff\xff\xff\xff\xff\xff\xff\x7f{}").message(), Catch::Contains("limit"));
+}
+
+TEST_CASE("model file: non-finite weights are refused", "[model_file][bad]") {
+  std::string b = read_src("models/tiny.safetensors");
+  mg::StFile f;
+  REQUIRE(mg::safetensors_parse(reinterpret_cast<const uint8_t*>(b.data()), b.size(), &f).ok());
+  const mg::StTensor* t = f.find("enc0.conv.weight");
+  REQUIRE(t);
+  size_t at = (f.data - reinterpret_cast<const uint8_t*>(b.data())) + t->begin;
+  float nan = NAN;
+  std::memcpy(&b[at], &nan, 4);
+  CHECK_THAT(load(b).message(), Catch::Contains("non-finite"));
+}

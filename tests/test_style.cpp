@@ -1,0 +1,119 @@
+#include <catch2/catch.hpp>
+#include <cmath>
+
+#include "style.h"
+#include "test_util.h"
+
+namespace {
+mg::Model tiny(std::string* keep) {
+  *keep = read_src("models/tiny.safetensors");
+  mg::Model m;
+  REQUIRE(mg::model_load(reinterpret_cast<const uint8_t*>(keep->data()), keep->size(), &m).ok());
+  return m;
+}
+}  // namespace
+
+TEST_CASE("style: names, weights and arithmetic", "[style]") {
+  std::string keep;
+  mg::Model m = tiny(&keep);
+  std::vector<float> w;
+  const int happy = m.style_index("happy"), sad = m.style_index("sad"), old = m.style_index("old"), normal = m.style_index("normal"),
+            nc = m.style_index("not-confident");
+  REQUIRE(mg::style_parse(m, "Happy", &w).ok());
+  CHECK(w[happy] == 1);
+  REQUIRE(mg::style_parse(m, "happy:0.8,sad:0.2", &w).ok());
+  CHECK(w[happy] == Approx(0.8));
+  CHECK(w[sad] == Approx(0.2));
+  REQUIRE(mg::style_parse(m, "old - normal + not-confident", &w).ok());
+  CHECK(w[old] == 1);
+  CHECK(w[normal] == -1);
+  CHECK(w[nc] == 1);
+  REQUIRE(mg::style_parse(m, "0.5*happy + 0.5 * sad - 0.25*old", &w).ok());
+  CHECK(w[old] == Approx(-0.25));
+  REQUIRE(mg::style_parse(m, "happy:-0.5, sad:1.5", &w).ok());
+  CHECK(w[happy] == Approx(-0.5));
+  CHECK(mg::style_format(m, w) == "happy:-0.5,sad:1.5");
+  CHECK_THAT(mg::style_parse(m, "grumpy", &w).message(), Catch::Contains("unknown style 'grumpy'"));
+  CHECK_THAT(mg::style_parse(m, "happy - happy", &w).message(), Catch::Contains("cancel"));
+  CHECK_THAT(mg::style_parse(m, "", &w).message(), Catch::Contains("names no style"));
+  CHECK_THAT(mg::style_parse(m, "happy:1e9", &w).message(), Catch::Contains("outside"));
+  CHECK_THAT(mg::style_parse(m, "happy sad", &w).message(), Catch::Contains("expected ','"));
+  CHECK_THAT(mg::style_parse(m, "happy:", &w).message(), Catch::Contains("weight"));
+}
+
+TEST_CASE("style: w is linear in the mix and noise is deterministic", "[style]") {
+  std::string keep;
+  mg::Model m = tiny(&keep);
+  mg::Generator g;
+  REQUIRE(g.init(m, 64, mg::Backend::Portable).ok());
+  const int D = m.config.style_dim;
+  std::vector<float> a, b, ab, wa(D), wb(D), wab(D);
+  REQUIRE(mg::style_parse(m, "happy", &a).ok());
+  REQUIRE(mg::style_parse(m, "sad", &b).ok());
+  REQUIRE(mg::style_parse(m, "happy:0.5,sad:0.5", &ab).ok());
+  mg::style_w(g, m, a, 0, 1, wa.data());
+  mg::style_w(g, m, b, 0, 1, wb.data());
+  mg::style_w(g, m, ab, 0, 1, wab.data());
+  for (int k = 0; k < D; ++k) CHECK(wab[k] == Approx(0.5f * (wa[k] + wb[k])).margin(1e-5));
+  for (int k = 0; k < D; ++k) CHECK(wa[k] == Approx(m.style_mean_w[m.style_index("happy")][k]).margin(1e-6));
+  float z1[8], z2[8], z3[8];
+  mg::style_noise(42, 8, z1);
+  mg::style_noise(42, 8, z2);
+  mg::style_noise(43, 8, z3);
+  for (int i = 0; i < 8; ++i) CHECK(z1[i] == z2[i]);
+  CHECK(z1[0] != z3[0]);
+  std::vector<float> zs(20000);
+  mg::style_noise(1, 20000, zs.data());
+  double mean = 0, var = 0;
+  for (float z : zs) mean += z / 20000.0;
+  for (float z : zs) var += (z - mean) * (z - mean) / 20000.0;
+  CHECK(std::fabs(mean) < 0.03);
+  CHECK(var == Approx(1.0).epsilon(0.05));
+}
+
+TEST_CASE("url state: round trip", "[style][url]") {
+  mg::UrlState s;
+  s.model = "default";
+  s.path_xz = {0, 0, 1.23, -4.56, 10, 10, -3.33, 2.01};
+  s.style = "happy:0.8,sad:-0.2";
+  s.speed = 1.45;
+  s.seed = 4000000000u;
+  s.strength = 1.5;
+  std::string enc = mg::url_state_encode(s);
+  mg::UrlState d;
+  mg::Status st = mg::url_state_decode("#" + enc, &d);
+  INFO(enc << " " << st.message());
+  REQUIRE(st.ok());
+  CHECK(d.model == s.model);
+  REQUIRE(d.path_xz.size() == s.path_xz.size());
+  for (size_t i = 0; i < s.path_xz.size(); ++i) CHECK(d.path_xz[i] == Approx(s.path_xz[i]).margin(0.005));
+  CHECK(d.style == s.style);
+  CHECK(d.speed == Approx(1.45));
+  CHECK(d.seed == s.seed);
+  CHECK(d.strength == Approx(1.5));
+  CHECK(mg::url_state_encode(d) == enc);
+}
+
+TEST_CASE("url state: hostile input is refused with a message", "[style][url][bad]") {
+  mg::UrlState d;
+  auto err = [&](const std::string& t) {
+    mg::Status st = mg::url_state_decode(t, &d);
+    REQUIRE_FALSE(st.ok());
+    return st.message();
+  };
+  CHECK_THAT(err(""), Catch::Contains("no version"));
+  CHECK_THAT(err("v=2&p="), Catch::Contains("version"));
+  CHECK_THAT(err("v=1&sp=nan"), Catch::Contains("expected a number"));
+  CHECK_THAT(err("v=1&sp=1e308"), Catch::Contains("expected a number"));
+  CHECK_THAT(err("v=1&p=!!!!"), Catch::Contains("base64url"));
+  CHECK_THAT(err("v=1&p=_____w"), Catch::Contains("cut short"));
+  CHECK_THAT(err("v=1&seed=1.5"), Catch::Contains("whole number"));
+  CHECK_THAT(err("v=1&seed=-1"), Catch::Contains("expected a number"));
+  CHECK_THAT(err("v=1&s=%zz"), Catch::Contains("escape"));
+  CHECK_THAT(err("v=1&m=<script>"), Catch::Contains("model name"));
+  CHECK_THAT(err("v=1&junk"), Catch::Contains("without '='"));
+  CHECK_THAT(err(std::string(70000, 'a')), Catch::Contains("at most"));
+  std::string huge = "v=1&p=";
+  for (int i = 0; i < 20; ++i) huge += "_____________8";
+  CHECK_FALSE(mg::url_state_decode(huge, &d).ok());
+}

@@ -1,0 +1,165 @@
+#include <catch2/catch.hpp>
+#include <atomic>
+#include <cmath>
+#include <cstdlib>
+#include <new>
+
+#include "bvh.h"
+#include "curve.h"
+#include "style.h"
+#include "test_util.h"
+#include "walk.h"
+
+// Counting allocator: lets a test assert that a call allocates nothing.
+static std::atomic<long> g_allocs{0};
+void* operator new(size_t n) {
+  ++g_allocs;
+  if (void* p = std::malloc(n ? n : 1)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, size_t) noexcept { std::free(p); }
+
+namespace {
+
+struct Loaded {
+  std::string bytes;
+  mg::Model model;
+};
+
+Loaded load(const std::string& rel) {
+  Loaded l;
+  l.bytes = read_src(rel);
+  mg::Status st = mg::model_load(reinterpret_cast<const uint8_t*>(l.bytes.data()), l.bytes.size(), &l.model);
+  INFO(st.message());
+  REQUIRE(st.ok());
+  return l;
+}
+
+mg::CurveSamples circle(double r, int points, double speed = 1.3) {
+  std::vector<double> xz;
+  for (int i = 0; i <= points; ++i) xz.insert(xz.end(), {r * std::sin(2 * mg::kPi * i / points), r - r * std::cos(2 * mg::kPi * i / points)});
+  mg::CurveOptions o;
+  o.speed = speed;
+  mg::CurveSamples c;
+  REQUIRE(mg::curve_resample(xz.data(), xz.size() / 2, o, &c).ok());
+  return c;
+}
+
+}  // namespace
+
+TEST_CASE("generator: forward allocates nothing", "[generator]") {
+  Loaded l = load("models/tiny.safetensors");
+  mg::Generator g;
+  REQUIRE(g.init(l.model, 128, mg::Backend::Portable).ok());
+  std::vector<float> feat(3 * 128, 0.5f), w(l.model.config.style_dim, 0.1f);
+  REQUIRE(g.forward(feat.data(), 128, w.data()).ok());  // warm
+  long before = g_allocs.load();
+  for (int i = 0; i < 5; ++i) REQUIRE(g.forward(feat.data(), 64 + 32 * (i % 2), w.data()).ok());
+  CHECK(g_allocs.load() - before == 0);
+}
+
+TEST_CASE("generator: bad sizes and values are refused", "[generator][bad]") {
+  Loaded l = load("models/tiny.safetensors");
+  mg::Generator g;
+  CHECK_FALSE(g.init(l.model, 7).ok());
+  REQUIRE(g.init(l.model, 64, mg::Backend::Portable).ok());
+  std::vector<float> feat(3 * 128, 0.f), w(l.model.config.style_dim, 0.f);
+  CHECK_THAT(g.forward(feat.data(), 128, w.data()).message(), Catch::Contains("between"));
+  CHECK_THAT(g.forward(feat.data(), 30, w.data()).message(), Catch::Contains("multiple"));
+  feat[5] = NAN;
+  CHECK_THAT(g.forward(feat.data(), 64, w.data()).message(), Catch::Contains("non-finite"));
+}
+
+TEST_CASE("walk: BVH export reproduces the walk's positions by FK", "[walk][bvh]") {
+  Loaded l = load("models/tiny.safetensors");
+  mg::Walker walker;
+  REQUIRE(walker.init(l.model, mg::Backend::Portable, 64).ok());  // small window: exercises blending
+  mg::CurveSamples c = circle(2.0, 12);
+  std::vector<float> mix, w(l.model.config.style_dim);
+  REQUIRE(mg::style_parse(l.model, "happy", &mix).ok());
+  mg::style_w(walker.generator(), l.model, mix, 3, 1.0f, w.data());
+  for (bool cleanup : {false, true}) {
+    mg::WalkOptions o;
+    o.foot_cleanup = cleanup;
+    mg::Walk walk;
+    REQUIRE(walker.generate(c, w.data(), o, &walk).ok());
+    REQUIRE(walk.frames == c.num_frames());
+    mg::Bvh b;
+    mg::Status st = mg::bvh_parse(mg::bvh_write(mg::walk_to_bvh(walk, l.model.skeleton, walk.fps)), &b);
+    INFO(st.message());
+    REQUIRE(st.ok());
+    REQUIRE(b.num_frames == walk.frames);
+    std::vector<mg::Vec3> p;
+    mg::bvh_forward_kinematics(b, &p);
+    double worst = 0;
+    const size_t J = b.joints.size();
+    for (int f = 0; f < walk.frames; ++f)
+      for (size_t j = 0; j < J; ++j) worst = std::max(worst, mg::norm(p[f * J + j] * 0.01 - walk.at(f, static_cast<int>(j))));
+    INFO("cleanup " << cleanup << " worst " << worst);
+    CHECK(worst <= 1e-3);
+    // Bones of the exported skeleton are the model's.
+    for (int f = 0; f < walk.frames; f += 7)
+      for (int j = 1; j < walk.joints; ++j)
+        CHECK(mg::norm(walk.at(f, j) - walk.at(f, l.model.skeleton.parents[j])) == Approx(l.model.skeleton.bone_length[j]).margin(1e-6));
+    // 30 fps resampling keeps the duration.
+    mg::Bvh b30 = mg::walk_to_bvh(walk, l.model.skeleton, 30);
+    CHECK(b30.num_frames == 2 * walk.frames - 1);
+  }
+}
+
+TEST_CASE("walk: long paths run in windows with bounded buffers", "[walk]") {
+  Loaded l = load("models/tiny.safetensors");
+  mg::Walker walker;
+  REQUIRE(walker.init(l.model, mg::Backend::Portable, 64).ok());
+  std::vector<double> xz = {0, 0, 60, 0};
+  mg::CurveSamples c;
+  REQUIRE(mg::curve_resample(xz.data(), 2, mg::CurveOptions(), &c).ok());
+  std::vector<float> w(l.model.config.style_dim, 0.f);
+  w = l.model.style_mean_w[0];
+  mg::Walk walk;
+  REQUIRE(walker.generate(c, w.data(), mg::WalkOptions(), &walk).ok());
+  CHECK(walk.frames == c.num_frames());
+  for (const mg::Vec3& p : walk.positions) REQUIRE(std::isfinite(p.x + p.y + p.z));
+}
+
+TEST_CASE("walk: foot cleanup plants a sliding foot", "[walk]") {
+  mg::Skeleton s;
+  REQUIRE(mg::skeleton_parse(read_src("data/skeletons/canonical.tsv"), &s).ok());
+  // A synthetic leg: the toe slides 2 cm per frame at floor height.
+  mg::Walk w;
+  w.frames = 12;
+  w.joints = s.size();
+  w.fps = 15;
+  w.positions.assign(static_cast<size_t>(w.frames) * w.joints, mg::Vec3{0, 1, 0});
+  int hip = s.find("LeftUpLeg"), knee = s.find("LeftLeg"), ank = s.find("LeftFoot"), toe = s.find("LeftToe");
+  for (int f = 0; f < w.frames; ++f) {
+    double x = 0.02 * f;
+    w.positions[f * w.joints + hip] = {0.1, 0.9, 0};
+    w.positions[f * w.joints + knee] = {0.1 + x / 2, 0.5, 0.05};
+    w.positions[f * w.joints + ank] = {0.1 + x, 0.1, 0};
+    w.positions[f * w.joints + toe] = {0.1 + x, 0.02, 0.12};
+  }
+  mg::WalkOptions o;
+  mg::walk_foot_cleanup(s, o, &w);
+  double spread = 0;
+  for (int f = 1; f < w.frames; ++f) spread = std::max(spread, mg::norm(w.positions[f * w.joints + toe] - w.positions[toe]));
+  CHECK(spread < 0.005);
+  CHECK(w.contact[2 * 5] == 1);
+  for (int f = 0; f < w.frames; ++f) {  // leg lengths are kept
+    CHECK(mg::norm(w.positions[f * w.joints + knee] - w.positions[f * w.joints + hip]) == Approx(std::sqrt(0.01 * 0.01 * f * f + 0.16 + 0.0025)).margin(0.03));
+  }
+}
+
+TEST_CASE("walk: Euler export round-trips rotations", "[walk][bvh]") {
+  for (double a : {-170.0, -45.0, 0.0, 30.0, 89.0, 120.0})
+    for (double b : {-80.0, -10.0, 0.0, 45.0, 85.0})
+      for (double c : {-179.0, 0.0, 60.0}) {
+        auto r = [](double d) { return d * mg::kPi / 180; };
+        mg::Quat q = mg::quat_axis_angle({0, 0, 1}, r(a)) * mg::quat_axis_angle({1, 0, 0}, r(b)) * mg::quat_axis_angle({0, 1, 0}, r(c));
+        mg::Vec3 e = mg::quat_to_euler_zxy(q, nullptr);
+        mg::Quat back = mg::quat_axis_angle({0, 0, 1}, r(e.x)) * mg::quat_axis_angle({1, 0, 0}, r(e.y)) * mg::quat_axis_angle({0, 1, 0}, r(e.z));
+        double d = std::fabs(q.w * back.w + q.x * back.x + q.y * back.y + q.z * back.z);
+        CHECK(d == Approx(1.0).margin(1e-9));
+      }
+}
