@@ -15,3 +15,23 @@ add_library(mg_core STATIC
 )
 target_include_directories(mg_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(mg_core PUBLIC nlohmann_json::nlohmann_json Eigen3::Eigen)
+
+# XNNPACK backend (native only): Debian's libxnnpack-dev has no CMake or
+# pkg-config file, so look for the header and libraries directly.
+if(MG_WITH_XNNPACK AND NOT EMSCRIPTEN)
+  find_path(XNNPACK_INCLUDE_DIR xnnpack.h)
+  find_library(XNNPACK_LIBRARY XNNPACK)
+  find_library(PTHREADPOOL_LIBRARY pthreadpool)
+  find_library(CPUINFO_LIBRARY cpuinfo)
+  if(XNNPACK_INCLUDE_DIR AND XNNPACK_LIBRARY AND PTHREADPOOL_LIBRARY)
+    message(STATUS "XNNPACK found: building the xnnpack backend")
+    target_compile_definitions(mg_core PUBLIC MG_HAVE_XNNPACK=1)
+    target_include_directories(mg_core PRIVATE ${XNNPACK_INCLUDE_DIR})
+    target_link_libraries(mg_core PUBLIC ${XNNPACK_LIBRARY} ${PTHREADPOOL_LIBRARY})
+    if(CPUINFO_LIBRARY)
+      target_link_libraries(mg_core PUBLIC ${CPUINFO_LIBRARY})
+    endif()
+  else()
+    message(STATUS "XNNPACK not found: only the portable backend is built")
+  endif()
+endif()

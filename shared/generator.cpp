@@ -7,7 +7,8 @@
 #include "gemm.h"
 
 #if MG_HAVE_XNNPACK
-#include "backend_xnnpack.h"
+#include <pthreadpool.h>
+#include <xnnpack.h>
 #endif
 
 namespace mg {
@@ -23,6 +24,7 @@ const char* backend_name(Backend b) {
 
 bool backend_available(Backend b) {
 #if MG_HAVE_XNNPACK
+  (void)b;
   return true;
 #else
   return b != Backend::Xnnpack;
@@ -75,7 +77,27 @@ struct Generator::Impl {
   std::vector<float> input, result, panels, scratch;
   std::vector<int> tindex;
 #if MG_HAVE_XNNPACK
-  std::unique_ptr<XnnpackPlan> xnn;
+  // XNNPACK backend: NHWC buffers (H = joint axis, W = time), one operator per
+  // conv layer, set up again only when T changes.
+  struct Xnn {
+    pthreadpool_t pool = nullptr;
+    std::vector<xnn_operator_t> enc_op, up_op, dec_op;
+    xnn_operator_t out_op = nullptr;
+    std::vector<std::vector<float>> enc_in, enc_out, up_out, dec_in, dec_out;  // padded inputs / outputs
+    std::vector<float> out_nhwc;
+    int setup_T = -1;
+    ~Xnn() {
+      for (auto* v : {&enc_op, &up_op, &dec_op})
+        for (xnn_operator_t op : *v)
+          if (op) xnn_delete_operator(op);
+      if (out_op) xnn_delete_operator(out_op);
+      if (pool) pthreadpool_destroy(pool);
+    }
+  };
+  std::unique_ptr<Xnn> xnn;
+  Status xnn_init();
+  Status xnn_run(int T);
+  void adain_nhwc(const Layer& L, float* y, int pixels);
 #endif
 
   Status build(const Model& m, int frames);
@@ -153,7 +175,9 @@ Status Generator::Impl::build(const Model& m, int frames) {
   }
   need_panels(cfg.widths[0] * cfg.joint_axis(0), frames);
   panels.resize(panel_max);
-  scratch.resize(scratch_max);
+  int cmax = cfg.out_channels();
+  for (int w : cfg.widths) cmax = std::max(cmax, 2 * w);
+  scratch.resize(std::max(scratch_max, static_cast<size_t>(2 * cmax)));
   input.resize(static_cast<size_t>(3) * frames);
   result.resize(static_cast<size_t>(cfg.out_channels()) * frames);
   tindex.resize(static_cast<size_t>(K) * frames);
@@ -264,6 +288,165 @@ void Generator::Impl::run(int T) {
   gemm_run(out.a, T, panels.data(), out.bias.data(), result.data(), T);
 }
 
+#if MG_HAVE_XNNPACK
+namespace {
+
+std::vector<float> ohwi_from_oihw(const std::vector<float>& w, int co, int ci, int kh, int kw) {
+  std::vector<float> o(w.size());
+  for (int a = 0; a < co; ++a)
+    for (int b = 0; b < ci; ++b)
+      for (int h = 0; h < kh; ++h)
+        for (int x = 0; x < kw; ++x) o[((static_cast<size_t>(a) * kh + h) * kw + x) * ci + b] = w[((static_cast<size_t>(a) * ci + b) * kh + h) * kw + x];
+  return o;
+}
+std::vector<float> ohwi_from_iohw(const std::vector<float>& w, int ci, int co, int kh, int kw) {
+  std::vector<float> o(w.size());
+  for (int b = 0; b < ci; ++b)
+    for (int a = 0; a < co; ++a)
+      for (int h = 0; h < kh; ++h)
+        for (int x = 0; x < kw; ++x) o[((static_cast<size_t>(a) * kh + h) * kw + x) * ci + b] = w[((static_cast<size_t>(b) * co + a) * kh + h) * kw + x];
+  return o;
+}
+Status xnn_check(xnn_status st, const char* what) {
+  if (st != xnn_status_success) return errorf("XNNPACK %s failed (status %d)", what, static_cast<int>(st));
+  return Status();
+}
+// Copies [H][T][C] into [H][T + 2p][C] with reflect padding in time.
+void pad_time(const float* src, int H, int T, int C, int p, float* dst, int dst_c, int c_off) {
+  const int Tp = T + 2 * p;
+  for (int h = 0; h < H; ++h)
+    for (int t = 0; t < Tp; ++t) {
+      const int s = reflect(t - p, T);
+      std::memcpy(dst + (static_cast<size_t>(h) * Tp + t) * dst_c + c_off, src + (static_cast<size_t>(h) * T + s) * C, sizeof(float) * C);
+    }
+}
+
+}  // namespace
+
+Status Generator::Impl::xnn_init() {
+  MG_TRY(xnn_check(xnn_initialize(nullptr), "initialisation"));
+  xnn.reset(new Xnn);
+  Xnn& X = *xnn;
+  X.pool = pthreadpool_create(0);
+  const int n = cfg.levels(), K = cfg.kernel, p = K / 2, F = max_frames;
+  const float lo = -INFINITY, hi = INFINITY;
+  const Model& m = *model;
+  X.enc_op.assign(n + 1, nullptr);
+  X.up_op.assign(n + 1, nullptr);
+  X.dec_op.assign(n + 1, nullptr);
+  X.enc_in.resize(n + 1);
+  X.enc_out.resize(n + 1);
+  X.up_out.resize(n + 1);
+  X.dec_in.resize(n + 1);
+  X.dec_out.resize(n + 1);
+  for (int i = 0; i <= n; ++i) {
+    const Layer& L = enc[i];
+    std::vector<float> k = ohwi_from_oihw(m.tensor("enc" + std::to_string(i) + ".conv.weight"), L.cout, L.cin, 3, K);
+    MG_TRY(xnn_check(xnn_create_convolution2d_nhwc_f32(1, 0, 1, 0, 3, K, 1, L.stride_t, 1, 1, 1, L.cin, L.cout, L.cin, L.cout, k.data(),
+                                                       L.bias.data(), lo, hi, 0, &X.enc_op[i]),
+                     "convolution setup"));
+    const int Tin = i == 0 ? F : F >> (i - 1);
+    X.enc_in[i].resize(static_cast<size_t>(3) * (Tin + 2 * p) * L.cin);
+    X.enc_out[i].resize(static_cast<size_t>(3) * (F >> i) * L.cout);
+  }
+  for (int i = n; i >= 1; --i) {
+    const Layer& U = up[i];
+    const Layer& D = dec[i];
+    std::vector<float> ku = ohwi_from_iohw(m.tensor("up" + std::to_string(i) + ".conv.weight"), U.cin, U.cout, U.up, 4);
+    MG_TRY(xnn_check(xnn_create_deconvolution2d_nhwc_f32(0, 1, 0, 1, U.up, 4, U.up, 2, 1, 1, 1, U.cin, U.cout, U.cin, U.cout, ku.data(),
+                                                         U.bias.data(), lo, hi, 0, &X.up_op[i]),
+                     "deconvolution setup"));
+    std::vector<float> kd = ohwi_from_oihw(m.tensor("dec" + std::to_string(i) + ".conv.weight"), D.cout, D.cin, 3, K);
+    MG_TRY(xnn_check(xnn_create_convolution2d_nhwc_f32(1, 0, 1, 0, 3, K, 1, 1, 1, 1, 1, D.cin, D.cout, D.cin, D.cout, kd.data(),
+                                                       D.bias.data(), lo, hi, 0, &X.dec_op[i]),
+                     "convolution setup"));
+    const int T = F >> (i - 1), H = cfg.joint_axis(i - 1);
+    X.up_out[i].resize(static_cast<size_t>(H) * T * U.cout);
+    X.dec_in[i].resize(static_cast<size_t>(H) * (T + 2 * p) * D.cin);
+    X.dec_out[i].resize(static_cast<size_t>(H) * T * D.cout);
+  }
+  std::vector<float> ko = ohwi_from_oihw(m.tensor("out.weight"), out.cout, out.cin, out.kh, 1);
+  MG_TRY(xnn_check(xnn_create_convolution2d_nhwc_f32(0, 0, 0, 0, out.kh, 1, 1, 1, 1, 1, 1, out.cin, out.cout, out.cin, out.cout, ko.data(),
+                                                     out.bias.data(), lo, hi, 0, &X.out_op),
+                   "convolution setup"));
+  X.out_nhwc.resize(static_cast<size_t>(F) * out.cout);
+  return Status();
+}
+
+void Generator::Impl::adain_nhwc(const Layer& L, float* y, int pixels) {
+  const int C = L.cout;
+  const float slope = cfg.leaky_slope, eps = cfg.norm_eps;
+  float* mean = scratch.data();  // 2C floats of planned scratch
+  float* var = mean + C;
+  std::fill(mean, mean + 2 * C, 0.f);
+  for (int i = 0; i < pixels; ++i)
+    for (int c = 0; c < C; ++c) mean[c] += y[static_cast<size_t>(i) * C + c];
+  for (int c = 0; c < C; ++c) mean[c] /= pixels;
+  for (int i = 0; i < pixels; ++i)
+    for (int c = 0; c < C; ++c) {
+      float d = y[static_cast<size_t>(i) * C + c] - mean[c];
+      var[c] += d * d;
+    }
+  for (int c = 0; c < C; ++c) {
+    float g = L.gamma_beta[c] / std::sqrt(var[c] / pixels + eps);
+    var[c] = L.gamma_beta[C + c] - mean[c] * g;  // shift
+    mean[c] = g;                                 // scale
+  }
+  for (int i = 0; i < pixels; ++i)
+    for (int c = 0; c < C; ++c) {
+      float& v = y[static_cast<size_t>(i) * C + c];
+      float t = v * mean[c] + var[c];
+      v = t >= 0 ? t : t * slope;
+    }
+}
+
+Status Generator::Impl::xnn_run(int T) {
+  Xnn& X = *xnn;
+  const int n = cfg.levels(), p = cfg.kernel / 2;
+  if (X.setup_T != T) {
+    for (int i = 0; i <= n; ++i) {
+      const int Tin = i == 0 ? T : T >> (i - 1);
+      MG_TRY(xnn_check(xnn_setup_convolution2d_nhwc_f32(X.enc_op[i], 1, 3, Tin + 2 * p, X.enc_in[i].data(), X.enc_out[i].data(), X.pool), "setup"));
+    }
+    for (int i = n; i >= 1; --i) {
+      const int Tin = T >> i, Hin = cfg.joint_axis(i), H = cfg.joint_axis(i - 1);
+      const float* src = i == n ? X.enc_out[n].data() : X.dec_out[i + 1].data();
+      MG_TRY(xnn_check(xnn_setup_deconvolution2d_nhwc_f32(X.up_op[i], 1, Hin, Tin, 0, 0, src, X.up_out[i].data(), X.pool), "setup"));
+      MG_TRY(xnn_check(xnn_setup_convolution2d_nhwc_f32(X.dec_op[i], 1, H, (T >> (i - 1)) + 2 * p, X.dec_in[i].data(), X.dec_out[i].data(), X.pool), "setup"));
+    }
+    MG_TRY(xnn_check(xnn_setup_convolution2d_nhwc_f32(X.out_op, 1, cfg.joint_axis(0), T, X.dec_out[1].data(), X.out_nhwc.data(), X.pool), "setup"));
+    X.setup_T = T;
+  }
+  // enc0 input: features [3][T] -> NHWC [3][T][1], reflect-padded in time.
+  pad_time(input.data(), 3, T, 1, p, X.enc_in[0].data(), 1, 0);
+  for (int i = 0; i <= n; ++i) {
+    const int To = T >> i;
+    if (i > 0) pad_time(X.enc_out[i - 1].data(), 3, T >> (i - 1), enc[i - 1].cout, p, X.enc_in[i].data(), enc[i - 1].cout, 0);
+    MG_TRY(xnn_check(xnn_run_operator(X.enc_op[i], X.pool), "convolution"));
+    adain_nhwc(enc[i], X.enc_out[i].data(), 3 * To);
+  }
+  for (int i = n; i >= 1; --i) {
+    const int To = T >> (i - 1), H = cfg.joint_axis(i - 1), c = cfg.widths[i - 1];
+    MG_TRY(xnn_check(xnn_run_operator(X.up_op[i], X.pool), "deconvolution"));
+    adain_nhwc(up[i], X.up_out[i].data(), H * To);
+    pad_time(X.up_out[i].data(), H, To, c, p, X.dec_in[i].data(), 2 * c, 0);
+    // Skip: encoder level i-1 ([3][To][c]) tiled along H into channels c..2c.
+    const int Tp = To + 2 * p;
+    for (int h = 0; h < H; ++h)
+      for (int t = 0; t < Tp; ++t)
+        std::memcpy(X.dec_in[i].data() + (static_cast<size_t>(h) * Tp + t) * 2 * c + c,
+                    X.enc_out[i - 1].data() + (static_cast<size_t>(h % 3) * To + reflect(t - p, To)) * c, sizeof(float) * c);
+    MG_TRY(xnn_check(xnn_run_operator(X.dec_op[i], X.pool), "convolution"));
+    adain_nhwc(dec[i], X.dec_out[i].data(), H * To);
+  }
+  MG_TRY(xnn_check(xnn_run_operator(X.out_op, X.pool), "convolution"));
+  const int C = out.cout;
+  for (int t = 0; t < T; ++t)
+    for (int c = 0; c < C; ++c) result[static_cast<size_t>(c) * T + t] = X.out_nhwc[static_cast<size_t>(t) * C + c];
+  return Status();
+}
+#endif
+
 Generator::Generator() : impl_(new Impl) {}
 Generator::~Generator() = default;
 
@@ -274,10 +457,7 @@ Status Generator::init(const Model& model, int max_frames, Backend backend) {
   impl_->backend = backend;
 #if MG_HAVE_XNNPACK
   impl_->xnn.reset();
-  if (backend == Backend::Xnnpack) {
-    impl_->xnn.reset(new XnnpackPlan);
-    MG_TRY(impl_->xnn->init(model, max_frames));
-  }
+  if (backend == Backend::Xnnpack) MG_TRY(impl_->xnn_init());
 #endif
   return Status();
 }
@@ -327,13 +507,10 @@ Status Generator::forward(const float* features, int T, const float* w) {
     set_gb(I.up[i]);
     set_gb(I.dec[i]);
   }
-#if MG_HAVE_XNNPACK
-  if (I.backend == Backend::Xnnpack) {
-    std::vector<const float*> gb;
-    return I.xnn->forward(features, T, I.enc, I.up, I.dec, I.result.data());
-  }
-#endif
   std::memcpy(I.input.data(), features, sizeof(float) * 3 * T);
+#if MG_HAVE_XNNPACK
+  if (I.backend == Backend::Xnnpack) return I.xnn_run(T);
+#endif
   I.run(T);
   return Status();
 }

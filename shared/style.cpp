@@ -281,7 +281,7 @@ Status url_state_decode(const std::string& text_in, UrlState* out) {
       return Status();
     };
     if (key == "v") {
-      double v;
+      double v = 0;
       MG_TRY(number(1, 1000, &v));
       if (static_cast<int>(v) != kUrlStateVersion || v != std::floor(v)) return errorf("the link is state version %g; this page reads version %d", v, kUrlStateVersion);
       have_v = true;
@@ -316,7 +316,7 @@ Status url_state_decode(const std::string& text_in, UrlState* out) {
     } else if (key == "sp") {
       MG_TRY(number(0.2, 5, &s.speed));
     } else if (key == "seed") {
-      double v;
+      double v = 0;
       MG_TRY(number(0, 4294967295.0, &v));
       if (v != std::floor(v)) return Status::error("the link's seed must be a whole number");
       s.seed = static_cast<uint32_t>(v);

@@ -83,3 +83,26 @@ TEST_CASE("generator: portable backend matches the trainer's golden vectors", "[
     CHECK(max_rel_err(gen.output(), ref) <= 1e-4);
   }
 }
+
+TEST_CASE("generator: xnnpack backend matches the trainer's golden vectors", "[generator][golden][xnnpack]") {
+  if (!mg::backend_available(mg::Backend::Xnnpack)) {
+    WARN("xnnpack backend not built; skipped");
+    return;
+  }
+  std::string keep;
+  mg::Model m = load_model("models/tiny.safetensors", &keep);
+  Golden g = load_golden("models/tiny.golden.safetensors");
+  mg::Generator gen;
+  REQUIRE(gen.init(m, 256, mg::Backend::Xnnpack).ok());
+  for (int round = 0; round < 2; ++round)  // the second round reuses the set-up operators
+    for (int c = 0; c < 2; ++c) {
+      std::string p = "case" + std::to_string(c);
+      std::vector<float> feat = g.get(p + ".features"), ww = g.get(p + ".w"), ref = g.get(p + ".output");
+      const int T = static_cast<int>(feat.size() / 3);
+      mg::Status st = gen.forward(feat.data(), T, ww.data());
+      INFO(st.message());
+      REQUIRE(st.ok());
+      INFO(p << " T=" << T);
+      CHECK(max_rel_err(gen.output(), ref) <= 1e-4);
+    }
+}
