@@ -6,7 +6,7 @@ add_library(mg_data STATIC io.cpp progress.cpp dataset.cpp)
 target_include_directories(mg_data PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(mg_data PUBLIC mg_core)
 
-add_executable(mg mg.cpp)
+add_executable(mg mg.cpp bench.cpp)
 target_link_libraries(mg PRIVATE mg_data CLI11::CLI11)
 
 # The trainer needs LibTorch (Debian's libtorch-dev); without it `mg` still
@@ -21,6 +21,7 @@ if(Torch_FOUND)
   target_link_libraries(mg_train PUBLIC mg_data ${TORCH_LIBRARIES} ${CMAKE_DL_LIBS})
   target_compile_options(mg_train PRIVATE -Wno-unused-parameter)
   target_link_libraries(mg PRIVATE mg_train)
+  target_compile_definitions(mg PRIVATE TORCH_VERSION_STR=1)
   target_compile_definitions(mg PRIVATE MG_HAVE_TORCH=1)
   set(MG_HAVE_TORCH ON PARENT_SCOPE)
 else()

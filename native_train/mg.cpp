@@ -6,6 +6,7 @@
 #include <cmath>
 #include <nlohmann/json.hpp>
 
+#include "bench.h"
 #include "bvh.h"
 #include "curve.h"
 #include "dataset.h"
@@ -202,7 +203,20 @@ int main(int argc, char** argv) {
   gen->add_flag("--no-cleanup", ga.no_cleanup, "skip the foot-contact cleanup");
   gen->add_flag("--list-styles", ga.list_styles, "print the model's styles and exit");
 
+  mg::BenchOptions bo;
+  CLI::App* bench = app.add_subcommand("bench", "generator speed per backend vs measured peak and LibTorch");
+  bench->add_option("--model", bo.model, "weight file (default: models/default.safetensors unless --config)");
+  bench->add_option("--config", bo.config, "benchmark a config with random weights instead (e.g. configs/paper.json)");
+  bench->add_option("--seconds", bo.seconds, "walk length in seconds")->capture_default_str()->check(CLI::Range(1.0, 600.0));
+  bench->add_option("--reps", bo.reps, "timed repetitions (median reported)")->capture_default_str()->check(CLI::Range(1, 10000));
+  bench->add_option("--threads", bo.threads, "LibTorch threads for the comparison")->capture_default_str()->check(CLI::Range(1, 256));
+
   CLI11_PARSE(app, argc, argv);
+  if (bench->parsed()) {
+    if (bo.model.empty() && bo.config.empty()) bo.model = "models/default.safetensors";
+    mg::Status st = mg::bench_run(bo);
+    return st ? 0 : fail(st);
+  }
   if (gen->parsed()) return cmd_generate(ga);
   if (exp->parsed()) {
 #ifdef MG_HAVE_TORCH

@@ -1,0 +1,163 @@
+#include "bench.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <thread>
+#include <vector>
+
+#include "curve.h"
+#include "gemm.h"
+#include "generator.h"
+#include "io.h"
+#include "model_file.h"
+#include "style.h"
+#include "walk.h"
+#ifdef MG_HAVE_TORCH
+#include "export.h"
+#include "train.h"
+#endif
+
+namespace mg {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+template <class F>
+double median_ms(int reps, F&& f) {
+  f();  // warm
+  std::vector<double> t;
+  for (int i = 0; i < reps; ++i) {
+    auto a = Clock::now();
+    f();
+    t.push_back(std::chrono::duration<double, std::milli>(Clock::now() - a).count());
+  }
+  std::sort(t.begin(), t.end());
+  return t[t.size() / 2];
+}
+
+typedef float vf __attribute__((vector_size(kVL * 4)));
+
+}  // namespace
+
+double bench_fma_peak_gflops() {
+  // 12 independent accumulators hide the FMA latency on current cores.
+  vf acc[12];
+  for (int i = 0; i < 12; ++i) acc[i] = (vf){} + 0.001f * i;
+  const vf a = (vf){} + 0.999999f, b = (vf){} + 1e-7f;
+  const long iters = 20000000;
+  auto t0 = Clock::now();
+  for (long k = 0; k < iters; ++k) {
+    for (int i = 0; i < 12; ++i) acc[i] = acc[i] * a + b;
+    __asm__ volatile("" : "+x"(acc[0]), "+x"(acc[5]), "+x"(acc[11]));
+  }
+  double s = std::chrono::duration<double>(Clock::now() - t0).count();
+  float sink = 0;
+  for (int i = 0; i < 12; ++i) sink += acc[i][0];
+  if (sink == 12345.f) std::printf(" ");
+  return 2.0 * 12 * kVL * iters / s / 1e9;
+}
+
+Status bench_run(const BenchOptions& o) {
+  std::string bytes, golden;
+  if (!o.model.empty()) {
+    MG_TRY(file_read(o.model, &bytes));
+  } else {
+#ifdef MG_HAVE_TORCH
+    std::string text;
+    MG_TRY(file_read(o.config, &text));
+    RunState st;
+    MG_TRY(run_config_parse(text, &st.cfg));
+    std::string skel;
+    MG_TRY(file_read("data/skeletons/canonical.tsv", &skel));
+    MG_TRY(skeleton_parse(skel, &st.skeleton));
+    for (double& l : st.skeleton.bone_length) l = 0.2;
+    st.skeleton.bone_length[0] = 0;
+    for (int s = 0; s < 28; ++s) st.styles.push_back("style" + std::to_string(s));
+    st.cfg.model.num_joints = st.skeleton.size();
+    st.cfg.model.num_styles = 28;
+    torch::manual_seed(st.cfg.train.seed);
+    st.g = GenNet(st.cfg.model);
+    st.pos_mean = torch::zeros({st.cfg.model.out_channels()});
+    st.pos_std = torch::ones({st.cfg.model.out_channels()});
+    MG_TRY(model_export_bytes(st, false, 16, &bytes, &golden));
+#else
+    return Status::error("benchmarking a config with random weights needs a build with LibTorch");
+#endif
+  }
+  Model m;
+  MG_TRY(model_load(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size(), &m));
+  const ModelConfig& c = m.config;
+  const int mul = c.time_multiple();
+  const int frames = static_cast<int>(std::ceil(o.seconds * c.fps / mul)) * mul;
+  const double gflop = 2.0 * model_macs(c, frames) / 1e9;
+  std::printf("model %s: %lld parameters, %.1f MMAC per %d-frame pass (%.1f s at %g fps)\n", c.name.c_str(),
+              static_cast<long long>(model_parameters(c)), model_macs(c, frames) / 1e6, frames, o.seconds, c.fps);
+  const double peak1 = bench_fma_peak_gflops();
+  const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
+  std::printf("fp32 peak (measured FMA loop, %d-wide vectors): %.1f GFLOP/s per core, %.1f GFLOP/s for %u cores\n", kVL, peak1, peak1 * cores, cores);
+
+  std::vector<float> feat(static_cast<size_t>(3) * frames);
+  for (int t = 0; t < frames; ++t) {
+    feat[t] = 0.9f;
+    feat[frames + t] = 0.2f * std::sin(t * 0.05f);
+    feat[2 * frames + t] = 0.f;
+  }
+  std::vector<float> w = m.style_mean_w[0];
+  std::printf("\n| backend | ms per %.0f s walk (network) | GFLOP/s | of 1-core peak | of %u-core peak | ms per walk (with solve + cleanup) |\n|---|---|---|---|---|---|\n", o.seconds, cores);
+  double portable_ms = 0, best_ms = 1e30;
+  for (Backend b : {Backend::Portable, Backend::Xnnpack}) {
+    if (!backend_available(b)) continue;
+    Generator g;
+    MG_TRY(g.init(m, frames, b));
+    Status err;
+    double ms = median_ms(o.reps, [&] {
+      Status s = g.forward(feat.data(), frames, w.data());
+      if (!s) err = s;
+    });
+    MG_TRY(err);
+    Walker walker;
+    MG_TRY(walker.init(m, b, frames));
+    std::vector<double> xz = {0, 0, o.seconds * 1.3 * 0.5, 1.0, o.seconds * 1.3, 0};
+    CurveOptions co;
+    co.fps = c.fps;
+    CurveSamples cs;
+    MG_TRY(curve_resample(xz.data(), 3, co, &cs));
+    Walk walk;
+    double walk_ms = median_ms(std::max(3, o.reps / 3), [&] {
+      Status s = walker.generate(cs, w.data(), WalkOptions(), &walk);
+      if (!s) err = s;
+    });
+    MG_TRY(err);
+    const double gf = gflop / (ms / 1e3);
+    std::printf("| %s | %.2f | %.1f | %.0f%% | %.0f%% | %.2f |\n", backend_name(b), ms, gf, 100 * gf / peak1, 100 * gf / (peak1 * cores), walk_ms);
+    if (b == Backend::Portable) portable_ms = ms;
+    best_ms = std::min(best_ms, ms);
+  }
+#ifdef MG_HAVE_TORCH
+  {
+    // LibTorch forward of the same weights.
+    train_set_threads(o.threads);
+    torch::NoGradGuard ng;
+    GenNet net(c);
+    net->eval();
+    for (auto& p : net->named_parameters(true)) {
+      const std::vector<float>& v = m.tensor(p.key());
+      p.value().copy_(torch::from_blob(const_cast<float*>(v.data()), p.value().sizes()));
+    }
+    auto tf = torch::from_blob(feat.data(), {1, 3, frames}).clone();
+    auto tw = torch::from_blob(w.data(), {1, c.style_dim}).clone();
+    double ms = median_ms(o.reps, [&] { net->forward(tf, tw); });
+    const double gf = gflop / (ms / 1e3);
+    std::printf("| libtorch %s (%d thread%s) | %.2f | %.1f | %.0f%% | %.0f%% | - |\n", TORCH_VERSION, o.threads, o.threads > 1 ? "s" : "", ms, gf,
+                100 * gf / peak1, 100 * gf / (peak1 * cores));
+    std::printf("\nratio to LibTorch forward (same weights, same run): portable %.2fx, fastest backend %.2fx\n", ms / portable_ms, ms / best_ms);
+  }
+#endif
+  return Status();
+}
+
+}  // namespace mg
