@@ -35,6 +35,11 @@ endif()
 
 find_package(nlohmann_json 3 REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+# LibTorch's imported targets are directory-scoped: look for it here so the
+# trainer and its tests both see them.
+if(MG_WITH_TORCH AND NOT EMSCRIPTEN AND NOT MG_FUZZ)
+  find_package(Torch QUIET)
+endif()
 
 add_subdirectory(shared)
 if(EMSCRIPTEN)

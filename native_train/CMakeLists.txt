@@ -11,9 +11,6 @@ target_link_libraries(mg PRIVATE mg_data CLI11::CLI11)
 
 # The trainer needs LibTorch (Debian's libtorch-dev); without it `mg` still
 # builds with data, generate and bench, and says how to get training.
-if(MG_WITH_TORCH)
-  find_package(Torch QUIET)
-endif()
 if(Torch_FOUND)
   message(STATUS "LibTorch found: building the trainer")
   add_library(mg_train STATIC model.cpp train.cpp plot.cpp export.cpp)
@@ -23,7 +20,6 @@ if(Torch_FOUND)
   target_link_libraries(mg PRIVATE mg_train)
   target_compile_definitions(mg PRIVATE TORCH_VERSION_STR=1)
   target_compile_definitions(mg PRIVATE MG_HAVE_TORCH=1)
-  set(MG_HAVE_TORCH ON PARENT_SCOPE)
 else()
   message(STATUS "LibTorch not found (or MG_WITH_TORCH=OFF): the trainer is skipped; install libtorch-dev (scripts/deps.sh) to train")
 endif()

@@ -17,6 +17,14 @@ target_link_libraries(mg_tests PRIVATE mg_data Catch2::Catch2)
 target_compile_definitions(mg_tests PRIVATE MG_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 catch_discover_tests(mg_tests WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 
+if(TARGET mg_train)
+  add_executable(mg_trainer_tests test_main.cpp test_trainer.cpp)
+  target_link_libraries(mg_trainer_tests PRIVATE mg_train Catch2::Catch2)
+  target_compile_definitions(mg_trainer_tests PRIVATE MG_SOURCE_DIR="${PROJECT_SOURCE_DIR}" MG_BINARY_DIR="${CMAKE_CURRENT_BINARY_DIR}")
+  target_compile_options(mg_trainer_tests PRIVATE -Wno-unused-parameter)
+  catch_discover_tests(mg_trainer_tests WORKING_DIRECTORY ${PROJECT_SOURCE_DIR} PROPERTIES ENVIRONMENT "OPENBLAS_NUM_THREADS=1")
+endif()
+
 add_test(NAME cli_data_build
   COMMAND ${CMAKE_COMMAND} -DMG=$<TARGET_FILE:mg> -DSRC=${PROJECT_SOURCE_DIR} -DOUT=${CMAKE_CURRENT_BINARY_DIR}
           -P ${CMAKE_CURRENT_SOURCE_DIR}/cli_data_build.cmake)

@@ -1,0 +1,158 @@
+// Trainer tests (built only with LibTorch).
+#include <cmath>
+#include <cstdlib>
+
+#include "dataset.h"
+#include "export.h"
+#include "io.h"
+#include "model.h"
+#include "model_file.h"
+#include "train.h"
+// LibTorch's glog shim defines CHECK; Catch's must win in this file.
+#undef CHECK
+#include <catch2/catch.hpp>
+
+#include "test_util.h"
+
+namespace {
+
+std::string tmp_dir(const std::string& name) {
+  std::string d = std::string(MG_BINARY_DIR) + "/trainer_" + name;
+  std::system(("rm -rf '" + d + "'").c_str());
+  return d;
+}
+
+std::string tiny_dataset() {
+  static std::string path;
+  if (!path.empty()) return path;
+  mg::Manifest m;
+  REQUIRE(mg::manifest_load(src_path("tests/data/manifest_train.tsv"), &m).ok());
+  mg::DatasetOptions o;
+  o.skeleton_dir = src_path("data/skeletons");
+  mg::DatasetBuild b;
+  REQUIRE(mg::dataset_build(m, o, &b).ok());
+  path = std::string(MG_BINARY_DIR) + "/trainer_dataset.safetensors";
+  REQUIRE(mg::file_write_atomic(path, b.bytes).ok());
+  return path;
+}
+
+std::vector<torch::Tensor> params(const std::string& run) {
+  mg::RunState st;
+  mg::Status s = mg::run_load(run, &st);
+  INFO(s.message());
+  REQUIRE(s.ok());
+  std::vector<torch::Tensor> v;
+  for (auto& p : st.g->parameters()) v.push_back(p.detach().clone());
+  for (auto& p : st.d->parameters()) v.push_back(p.detach().clone());
+  return v;
+}
+
+}  // namespace
+
+TEST_CASE("trainer: generator tensor names are the core's contract", "[trainer]") {
+  for (const char* cfg : {"configs/tiny.json", "configs/default.json", "configs/paper.json"}) {
+    mg::RunConfig rc;
+    REQUIRE(mg::run_config_parse(read_src(cfg), &rc).ok());
+    mg::GenNet g(rc.model);
+    auto named = g->named_parameters(true);
+    std::vector<mg::TensorSpec> specs = mg::model_tensor_specs(rc.model);
+    REQUIRE(named.size() == specs.size());
+    int64_t total = 0;
+    for (size_t i = 0; i < specs.size(); ++i) {
+      INFO(cfg << " " << specs[i].name);
+      CHECK(named[i].key() == specs[i].name);
+      CHECK(named[i].value().sizes().vec() == specs[i].shape);
+      total += named[i].value().numel();
+    }
+    CHECK(total == mg::model_parameters(rc.model));
+  }
+}
+
+TEST_CASE("trainer: spectral norm's power iteration matches the SVD", "[trainer]") {
+  torch::manual_seed(5);
+  torch::nn::Module holder;
+  auto w = torch::randn({12, 7, 5});
+  mg::SpectralNorm sn;
+  sn.init(holder, w, "w");
+  for (int i = 0; i < 3000; ++i) sn.normalized(w, true);  // converges as (s2/s1)^(2k)
+  double sigma = sn.sigma(w).item<double>();
+  double ref = torch::linalg::svdvals(w.reshape({12, -1}), c10::nullopt)[0].item<double>();
+  CHECK(sigma == Approx(ref).epsilon(1e-4));
+  auto wn = sn.normalized(w, false);
+  CHECK(torch::linalg::svdvals(wn.reshape({12, -1}), c10::nullopt)[0].item<double>() == Approx(1.0).epsilon(1e-3));
+}
+
+TEST_CASE("trainer: tiny config trains 30 steps with finite losses, export round-trips", "[trainer]") {
+  mg::TrainOptions o;
+  o.config_path = src_path("configs/tiny.json");
+  o.data_path = tiny_dataset();
+  o.run_dir = tmp_dir("tiny");
+  o.quiet = true;
+  mg::Status st = mg::train_run(o);
+  INFO(st.message());
+  REQUIRE(st.ok());
+  std::string log;
+  REQUIRE(mg::file_read(o.run_dir + "/log.csv", &log).ok());
+  int rows = 0;
+  size_t pos = log.find('\n');
+  while ((pos = log.find('\n', pos + 1)) != std::string::npos) ++rows;
+  CHECK(rows == 6);  // every 5 of 30 iterations
+  CHECK(log.find("nan") == std::string::npos);
+  CHECK(log.find("inf") == std::string::npos);
+  std::string svg;
+  CHECK(mg::file_read(o.run_dir + "/loss.svg", &svg).ok());
+  CHECK(svg.find("<polyline") != std::string::npos);
+
+  mg::RunState rs;
+  REQUIRE(mg::run_load(o.run_dir, &rs).ok());
+  CHECK(rs.iter == 30);
+  std::string weights, golden;
+  REQUIRE(mg::model_export_bytes(rs, false, 64, &weights, &golden).ok());
+  mg::Model m;
+  REQUIRE(mg::model_load(reinterpret_cast<const uint8_t*>(weights.data()), weights.size(), &m).ok());
+  CHECK((m.styles == std::vector<std::string>{"happy", "sad"}));
+  // Load the file back into a trainer module: same forward as the original.
+  torch::NoGradGuard ng;
+  mg::GenNet back(m.config);
+  back->eval();
+  for (auto& p : back->named_parameters(true)) {
+    const std::vector<float>& v = m.tensor(p.key());
+    p.value().copy_(torch::from_blob(const_cast<float*>(v.data()), p.value().sizes()));
+  }
+  auto f = torch::randn({1, 3, 64}), w = torch::randn({1, m.config.style_dim});
+  CHECK(torch::allclose(back->forward(f, w), rs.g->forward(f, w)));
+  std::string w16, g16;
+  REQUIRE(mg::model_export_bytes(rs, true, 64, &w16, &g16).ok());
+  CHECK(w16.size() < weights.size());
+  mg::Model m16;
+  REQUIRE(mg::model_load(reinterpret_cast<const uint8_t*>(w16.data()), w16.size(), &m16).ok());
+  CHECK(m16.f16);
+}
+
+TEST_CASE("trainer: resume after an interruption continues exactly", "[trainer]") {
+  const std::string data = tiny_dataset();
+  mg::TrainOptions a;
+  a.config_path = src_path("configs/tiny.json");
+  a.data_path = data;
+  a.quiet = true;
+  a.run_dir = tmp_dir("resume_a");
+  a.iters = 12;
+  REQUIRE(mg::train_run(a).ok());  // "interrupted" at 12
+  a.resume = true;
+  a.iters = 20;
+  REQUIRE(mg::train_run(a).ok());  // resumed to 20
+  mg::TrainOptions b = a;
+  b.resume = false;
+  b.run_dir = tmp_dir("resume_b");
+  REQUIRE(mg::train_run(b).ok());  // straight to 20
+  auto pa = params(a.run_dir), pb = params(b.run_dir);
+  REQUIRE(pa.size() == pb.size());
+  double worst = 0;
+  for (size_t i = 0; i < pa.size(); ++i) worst = std::max(worst, (pa[i] - pb[i]).abs().max().item<double>());
+  INFO("max parameter difference " << worst);
+  CHECK(worst < 1e-5);
+  std::string la, lb;
+  REQUIRE(mg::file_read(a.run_dir + "/log.csv", &la).ok());
+  REQUIRE(mg::file_read(b.run_dir + "/log.csv", &lb).ok());
+  CHECK(la.substr(la.rfind("\n20,")).substr(0, 6) == lb.substr(lb.rfind("\n20,")).substr(0, 6));
+}
