@@ -33,8 +33,22 @@ if(NOT MSVC)
   add_compile_options(-Wall -Wextra)
 endif()
 
-find_package(nlohmann_json 3 REQUIRED)
-find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+if(EMSCRIPTEN)
+  # Header-only dependencies from Debian's /usr/include, without putting all of
+  # /usr/include (glibc's headers) in front of Emscripten's libc.
+  find_path(MG_NLOHMANN_DIR nlohmann/json.hpp PATHS /usr/include NO_CMAKE_FIND_ROOT_PATH REQUIRED)
+  find_path(MG_EIGEN_DIR Eigen/Core PATHS /usr/include/eigen3 NO_CMAKE_FIND_ROOT_PATH REQUIRED)
+  file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/hdr)
+  file(CREATE_LINK ${MG_NLOHMANN_DIR}/nlohmann ${CMAKE_BINARY_DIR}/hdr/nlohmann SYMBOLIC)
+  add_library(nlohmann_json::nlohmann_json INTERFACE IMPORTED)
+  target_include_directories(nlohmann_json::nlohmann_json INTERFACE ${CMAKE_BINARY_DIR}/hdr)
+  add_library(Eigen3::Eigen INTERFACE IMPORTED)
+  target_include_directories(Eigen3::Eigen INTERFACE ${MG_EIGEN_DIR})
+  add_compile_options(-msimd128)
+else()
+  find_package(nlohmann_json 3 REQUIRED)
+  find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+endif()
 # LibTorch's imported targets are directory-scoped: look for it here so the
 # trainer and its tests both see them.
 if(MG_WITH_TORCH AND NOT EMSCRIPTEN AND NOT MG_FUZZ)
@@ -43,6 +57,7 @@ endif()
 
 add_subdirectory(shared)
 if(EMSCRIPTEN)
+  enable_testing()
   add_subdirectory(wasm_runtime)
 else()
   enable_testing()

@@ -1,0 +1,73 @@
+// Node tests of the wasm module: node --no-experimental-fetch tests/wasm/test_wasm.mjs <mg_wasm.mjs> <source dir>
+import test from 'node:test';
+import assert from 'node:assert/strict';
+import { readFileSync } from 'node:fs';
+import { pathToFileURL } from 'node:url';
+import { createRequire } from 'node:module';
+import { dirname } from 'node:path';
+
+const [modulePath, src] = process.argv.slice(2);
+// Emscripten 3.1.6's ES6 output reads these CommonJS globals under node.
+globalThis.__dirname = dirname(modulePath);
+globalThis.require = createRequire(pathToFileURL(modulePath).href);
+const createMg = (await import(pathToFileURL(modulePath).href)).default;
+const mg = await createMg({ wasmBinary: readFileSync(modulePath.replace(/\.mjs$/, '.wasm')) });
+const bytes = (rel) => new Uint8Array(readFileSync(`${src}/${rel}`));
+
+// Minimal safetensors reader for the golden file (independent of the core).
+function safetensors(buf) {
+  const n = Number(new DataView(buf.buffer, buf.byteOffset).getBigUint64(0, true));
+  const header = JSON.parse(new TextDecoder().decode(buf.subarray(8, 8 + n)));
+  const out = {};
+  for (const [k, v] of Object.entries(header)) {
+    if (k === '__metadata__' || v.dtype !== 'F32') continue;
+    const [b, e] = v.data_offsets;
+    out[k] = new Float32Array(buf.slice(8 + n + b, 8 + n + e).buffer);
+  }
+  return out;
+}
+
+test('bad model bytes give an error message', () => {
+  assert.equal(mg.load('not a model'), false);
+  assert.match(mg.lastError(), /header|bytes|safetensors/);
+  const truncated = bytes('models/tiny.safetensors').subarray(0, 1000);
+  assert.equal(mg.load(truncated), false);
+  assert.ok(mg.lastError().length > 0);
+});
+
+test('loads the tiny model and matches the golden vectors', () => {
+  // embind copies a Uint8Array into std::string byte for byte.
+  assert.equal(mg.load(bytes('models/tiny.safetensors')), true, mg.lastError());
+  assert.equal(mg.styles().length, 16);
+  const g = safetensors(bytes('models/tiny.golden.safetensors'));
+  for (const c of ['case0', 'case1']) {
+    const feat = g[`${c}.features`], w = g[`${c}.w`], ref = g[`${c}.output`];
+    const y = mg.forward(Array.from(feat), feat.length / 3, Array.from(w));
+    assert.ok(y, mg.lastError());
+    let scale = 0, worst = 0;
+    for (const r of ref) scale = Math.max(scale, Math.abs(r));
+    for (let i = 0; i < ref.length; i++) worst = Math.max(worst, Math.abs(y[i] - ref[i]) / scale);
+    assert.ok(worst <= 1e-4, `${c}: max relative error ${worst}`);
+  }
+});
+
+test('generates a walk along a path, exports BVH, round-trips URL state', () => {
+  const path = [0, 0, 2, 0, 2, 2, 0, 2];
+  const frames = mg.generate(path, 'happy:0.7,sad:0.3', 1.3, 5, 1.0, true);
+  assert.ok(frames > 10, mg.lastError());
+  const p = mg.positions();
+  assert.equal(p.length, frames * mg.joints().length * 3);
+  assert.ok(p.every(Number.isFinite));
+  assert.match(mg.bvh(30), /^HIERARCHY\nROOT Hips/);
+  assert.equal(mg.generate([0, 0], 'happy', 1.3, 1, 1, true), -1);
+  assert.match(mg.lastError(), /two distinct points/);
+  assert.equal(mg.generate(path, 'nonsense', 1.3, 1, 1, true), -1);
+  assert.match(mg.lastError(), /unknown style/);
+  const state = { model: 'tiny', path, style: 'happy:0.7,sad:0.3', speed: 1.3, seed: 5, strength: 1 };
+  const enc = mg.urlEncode(state);
+  const dec = mg.urlDecode('#' + enc);
+  assert.deepEqual(dec.path, path);
+  assert.equal(dec.style, state.style);
+  assert.equal(mg.urlDecode('#v=1&p=%%%'), null);
+  assert.match(mg.lastError(), /escape/);
+});

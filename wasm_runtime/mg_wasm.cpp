@@ -1,0 +1,156 @@
+// mg_wasm.cpp: the embind shim over the core for the web page. No logic of
+// its own: every call forwards to shared/ and returns values or an error
+// message (never throws or aborts across the boundary).
+#include <emscripten/bind.h>
+#include <emscripten/val.h>
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "bvh.h"
+#include "curve.h"
+#include "model_file.h"
+#include "style.h"
+#include "walk.h"
+
+using emscripten::val;
+
+namespace {
+
+struct Engine {
+  std::string bytes;
+  mg::Model model;
+  std::unique_ptr<mg::Walker> walker;
+  mg::Walk walk;
+  std::string error;
+};
+Engine g;
+
+val fail(const mg::Status& st) {
+  g.error = st.message();
+  return val(false);
+}
+
+// load(Uint8Array) -> true, or false with lastError().
+val load(const std::string& bytes) {
+  g.bytes = bytes;
+  g.walker.reset();
+  mg::Status st = mg::model_load(reinterpret_cast<const uint8_t*>(g.bytes.data()), g.bytes.size(), &g.model);
+  if (!st) return fail(st);
+  g.walker.reset(new mg::Walker);
+  if (!(st = g.walker->init(g.model, mg::Backend::Portable, 512))) return fail(st);
+  return val(true);
+}
+
+std::string last_error() { return g.error; }
+
+val styles() {
+  val a = val::array();
+  for (const std::string& s : g.model.styles) a.call<void>("push", s);
+  return a;
+}
+
+// Mean w per style, for the page's PCA map.
+val style_vectors() {
+  val a = val::array();
+  for (const auto& w : g.model.style_mean_w) a.call<void>("push", val::array(w.begin(), w.end()));
+  return a;
+}
+
+// generate(path [x, z, ...], style text, speed, seed, strength, cleanup) -> frames or -1.
+int generate(val path, const std::string& style, double speed, unsigned seed, double strength, bool cleanup) {
+  if (!g.walker) return (g.error = "no model is loaded", -1);
+  std::vector<double> xz = emscripten::vecFromJSArray<double>(path);
+  mg::CurveOptions co;
+  co.speed = speed;
+  co.fps = g.model.config.fps;
+  co.max_points = 100000;
+  mg::CurveSamples c;
+  mg::Status st = mg::curve_resample(xz.data(), xz.size() / 2, co, &c);
+  if (!st) return (g.error = st.message(), -1);
+  std::vector<float> mix, w(g.model.config.style_dim);
+  if (!(st = mg::style_parse(g.model, style, &mix))) return (g.error = st.message(), -1);
+  mg::style_w(g.walker->generator(), g.model, mix, seed, static_cast<float>(strength), w.data());
+  mg::WalkOptions wo;
+  wo.foot_cleanup = cleanup;
+  if (!(st = g.walker->generate(c, w.data(), wo, &g.walk))) return (g.error = st.message(), -1);
+  return g.walk.frames;
+}
+
+// Positions of the last walk: Float32Array view, frames x joints x 3 (copy it before the next call).
+val positions() {
+  static std::vector<float> f;
+  f.resize(g.walk.positions.size() * 3);
+  for (size_t i = 0; i < g.walk.positions.size(); ++i) {
+    f[3 * i] = static_cast<float>(g.walk.positions[i].x);
+    f[3 * i + 1] = static_cast<float>(g.walk.positions[i].y);
+    f[3 * i + 2] = static_cast<float>(g.walk.positions[i].z);
+  }
+  return val(emscripten::typed_memory_view(f.size(), f.data()));
+}
+
+val parents() { return val::array(g.model.skeleton.parents.begin(), g.model.skeleton.parents.end()); }
+val joints() {
+  val a = val::array();
+  for (const std::string& s : g.model.skeleton.names) a.call<void>("push", s);
+  return a;
+}
+double fps() { return g.model.config.fps; }
+std::string bvh(double out_fps) { return g.walker ? mg::bvh_write(mg::walk_to_bvh(g.walk, g.model.skeleton, out_fps)) : std::string(); }
+
+// The raw network pass, for golden-vector tests: features [3][T], w -> [3J][T].
+val forward(val features, int frames, val w) {
+  if (!g.walker) return (g.error = "no model is loaded", val::null());
+  std::vector<float> f = emscripten::vecFromJSArray<float>(features), wv = emscripten::vecFromJSArray<float>(w);
+  if (f.size() != static_cast<size_t>(3) * frames || wv.size() != static_cast<size_t>(g.model.config.style_dim))
+    return (g.error = "forward: features must be 3 x frames and w style_dim long", val::null());
+  mg::Status st = g.walker->generator().forward(f.data(), frames, wv.data());
+  if (!st) return (g.error = st.message(), val::null());
+  const float* y = g.walker->generator().output();
+  return val::array(y, y + static_cast<size_t>(g.model.config.out_channels()) * frames);
+}
+
+// URL state: decode -> object or null (lastError), encode(object) -> string.
+val url_decode(const std::string& text) {
+  mg::UrlState s;
+  mg::Status st = mg::url_state_decode(text, &s);
+  if (!st) return (g.error = st.message(), val::null());
+  val o = val::object();
+  o.set("model", s.model);
+  o.set("path", val::array(s.path_xz.begin(), s.path_xz.end()));
+  o.set("style", s.style);
+  o.set("speed", s.speed);
+  o.set("seed", s.seed);
+  o.set("strength", s.strength);
+  return o;
+}
+
+std::string url_encode(val o) {
+  mg::UrlState s;
+  s.model = o["model"].as<std::string>();
+  s.path_xz = emscripten::vecFromJSArray<double>(o["path"]);
+  s.style = o["style"].as<std::string>();
+  s.speed = o["speed"].as<double>();
+  s.seed = o["seed"].as<unsigned>();
+  s.strength = o["strength"].as<double>();
+  return mg::url_state_encode(s);
+}
+
+}  // namespace
+
+EMSCRIPTEN_BINDINGS(mg) {
+  emscripten::function("load", &load);
+  emscripten::function("lastError", &last_error);
+  emscripten::function("styles", &styles);
+  emscripten::function("styleVectors", &style_vectors);
+  emscripten::function("generate", &generate);
+  emscripten::function("positions", &positions);
+  emscripten::function("parents", &parents);
+  emscripten::function("joints", &joints);
+  emscripten::function("fps", &fps);
+  emscripten::function("bvh", &bvh);
+  emscripten::function("forward", &forward);
+  emscripten::function("urlDecode", &url_decode);
+  emscripten::function("urlEncode", &url_encode);
+}
