@@ -99,6 +99,14 @@ val joints() {
 double fps() { return g.model.config.fps; }
 std::string bvh(double out_fps) { return g.walker ? mg::bvh_write(mg::walk_to_bvh(g.walk, g.model.skeleton, out_fps)) : std::string(); }
 
+// styleParse(text) -> weights per style, or null (lastError).
+val style_parse(const std::string& text) {
+  std::vector<float> w;
+  mg::Status st = mg::style_parse(g.model, text, &w);
+  if (!st) return (g.error = st.message(), val::null());
+  return val::array(w.begin(), w.end());
+}
+
 // The raw network pass, for golden-vector tests: features [3][T], w -> [3J][T].
 val forward(val features, int frames, val w) {
   if (!g.walker) return (g.error = "no model is loaded", val::null());
@@ -151,6 +159,7 @@ EMSCRIPTEN_BINDINGS(mg) {
   emscripten::function("fps", &fps);
   emscripten::function("bvh", &bvh);
   emscripten::function("forward", &forward);
+  emscripten::function("styleParse", &style_parse);
   emscripten::function("urlDecode", &url_decode);
   emscripten::function("urlEncode", &url_encode);
 }
