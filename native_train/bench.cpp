@@ -109,6 +109,7 @@ Status bench_run(const BenchOptions& o) {
   std::vector<float> w = m.style_mean_w[0];
   std::printf("\n| backend | ms per %.0f s walk (network) | GFLOP/s | of 1-core peak | of %u-core peak | ms per walk (with solve + cleanup) |\n|---|---|---|---|---|---|\n", o.seconds, cores);
   double portable_ms = 0, best_ms = 1e30;
+  (void)portable_ms;
   for (Backend b : {Backend::Portable, Backend::Xnnpack}) {
     if (!backend_available(b)) continue;
     Generator g;

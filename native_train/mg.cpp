@@ -169,7 +169,11 @@ int main(int argc, char** argv) {
   CLI::App* info = data->add_subcommand("info", "print a dataset's summary table");
   info->add_option("dataset", info_path, "dataset file")->required();
 
+#ifdef MG_HAVE_TORCH
   mg::TrainOptions topt;
+#else
+  struct { std::string config_path, data_path, run_dir; long long iters = -1; bool resume = false; } topt;
+#endif
   CLI::App* train = app.add_subcommand("train", "train a MotionGAN model (LibTorch, CPU)");
   train->add_option("--config", topt.config_path, "model + training config (configs/*.json)");
   train->add_option("--data", topt.data_path, "dataset file from `mg data build`")->required();

@@ -11,14 +11,27 @@
 #include "walk.h"
 
 // Counting allocator: lets a test assert that a call allocates nothing.
+// (Not under AddressSanitizer, which owns operator new itself.)
 static std::atomic<long> g_allocs{0};
+#if defined(__SANITIZE_ADDRESS__)
+#define MG_COUNT_ALLOCS 0
+#else
+#define MG_COUNT_ALLOCS 1
 void* operator new(size_t n) {
+  ++g_allocs;
+  if (void* p = std::malloc(n ? n : 1)) return p;
+  throw std::bad_alloc();
+}
+void* operator new[](size_t n) {
   ++g_allocs;
   if (void* p = std::malloc(n ? n : 1)) return p;
   throw std::bad_alloc();
 }
 void operator delete(void* p) noexcept { std::free(p); }
 void operator delete(void* p, size_t) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete[](void* p, size_t) noexcept { std::free(p); }
+#endif
 
 namespace {
 
@@ -56,6 +69,7 @@ TEST_CASE("generator: forward allocates nothing", "[generator]") {
   REQUIRE(g.forward(feat.data(), 128, w.data()).ok());  // warm
   long before = g_allocs.load();
   for (int i = 0; i < 5; ++i) REQUIRE(g.forward(feat.data(), 64 + 32 * (i % 2), w.data()).ok());
+  if (!MG_COUNT_ALLOCS) WARN("allocation counting is off under AddressSanitizer");
   CHECK(g_allocs.load() - before == 0);
 }
 

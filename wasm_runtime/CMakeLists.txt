@@ -12,3 +12,30 @@ if(MG_NODE)
   add_test(NAME wasm_node COMMAND ${MG_NODE} --no-experimental-fetch ${PROJECT_SOURCE_DIR}/tests/wasm/test_wasm.mjs
                                   $<TARGET_FILE:mg_wasm> ${PROJECT_SOURCE_DIR})
 endif()
+
+# The served page: build/<preset>/web = web/ + the module + three.js + a model.
+if(EXISTS ${PROJECT_SOURCE_DIR}/models/default.safetensors)
+  set(MG_WEB_MODEL_DEFAULT ${PROJECT_SOURCE_DIR}/models/default.safetensors)
+else()
+  set(MG_WEB_MODEL_DEFAULT ${PROJECT_SOURCE_DIR}/models/tiny.safetensors)
+endif()
+set(MG_WEB_MODEL ${MG_WEB_MODEL_DEFAULT} CACHE FILEPATH "model served by the page")
+set(WEB ${CMAKE_BINARY_DIR}/web)
+set(THREE ${PROJECT_SOURCE_DIR}/node_modules/three)
+add_custom_target(web ALL
+  COMMAND ${CMAKE_COMMAND} -E make_directory ${WEB}/vendor/addons/controls ${WEB}/models
+  COMMAND ${CMAKE_COMMAND} -E copy ${PROJECT_SOURCE_DIR}/web/index.html ${PROJECT_SOURCE_DIR}/web/style.css ${PROJECT_SOURCE_DIR}/web/app.js ${WEB}/
+  COMMAND ${CMAKE_COMMAND} -E copy $<TARGET_FILE:mg_wasm> $<TARGET_FILE_DIR:mg_wasm>/mg_wasm.wasm ${WEB}/
+  COMMAND ${CMAKE_COMMAND} -E copy ${THREE}/build/three.module.js ${THREE}/build/three.core.js ${WEB}/vendor/
+  COMMAND ${CMAKE_COMMAND} -E copy ${THREE}/examples/jsm/controls/OrbitControls.js ${WEB}/vendor/addons/controls/
+  COMMAND ${CMAKE_COMMAND} -E copy ${MG_WEB_MODEL} ${WEB}/models/default.safetensors
+  DEPENDS mg_wasm
+  COMMENT "Assembling the page in ${WEB}")
+
+if(MG_NODE AND EXISTS /usr/bin/chromium AND EXISTS ${PROJECT_SOURCE_DIR}/node_modules/playwright-core)
+  add_test(NAME browser_page COMMAND ${MG_NODE} --test-reporter=tap --test ${PROJECT_SOURCE_DIR}/tests/browser/test_page.mjs)
+  set_tests_properties(browser_page PROPERTIES ENVIRONMENT "MG_WEB=${WEB};MG_SRC=${PROJECT_SOURCE_DIR};MG_ARTIFACTS=${CMAKE_BINARY_DIR}/artifacts"
+                                               TIMEOUT 300)
+else()
+  message(STATUS "browser tests skipped: need node, /usr/bin/chromium and node_modules (scripts/deps.sh)")
+endif()

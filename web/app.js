@@ -14,7 +14,9 @@ let mg, styles = [], weights = [], frames = 0, fps = 15, positions = null, paren
 let undoStack = [], frame = 0, playing = true, lastTime = 0, pending = false;
 const hook = window.__mg = { ready: false, error: null, generateMs: 0, state, frames: 0 };
 
+let linkNote = '';  // a problem with the opened link: stays until the user changes something
 function showMessage(text) {
+  if (!text && linkNote) text = linkNote;
   const m = $('message');
   m.textContent = text;
   m.hidden = !text;
@@ -282,6 +284,7 @@ function writeUrl() {
   hook.hash = hash;
 }
 function changed() {
+  linkNote = '';
   syncSliders();
   writeUrl();
   if (!pending) { pending = true; requestAnimationFrame(regenerate); }
@@ -289,11 +292,12 @@ function changed() {
 function readUrl() {
   const h = location.hash;
   if (!h || h === '#') return false;
+  const note = (t) => { linkNote = t; showMessage(t); return false; };
   const s = mg.urlDecode(h);
-  if (!s) { showMessage(`This link could not be read (${mg.lastError()}); showing the default walk instead.`); return false; }
-  if (s.model !== MODEL_ID) showMessage(`This link was made with model '${s.model}'; this page has '${MODEL_ID}', so the motion may differ.`);
-  if (!setWeightsFromText(s.style)) { showMessage(`This link's style could not be used (${mg.lastError()}); showing the default walk instead.`); return false; }
-  if (s.path.length < 4) { showMessage('This link has no path; showing the default walk instead.'); return false; }
+  if (!s) return note(`This link could not be read (${mg.lastError()}); showing the default walk instead.`);
+  if (!setWeightsFromText(s.style)) return note(`This link's style could not be used (${mg.lastError()}); showing the default walk instead.`);
+  if (s.path.length < 4) return note('This link has no path; showing the default walk instead.');
+  if (s.model !== MODEL_ID) note(`This link was made with model '${s.model}'; this page has '${MODEL_ID}', so the motion may differ.`);
   Object.assign(state, { path: Array.from(s.path), speed: s.speed, seed: s.seed, strength: s.strength });
   return true;
 }

@@ -1,0 +1,123 @@
+// Browser tests of the page in Debian's Chromium (headless, SwiftShader WebGL).
+// Env: MG_WEB (built page folder), MG_SRC (source dir), MG_ARTIFACTS (screenshots).
+import test from 'node:test';
+import assert from 'node:assert/strict';
+import { mkdirSync, writeFileSync, readFileSync } from 'node:fs';
+import { startServer, launch, openPage } from './browser.mjs';
+
+const web = process.env.MG_WEB, src = process.env.MG_SRC, art = process.env.MG_ARTIFACTS || '/tmp';
+mkdirSync(art, { recursive: true });
+const srv = await startServer(web, src);
+const browser = await launch();
+test.after(async () => { await browser.close(); srv.stop(); });
+
+// Mean distance (m) of the walk's root track to a polyline of [x, z] points.
+function meanDistance(positions, frames, joints, poly) {
+  let sum = 0;
+  for (let f = 0; f < frames; f++) {
+    const x = positions[f * joints * 3], z = positions[f * joints * 3 + 2];
+    let best = Infinity;
+    for (let i = 0; i + 1 < poly.length; i++) {
+      const [ax, az] = poly[i], [bx, bz] = poly[i + 1];
+      const dx = bx - ax, dz = bz - az, l2 = dx * dx + dz * dz || 1e-12;
+      const t = Math.max(0, Math.min(1, ((x - ax) * dx + (z - az) * dz) / l2));
+      best = Math.min(best, Math.hypot(x - ax - t * dx, z - az - t * dz));
+    }
+    sum += best;
+  }
+  return sum / frames;
+}
+
+test('the page starts with a walking default and no errors', async () => {
+  const { page, errors } = await openPage(browser, srv.url);
+  assert.equal(await page.evaluate(() => window.__mg.error), null);
+  assert.ok(await page.evaluate(() => window.__mg.frames) > 30);
+  assert.match(page.url(), /#v=1&/);
+  await page.waitForTimeout(500);
+  await page.screenshot({ path: `${art}/page_desktop.png` });
+  assert.deepEqual(errors, []);
+  await page.close();
+});
+
+test('a path drawn with the mouse is followed by the skeleton', async () => {
+  const { page } = await openPage(browser, srv.url);
+  await page.click('#clear');
+  const box = await page.locator('#path').boundingBox();
+  const VIEW = 7, toPx = (x, z) => [box.x + (x / VIEW + 1) / 2 * box.width, box.y + (1 - (z / VIEW + 1) / 2) * box.height];
+  const poly = [];
+  for (let i = 0; i <= 40; i++) { const t = i / 40; poly.push([-4 + 8 * t, 2.5 * Math.sin(t * Math.PI)]); }
+  await page.mouse.move(...toPx(...poly[0]));
+  await page.mouse.down();
+  for (const p of poly.slice(1)) await page.mouse.move(...toPx(...p), { steps: 2 });
+  await page.mouse.up();
+  await page.waitForFunction(() => window.__mg.frames > 40 && !window.__mg.error, null, { timeout: 10000 });
+  const { positions, frames, joints } = await page.evaluate(() => ({ positions: Array.from(window.__mg.positions), frames: window.__mg.frames, joints: 21 }));
+  const d = meanDistance(positions, frames, joints, poly);
+  assert.ok(d < 0.25, `mean root distance to the drawn path ${d.toFixed(3)} m`);
+  await page.close();
+});
+
+test('the mix lives in the URL and a new page restores the same motion', async () => {
+  const { page } = await openPage(browser, srv.url);
+  const before = page.url();
+  await page.selectOption('#preset', 'zigzag');
+  await page.locator('#sliders input').nth(2).fill('0.8');
+  await page.locator('#sliders input').nth(2).dispatchEvent('input');
+  await page.fill('#seed', '42');
+  await page.locator('#seed').dispatchEvent('change');
+  await page.waitForFunction((b) => location.href !== b && window.__mg.frames > 0, before);
+  await page.waitForTimeout(300);
+  const url = page.url();
+  assert.notEqual(url, before);
+  assert.match(url, /seed=42/);
+  const a = await page.evaluate(() => ({ hash: location.hash, pos: Array.from(window.__mg.positions) }));
+  const { page: p2, errors } = await openPage(browser, url);
+  const b = await p2.evaluate(() => ({ hash: location.hash, pos: Array.from(window.__mg.positions) }));
+  assert.equal(b.hash, a.hash);
+  assert.equal(b.pos.length, a.pos.length);
+  assert.deepEqual(b.pos, a.pos);
+  assert.deepEqual(errors, []);
+  await page.close(); await p2.close();
+});
+
+test('hostile URLs show a message and a working default page', async () => {
+  const bad = ['#v=9&p=AA', '#v=1&p=%%%', '#<script>alert(1)</script>', '#v=1&s=nonsense&p=AACIAagB', `#v=1&p=${'_'.repeat(70000)}`,
+    '#v=1&sp=NaN&p=AACIAagB', '#v=1&seed=-5'];
+  for (const h of bad) {
+    const { page, errors } = await openPage(browser, srv.url + h);
+    const msg = await page.locator('#message').textContent();
+    assert.ok(await page.locator('#message').isVisible(), `no message for ${h.slice(0, 40)}`);
+    assert.match(msg, /could not|no path|link/i);
+    assert.equal(await page.evaluate(() => window.__mg.ready), true);
+    assert.ok(await page.evaluate(() => window.__mg.frames) > 30, 'the default walk is shown');
+    assert.deepEqual(errors, []);
+    await page.close();
+  }
+});
+
+test('the downloaded BVH parses with three.js BVHLoader', async () => {
+  const { page } = await openPage(browser, srv.url);
+  const [dl] = await Promise.all([page.waitForEvent('download'), page.click('#download')]);
+  const file = `${art}/download.bvh`;
+  await dl.saveAs(file);
+  const text = readFileSync(file, 'utf8');
+  const { BVHLoader } = await import(`${src}/node_modules/three/examples/jsm/loaders/BVHLoader.js`);
+  const result = new BVHLoader().parse(text);
+  assert.equal(result.skeleton.bones.filter((b) => !b.name.startsWith('ENDSITE')).length, 21);
+  assert.ok(result.clip.duration > 1, `clip duration ${result.clip.duration}`);
+  await page.close();
+});
+
+test('phone-sized layout and in-page benchmark', async () => {
+  const { page, errors } = await openPage(browser, srv.url, { width: 390, height: 844 });
+  await page.waitForTimeout(500);
+  await page.screenshot({ path: `${art}/page_phone.png`, fullPage: true });
+  const overflow = await page.evaluate(() => document.documentElement.scrollWidth - window.innerWidth);
+  assert.ok(overflow <= 2, `horizontal overflow ${overflow}px`);
+  const ms = await page.evaluate(() => window.__mg.bench(10));
+  writeFileSync(`${art}/bench.txt`, `ms per 10 s walk in Chromium (median of 10): ${ms.toFixed(2)}\n`);
+  console.log(`# ms per 10 s walk in Chromium: ${ms.toFixed(2)}`);
+  assert.ok(ms > 0);
+  assert.deepEqual(errors, []);
+  await page.close();
+});
