@@ -15,6 +15,7 @@
 #include <sstream>
 
 #include "curve.h"
+#include "distributed.h"
 #include "io.h"
 #include "plot.h"
 #include "progress.h"
@@ -408,7 +409,7 @@ Status train_run(const TrainOptions& o) {
 Status train_run_impl(const TrainOptions& o) {
   Trainer t;
   std::string text;
-  MG_TRY(mkdir_p(o.run_dir));
+  if (o.rank == 0) MG_TRY(mkdir_p(o.run_dir));
   if (o.resume) {
     MG_TRY(file_read(o.run_dir + "/config.json", &text));
   } else {
@@ -417,7 +418,14 @@ Status train_run_impl(const TrainOptions& o) {
   MG_TRY(run_config_parse(text, &t.st.cfg));
   TrainConfig& tc = t.st.cfg.train;
   if (o.iters >= 0) tc.iters = o.iters;
+  if (o.batch > 0) tc.batch = o.batch;
   train_set_threads(tc.threads);
+  Dist dist;
+  MG_TRY(dist.init(o.world_size, o.rank, o.port));
+  if (tc.batch % o.world_size != 0) return errorf("batch %d does not split over %d processes", tc.batch, o.world_size);
+  const bool writer = o.rank == 0;
+  const int local = tc.batch / o.world_size;
+  auto slice = [&](const torch::Tensor& x) { return x.slice(0, o.rank * local, (o.rank + 1) * local); };
 
   std::string bytes;
   MG_TRY(file_read(o.data_path, &bytes));
@@ -463,14 +471,16 @@ Status train_run_impl(const TrainOptions& o) {
       t.st.pos_mean[k] = mu;
       t.st.pos_std[k] = std::sqrt(std::max(s2[k] / n - mu * mu, 1e-6));
     }
-    MG_TRY(file_write_atomic(o.run_dir + "/config.json", text));
-    MG_TRY(meta_write(o.run_dir, data));
-    MG_TRY(file_write_atomic(o.run_dir + "/log.csv", std::string(kLogHeader) + "\n"));
+    if (writer) {
+      MG_TRY(file_write_atomic(o.run_dir + "/config.json", text));
+      MG_TRY(meta_write(o.run_dir, data));
+      MG_TRY(file_write_atomic(o.run_dir + "/log.csv", std::string(kLogHeader) + "\n"));
+    }
   }
   t.lengths = torch::tensor(t.st.skeleton.bone_length).to(torch::kFloat);
 
   // Keep the log consistent with the checkpoint: drop rows written after it.
-  {
+  if (writer) {
     std::string log;
     if (file_read(o.run_dir + "/log.csv", &log).ok()) {
       std::istringstream in(log);
@@ -485,7 +495,7 @@ Status train_run_impl(const TrainOptions& o) {
   Sampler sampler(td, window, t.st.pos_mean, t.st.pos_std);
   long long d_params = 0;
   for (const torch::Tensor& p : t.st.d->parameters()) d_params += p.numel();
-  if (!o.quiet) {
+  if (!o.quiet && writer) {
     std::fprintf(stderr,
                  "train: %s: G %lld parameters, %.1f MMAC per 10 s clip (%d frames), %.1f MMAC per %d-frame window; "
                  "D %lld parameters; %zu windows sources, %d of %zu styles; batch %d; threads %d\n",
@@ -493,7 +503,12 @@ Status train_run_impl(const TrainOptions& o) {
                  static_cast<int>(mc.fps * 10), model_macs(mc, window) / 1e6, window,
                  d_params,
                  td.entries.size(), sampler.styles_available(), data.styles.size(), tc.batch, tc.threads);
+    if (o.world_size > 1) std::fprintf(stderr, "train: data parallel over %d processes, %d windows each\n", o.world_size, local);
   }
+
+  // A fresh run has a checkpoint from the start (iteration 0), so even an
+  // immediate interruption leaves something to resume and export.
+  if (writer && !o.resume) MG_TRY(checkpoint_save(o.run_dir, t));
 
   g_signal = 0;
   auto old_int = std::signal(SIGINT, on_signal);
@@ -508,11 +523,18 @@ Status train_run_impl(const TrainOptions& o) {
   t.st.g->train();
   t.st.d->train();
   while (t.st.iter < tc.iters) {
+    // Every rank draws the whole batch (same RNG streams) and keeps its slice.
     const int B = tc.batch;
     Batch real = sampler.real(B, t.rng);
     Batch cond = sampler.any(B, t.rng);
     auto style_fake = torch::randint(static_cast<int64_t>(data.styles.size()), {B}, torch::kLong);
     auto z = torch::randn({B, mc.z_dim});
+    if (o.world_size > 1) {
+      real = {slice(real.pose), slice(real.feat), slice(real.style)};
+      cond = {slice(cond.pose), slice(cond.feat), slice(cond.style)};
+      style_fake = slice(style_fake);
+      z = slice(z);
+    }
 
     // Discriminator step.
     Losses l;
@@ -529,6 +551,7 @@ Status train_run_impl(const TrainOptions& o) {
       auto ld = ld_real + ld_fake + tc.w_d_style * ld_style;
       opt_d.zero_grad();
       ld.backward();
+      dist.average_gradients(t.st.d->parameters());
       opt_d.step();
       l.d_total = ld.item<double>();
       l.d_real = ld_real.item<double>();
@@ -546,6 +569,7 @@ Status train_run_impl(const TrainOptions& o) {
       auto lg = tc.w_adv * lg_adv + tc.w_style * lg_style + tc.w_curve * lg_curve + tc.w_bone * lg_bone;
       opt_g.zero_grad();
       lg.backward();
+      dist.average_gradients(t.st.g->parameters());
       opt_g.step();
       l.g_total = lg.item<double>();
       l.g_adv = lg_adv.item<double>();
@@ -571,13 +595,15 @@ Status train_run_impl(const TrainOptions& o) {
       double its = (t.st.iter - start_iter) / std::max(bar.elapsed_s(), 1e-9);
       std::snprintf(note, sizeof note, "%.2f it/s D %.3f G %.3f adv %.3f sty %.3f curve %.2fcm bone %.2f%%", its, acc.d_total,
                     acc.g_total, acc.g_adv, acc.g_style, acc.g_curve, acc.g_bone);
-      if (!o.quiet) bar.update(t.st.iter, note);
+      if (!o.quiet && writer) bar.update(t.st.iter, note);
       acc = Losses();
       acc_n = 0;
     }
     bool time_ckpt = std::chrono::duration<double>(std::chrono::steady_clock::now() - last_ckpt).count() > tc.checkpoint_minutes * 60;
     bool iter_ckpt = tc.checkpoint_every > 0 && t.st.iter % tc.checkpoint_every == 0;
-    if (time_ckpt || iter_ckpt || g_signal || t.st.iter == tc.iters) {
+    if (!writer) {
+      if (g_signal) break;
+    } else if (time_ckpt || iter_ckpt || g_signal || t.st.iter == tc.iters) {
       t.seconds = secs;
       std::string log;
       MG_TRY(file_read(o.run_dir + "/log.csv", &log));
@@ -598,11 +624,11 @@ Status train_run_impl(const TrainOptions& o) {
     return Status();
   }
   std::string log;
-  if (file_read(o.run_dir + "/log.csv", &log).ok()) {
+  if (writer && file_read(o.run_dir + "/log.csv", &log).ok()) {
     std::string svg;
     if (plot_losses_svg(log, &svg).ok()) MG_TRY(file_write_atomic(o.run_dir + "/loss.svg", svg));
   }
-  if (!o.quiet) std::fprintf(stderr, "train: done, %lld iterations, %s of training\n", t.st.iter, format_duration(t.seconds + bar.elapsed_s()).c_str());
+  if (!o.quiet && writer) std::fprintf(stderr, "train: done, %lld iterations, %s of training\n", t.st.iter, format_duration(t.seconds + bar.elapsed_s()).c_str());
   return Status();
 }
 

@@ -53,6 +53,10 @@ struct TrainOptions {
   long long iters = -1;  // overrides the config when >= 0
   bool resume = false;
   bool quiet = false;
+  int batch = -1;        // overrides the config when > 0 (the combined batch of all ranks)
+  int world_size = 1;    // data-parallel processes (c10d + Gloo on 127.0.0.1)
+  int rank = 0;          // only rank 0 writes the run folder
+  int port = 29500;
 };
 
 Status train_run(const TrainOptions& opt);

@@ -1,6 +1,7 @@
 // Trainer tests (built only with LibTorch).
 #include <cmath>
 #include <cstdlib>
+#include <unistd.h>
 
 #include "dataset.h"
 #include "export.h"
@@ -155,4 +156,31 @@ TEST_CASE("trainer: resume after an interruption continues exactly", "[trainer]"
   REQUIRE(mg::file_read(a.run_dir + "/log.csv", &la).ok());
   REQUIRE(mg::file_read(b.run_dir + "/log.csv", &lb).ok());
   CHECK(la.substr(la.rfind("\n20,")).substr(0, 6) == lb.substr(lb.rfind("\n20,")).substr(0, 6));
+}
+
+TEST_CASE("trainer: 2 processes on localhost match 1 process with the combined batch", "[trainer][distributed]") {
+  const std::string data = tiny_dataset(), mg = MG_BIN, cfg = src_path("configs/tiny.json");
+  const std::string one = tmp_dir("dist_one"), two = tmp_dir("dist_two");
+  const int port = 20000 + static_cast<int>(getpid() % 20000);
+  const std::string common = " train --config '" + cfg + "' --data '" + data + "' --iters 20 --batch 8 ";
+  REQUIRE(std::system(("OPENBLAS_NUM_THREADS=1 '" + mg + "'" + common + "--out '" + one + "' > /dev/null 2>&1").c_str()) == 0);
+  const std::string ranks = "OPENBLAS_NUM_THREADS=1 timeout 120 '" + mg + "'" + common + "--out '" + two + "' --world-size 2 --port " +
+                            std::to_string(port);
+  REQUIRE(std::system(("(" + ranks + " --rank 1 > /dev/null 2>&1 &) ; " + ranks + " --rank 0 > /dev/null 2>&1").c_str()) == 0);
+  const std::string init = tmp_dir("dist_init");
+  REQUIRE(std::system(("OPENBLAS_NUM_THREADS=1 '" + mg + "'" + " train --config '" + cfg + "' --data '" + data + "' --iters 0 --out '" + init +
+                       "' > /dev/null 2>&1").c_str()) == 0);
+  auto p0 = params(init), pa = params(one), pb = params(two);
+  REQUIRE(pa.size() == pb.size());
+  // Adam turns float-rounding noise in near-zero gradients into full-size
+  // steps, so compare the whole update, not single weights.
+  double diff = 0, upd = 0;
+  for (size_t i = 0; i < pa.size(); ++i) {
+    diff += (pa[i] - pb[i]).pow(2).sum().item<double>();
+    upd += (pa[i] - p0[i]).pow(2).sum().item<double>();
+  }
+  const double rel = std::sqrt(diff / upd);
+  INFO("|update(2 processes) - update(1 process)| / |update| = " << rel);
+  CHECK(upd > 0);
+  CHECK(rel < 0.05);
 }
