@@ -219,7 +219,25 @@ int main(int argc, char** argv) {
   bench->add_option("--reps", bo.reps, "timed repetitions (median reported)")->capture_default_str()->check(CLI::Range(1, 10000));
   bench->add_option("--threads", bo.threads, "LibTorch threads for the comparison")->capture_default_str()->check(CLI::Range(1, 256));
 
+  bool train_step = false;
+  int step_batch = 32;
+  bench->add_flag("--train-step", train_step, "time one training iteration of --config instead (C++ side of the Python comparison)");
+  bench->add_option("--batch", step_batch, "batch for --train-step")->capture_default_str();
+
   CLI11_PARSE(app, argc, argv);
+  if (bench->parsed() && train_step) {
+#ifdef MG_HAVE_TORCH
+    std::string text;
+    mg::Status st = mg::file_read(bo.config.empty() ? "configs/default.json" : bo.config, &text);
+    double ms = 0;
+    if (st) st = mg::train_bench_step(text, step_batch, bo.reps, 16, &ms);
+    if (!st) return fail(st);
+    std::printf("C++ (LibTorch %s) training step, batch %d: %.1f ms (median of %d)\n", TORCH_VERSION, step_batch, ms, bo.reps);
+    return 0;
+#else
+    return fail(mg::Status::error("--train-step needs a build with LibTorch"));
+#endif
+  }
   if (bench->parsed()) {
     if (bo.model.empty() && bo.config.empty()) bo.model = "models/default.safetensors";
     mg::Status st = mg::bench_run(bo);

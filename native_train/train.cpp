@@ -3,7 +3,9 @@
 #include <dlfcn.h>
 #include <sys/stat.h>
 
+#include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <mutex>
 #include <numeric>
 #include <cmath>
@@ -269,6 +271,53 @@ std::string rng_to_string(const std::mt19937_64& rng) {
   return s.str();
 }
 
+// One GAN iteration: a discriminator step, then a generator step.
+Losses train_step(RunState& st, torch::optim::Adam& opt_g, torch::optim::Adam& opt_d, Dist& dist, const Batch& real, const Batch& cond,
+                  const torch::Tensor& style_fake, const torch::Tensor& z, const TrainConfig& tc, const torch::Tensor& lengths) {
+  Losses l;
+    {
+      torch::Tensor fake;
+      {
+        torch::NoGradGuard ng;
+        fake = st.g->forward(cond.feat, st.g->mapping->forward(style_fake, z));
+      }
+      auto [r_logit, r_cls] = st.d->forward(torch::cat({real.pose, real.feat}, 1));
+      auto [f_logit, f_cls] = st.d->forward(torch::cat({fake, cond.feat}, 1));
+      auto ld_real = bce(r_logit, tc.real_target), ld_fake = bce(f_logit, tc.fake_target);
+      auto ld_style = F::cross_entropy(r_cls, real.style);
+      auto ld = ld_real + ld_fake + tc.w_d_style * ld_style;
+      opt_d.zero_grad();
+      ld.backward();
+      dist.average_gradients(st.d->parameters());
+      opt_d.step();
+      l.d_total = ld.item<double>();
+      l.d_real = ld_real.item<double>();
+      l.d_fake = ld_fake.item<double>();
+      l.d_style = ld_style.item<double>();
+      l.d_acc = (r_cls.argmax(1) == real.style).to(torch::kFloat).mean().item<double>();
+    }
+    // Generator step.
+    {
+      auto fake = st.g->forward(cond.feat, st.g->mapping->forward(style_fake, z));
+      auto [f_logit, f_cls] = st.d->forward(torch::cat({fake, cond.feat}, 1));
+      auto lg_adv = bce(f_logit, 1.0);
+      auto lg_style = F::cross_entropy(f_cls, style_fake);
+      auto [lg_curve, lg_bone] = shape_losses(fake, st.pos_mean, st.pos_std, st.skeleton, lengths, tc.curve_pool);
+      auto lg = tc.w_adv * lg_adv + tc.w_style * lg_style + tc.w_curve * lg_curve + tc.w_bone * lg_bone;
+      opt_g.zero_grad();
+      lg.backward();
+      dist.average_gradients(st.g->parameters());
+      opt_g.step();
+      l.g_total = lg.item<double>();
+      l.g_adv = lg_adv.item<double>();
+      l.g_style = lg_style.item<double>();
+      l.g_curve = lg_curve.item<double>();
+      l.g_bone = lg_bone.item<double>();
+      l.g_acc = (f_cls.argmax(1) == style_fake).to(torch::kFloat).mean().item<double>();
+    }
+  return l;
+}
+
 struct Trainer {
   RunState st;
   torch::optim::Adam* opt_g = nullptr;
@@ -379,6 +428,45 @@ Status checkpoint_load(const std::string& run_dir, Trainer* t, bool with_opt) {
 }
 
 }  // namespace
+
+Status train_bench_step(const std::string& config_text, int batch, int reps, int num_styles, double* ms) {
+  Trainer t;
+  MG_TRY(run_config_parse(config_text, &t.st.cfg));
+  Skeleton& sk = t.st.skeleton;
+  for (int j = 0; j < 21; ++j) {  // the canonical topology, unit bones
+    static const int parents[21] = {-1, 0, 1, 2, 3, 2, 5, 6, 7, 2, 9, 10, 11, 0, 13, 14, 15, 0, 17, 18, 19};
+    sk.names.push_back(j == 0 ? "Hips" : "J" + std::to_string(j));
+    sk.parents.push_back(parents[j]);
+    sk.bone_length.push_back(j ? 0.2 : 0.0);
+    sk.rest_dir.push_back({0, 1, 0});
+  }
+  for (int s = 0; s < num_styles; ++s) t.st.styles.push_back("s" + std::to_string(s));
+  MG_TRY(models_make(&t.st));
+  const ModelConfig& mc = t.st.cfg.model;
+  const TrainConfig& tc = t.st.cfg.train;
+  train_set_threads(tc.threads);
+  t.st.pos_mean = torch::zeros({mc.out_channels()});
+  t.st.pos_std = torch::ones({mc.out_channels()});
+  torch::optim::Adam opt_g(t.st.g->parameters(), torch::optim::AdamOptions(tc.lr_g).betas({tc.beta1, tc.beta2}));
+  torch::optim::Adam opt_d(t.st.d->parameters(), torch::optim::AdamOptions(tc.lr_d).betas({tc.beta1, tc.beta2}));
+  Dist dist;
+  auto lengths = torch::tensor(sk.bone_length).to(torch::kFloat);
+  const int T = mc.window;
+  Batch real{torch::randn({batch, mc.out_channels(), T}), torch::randn({batch, kPathFeatures, T}), torch::randint(num_styles, {batch}, torch::kLong)};
+  Batch cond{torch::randn({batch, mc.out_channels(), T}), torch::randn({batch, kPathFeatures, T}), real.style};
+  auto style_fake = torch::randint(num_styles, {batch}, torch::kLong);
+  auto z = torch::randn({batch, mc.z_dim});
+  std::vector<double> times;
+  for (int i = 0; i < reps + 2; ++i) {
+    auto a = std::chrono::steady_clock::now();
+    train_step(t.st, opt_g, opt_d, dist, real, cond, style_fake, z, tc, lengths);
+    double dt = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - a).count();
+    if (i >= 2) times.push_back(dt);
+  }
+  std::sort(times.begin(), times.end());
+  *ms = times[times.size() / 2];
+  return Status();
+}
 
 Status run_load(const std::string& run_dir, RunState* out) {
   std::string text;
@@ -536,48 +624,7 @@ Status train_run_impl(const TrainOptions& o) {
       z = slice(z);
     }
 
-    // Discriminator step.
-    Losses l;
-    {
-      torch::Tensor fake;
-      {
-        torch::NoGradGuard ng;
-        fake = t.st.g->forward(cond.feat, t.st.g->mapping->forward(style_fake, z));
-      }
-      auto [r_logit, r_cls] = t.st.d->forward(torch::cat({real.pose, real.feat}, 1));
-      auto [f_logit, f_cls] = t.st.d->forward(torch::cat({fake, cond.feat}, 1));
-      auto ld_real = bce(r_logit, tc.real_target), ld_fake = bce(f_logit, tc.fake_target);
-      auto ld_style = F::cross_entropy(r_cls, real.style);
-      auto ld = ld_real + ld_fake + tc.w_d_style * ld_style;
-      opt_d.zero_grad();
-      ld.backward();
-      dist.average_gradients(t.st.d->parameters());
-      opt_d.step();
-      l.d_total = ld.item<double>();
-      l.d_real = ld_real.item<double>();
-      l.d_fake = ld_fake.item<double>();
-      l.d_style = ld_style.item<double>();
-      l.d_acc = (r_cls.argmax(1) == real.style).to(torch::kFloat).mean().item<double>();
-    }
-    // Generator step.
-    {
-      auto fake = t.st.g->forward(cond.feat, t.st.g->mapping->forward(style_fake, z));
-      auto [f_logit, f_cls] = t.st.d->forward(torch::cat({fake, cond.feat}, 1));
-      auto lg_adv = bce(f_logit, 1.0);
-      auto lg_style = F::cross_entropy(f_cls, style_fake);
-      auto [lg_curve, lg_bone] = shape_losses(fake, t.st.pos_mean, t.st.pos_std, t.st.skeleton, t.lengths, tc.curve_pool);
-      auto lg = tc.w_adv * lg_adv + tc.w_style * lg_style + tc.w_curve * lg_curve + tc.w_bone * lg_bone;
-      opt_g.zero_grad();
-      lg.backward();
-      dist.average_gradients(t.st.g->parameters());
-      opt_g.step();
-      l.g_total = lg.item<double>();
-      l.g_adv = lg_adv.item<double>();
-      l.g_style = lg_style.item<double>();
-      l.g_curve = lg_curve.item<double>();
-      l.g_bone = lg_bone.item<double>();
-      l.g_acc = (f_cls.argmax(1) == style_fake).to(torch::kFloat).mean().item<double>();
-    }
+    Losses l = train_step(t.st, opt_g, opt_d, dist, real, cond, style_fake, z, tc, t.lengths);
     if (!std::isfinite(l.g_total) || !std::isfinite(l.d_total)) {
       result = errorf("losses became non-finite at iteration %lld (G %g, D %g); the last checkpoint is kept", t.st.iter + 1, l.g_total, l.d_total);
       break;

@@ -74,6 +74,10 @@ struct RunState {
 };
 Status run_load(const std::string& run_dir, RunState* out);
 
+// Median milliseconds of one training iteration (D step + G step) of a config
+// on random data of the real shapes (the C++ side of scripts/bench_train_step.sh).
+Status train_bench_step(const std::string& config_text, int batch, int reps, int num_styles, double* ms);
+
 // Sets OpenBLAS to one thread (LibTorch's own threads parallelise) and
 // LibTorch to `threads`.
 void train_set_threads(int threads);
