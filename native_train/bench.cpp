@@ -110,7 +110,7 @@ Status bench_run(const BenchOptions& o) {
   std::printf("\n| backend | ms per %.0f s walk (network) | GFLOP/s | of 1-core peak | of %u-core peak | ms per walk (with solve + cleanup) |\n|---|---|---|---|---|---|\n", o.seconds, cores);
   double portable_ms = 0, best_ms = 1e30;
   (void)portable_ms;
-  for (Backend b : {Backend::Portable, Backend::Xnnpack}) {
+  for (Backend b : {Backend::Portable, Backend::Xnnpack, Backend::Eigen}) {
     if (!backend_available(b)) continue;
     Generator g;
     MG_TRY(g.init(m, frames, b));
@@ -136,7 +136,7 @@ Status bench_run(const BenchOptions& o) {
     const double gf = gflop / (ms / 1e3);
     std::printf("| %s | %.2f | %.1f | %.0f%% | %.0f%% | %.2f |\n", backend_name(b), ms, gf, 100 * gf / peak1, 100 * gf / (peak1 * cores), walk_ms);
     if (b == Backend::Portable) portable_ms = ms;
-    best_ms = std::min(best_ms, ms);
+    if (b != Backend::Eigen) best_ms = std::min(best_ms, ms);
   }
 #ifdef MG_HAVE_TORCH
   {

@@ -1,5 +1,6 @@
 #include "gemm.h"
 
+#include <Eigen/Core>
 #include <algorithm>
 #include <cstring>
 
@@ -84,6 +85,15 @@ void gemm_run(const PackedA& A, int N, const float* b_panels, const float* bias,
       }
     }
   }
+}
+
+void gemm_eigen(int M, int N, int K, const float* a, const float* b, const float* bias, float* c) {
+  using Mat = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  Eigen::Map<const Mat> A(a, M, K), B(b, K, N);
+  Eigen::Map<Mat> C(c, M, N);
+  C.noalias() = A * B;
+  if (bias)
+    for (int m = 0; m < M; ++m) C.row(m).array() += bias[m];
 }
 
 void gemm_naive(int M, int N, int K, const float* a, const float* b, const float* bias, float* c) {

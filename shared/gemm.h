@@ -37,6 +37,10 @@ void gemm_pack_b(int K, int N, const float* b, int ldb, float* panels);  // b: K
 // C (M x N, row stride ldc) = A * B (+ bias[m] when bias is not null).
 void gemm_run(const PackedA& a, int N, const float* b_panels, const float* bias, float* c, int ldc);
 
+// Baseline: Eigen's GEMM on row-major A (M x K) and B (K x N); used by the
+// `eigen` backend, which exists to measure the portable kernel against.
+void gemm_eigen(int M, int N, int K, const float* a, const float* b, const float* bias, float* c);
+
 // Reference: plain triple loop, for tests.
 void gemm_naive(int M, int N, int K, const float* a, const float* b, const float* bias, float* c);
 

@@ -18,6 +18,7 @@ const char* backend_name(Backend b) {
     case Backend::Auto: return "auto";
     case Backend::Portable: return "portable";
     case Backend::Xnnpack: return "xnnpack";
+    case Backend::Eigen: return "eigen";
   }
   return "?";
 }
@@ -35,7 +36,8 @@ Status backend_parse(const std::string& name, Backend* out) {
   if (name == "auto") *out = Backend::Auto;
   else if (name == "portable") *out = Backend::Portable;
   else if (name == "xnnpack") *out = Backend::Xnnpack;
-  else return errorf("unknown backend '%s' (auto, portable, xnnpack)", name.c_str());
+  else if (name == "eigen") *out = Backend::Eigen;
+  else return errorf("unknown backend '%s' (auto, portable, xnnpack, eigen)", name.c_str());
   if (!backend_available(*out)) return errorf("backend '%s' is not built into this binary", name.c_str());
   return Status();
 }
@@ -50,6 +52,7 @@ struct Layer {
   int level;                 // time level of the output: T >> level
   int h_in, h_out;
   PackedA a;                 // Conv: [cout][cin*kh*kw]; ConvT: [cout*kh*kw][cin]; Out: [cout][cin*kh]
+  std::vector<float> a_plain;  // the same A row-major, for the eigen baseline
   std::vector<float> bias;   // [cout]
   std::vector<float> aff_w, aff_b;  // AdaIN affine [2*cout][W], [2*cout]; empty for Out
   std::vector<float> gamma_beta;    // [2*cout] for the current w
@@ -121,8 +124,10 @@ Layer make_layer(const Model& m, const std::string& prefix, Kind kind, int cin, 
     for (int ci = 0; ci < cin; ++ci)
       for (int r = 0; r < rows; ++r) a[static_cast<size_t>(r) * cin + ci] = w[static_cast<size_t>(ci) * rows + r];
     gemm_pack_a(rows, cin, a.data(), &L.a);
+    L.a_plain = std::move(a);
   } else {
     gemm_pack_a(cout, cin * kh * kw, w.data(), &L.a);  // [cout][cin][kh][kw] is already row-major M x K
+    L.a_plain = w;
   }
   if (kind != Kind::Out) {
     L.aff_w = m.tensor(prefix + ".affine.weight");
@@ -191,6 +196,22 @@ void Generator::Impl::conv(Layer& L, const float* x, int T_in, float* y) {
   const int To = T_in / st, N = Ho * To, Kd = L.cin * kh * kw;
   for (int dw = 0; dw < kw; ++dw)
     for (int to = 0; to < To; ++to) tindex[static_cast<size_t>(dw) * To + to] = reflect(to * st + dw - pt, T_in);
+  if (backend == Backend::Eigen) {  // plain row-major im2col [Kd][N]
+    float* col = panels.data();
+    for (int ci = 0; ci < L.cin; ++ci)
+      for (int dh = 0; dh < kh; ++dh)
+        for (int dw = 0; dw < kw; ++dw, col += N) {
+          const int* ti = &tindex[static_cast<size_t>(dw) * To];
+          for (int ho = 0; ho < Ho; ++ho) {
+            const int hi = ho + dh - ph;
+            float* row = col + static_cast<size_t>(ho) * To;
+            if (hi < 0 || hi >= H) std::fill(row, row + To, 0.f);
+            else for (int to = 0; to < To; ++to) row[to] = x[(static_cast<size_t>(ci) * H + hi) * T_in + ti[to]];
+          }
+        }
+    gemm_eigen(L.cout, N, Kd, L.a_plain.data(), panels.data(), L.bias.data(), y);
+    return;
+  }
   const int np = (N + kNR - 1) / kNR;
   float* dst = panels.data();
   for (int p = 0; p < np; ++p) {
@@ -208,7 +229,6 @@ void Generator::Impl::conv(Layer& L, const float* x, int T_in, float* y) {
           for (int j = w; j < kNR; ++j) dst[j] = 0.f;
         }
   }
-  (void)Kd;
   gemm_run(L.a, N, panels.data(), L.bias.data(), y, N);
 }
 
@@ -216,8 +236,12 @@ void Generator::Impl::conv(Layer& L, const float* x, int T_in, float* y) {
 // columns, then col2im.
 void Generator::Impl::conv_t(Layer& L, const float* x, int T_in, float* y) {
   const int Hin = L.h_in, u = L.up, To = 2 * T_in, Ho = Hin * u, Nin = Hin * T_in;
-  gemm_pack_b(L.cin, Nin, x, Nin, panels.data());
-  gemm_run(L.a, Nin, panels.data(), nullptr, scratch.data(), Nin);
+  if (backend == Backend::Eigen) {
+    gemm_eigen(L.cout * L.kh * L.kw, Nin, L.cin, L.a_plain.data(), x, nullptr, scratch.data());
+  } else {
+    gemm_pack_b(L.cin, Nin, x, Nin, panels.data());
+    gemm_run(L.a, Nin, panels.data(), nullptr, scratch.data(), Nin);
+  }
   for (int co = 0; co < L.cout; ++co) {
     float* yc = y + static_cast<size_t>(co) * Ho * To;
     std::fill(yc, yc + static_cast<size_t>(Ho) * To, L.bias[co]);
@@ -284,6 +308,10 @@ void Generator::Impl::run(int T) {
     Tcur = To;
   }
   const int Kd = out.cin * out.kh;
+  if (backend == Backend::Eigen) {
+    gemm_eigen(out.cout, T, Kd, out.a_plain.data(), x, out.bias.data(), result.data());
+    return;
+  }
   gemm_pack_b(Kd, T, x, T, panels.data());
   gemm_run(out.a, T, panels.data(), out.bias.data(), result.data(), T);
 }

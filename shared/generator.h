@@ -8,7 +8,8 @@
 //
 // The graph is the one of shared/model_config.h. Backends: `portable` (im2col
 // into packed panels + the vector-extension GEMM of gemm.h; the wasm backend)
-// and `xnnpack` (Debian's libxnnpack, native builds only). Every buffer is
+// and `xnnpack` (Debian's libxnnpack, native builds only); `eigen` runs the
+// same im2col through Eigen's GEMM, as a baseline for benchmarks. Every buffer is
 // planned in init() for the largest T; forward() allocates nothing.
 #pragma once
 
@@ -20,7 +21,7 @@
 
 namespace mg {
 
-enum class Backend { Auto, Portable, Xnnpack };
+enum class Backend { Auto, Portable, Xnnpack, Eigen };  // Eigen: a baseline for benchmarks
 const char* backend_name(Backend b);
 bool backend_available(Backend b);
 Status backend_parse(const std::string& name, Backend* out);

@@ -64,12 +64,14 @@ TEST_CASE("gemm: packed micro-kernel matches the naive reference", "[gemm]") {
       }
 }
 
-TEST_CASE("generator: portable backend matches the trainer's golden vectors", "[generator][golden]") {
+TEST_CASE("generator: portable and eigen backends match the trainer's golden vectors", "[generator][golden]") {
   std::string keep;
   mg::Model m = load_model("models/tiny.safetensors", &keep);
   Golden g = load_golden("models/tiny.golden.safetensors");
+  for (mg::Backend b : {mg::Backend::Portable, mg::Backend::Eigen}) {
+  INFO(mg::backend_name(b));
   mg::Generator gen;
-  REQUIRE(gen.init(m, 256, mg::Backend::Portable).ok());
+  REQUIRE(gen.init(m, 256, b).ok());
   std::vector<float> z = g.get("case0.z"), w(m.config.style_dim);
   gen.style_w(0, z.data(), w.data());
   std::vector<float> w_ref = g.get("case0.w");
@@ -81,6 +83,7 @@ TEST_CASE("generator: portable backend matches the trainer's golden vectors", "[
     REQUIRE(gen.forward(feat.data(), T, ww.data()).ok());
     INFO(p << " T=" << T);
     CHECK(max_rel_err(gen.output(), ref) <= 1e-4);
+  }
   }
 }
 

@@ -4,6 +4,9 @@
 #include <emscripten/bind.h>
 #include <emscripten/val.h>
 
+#include <emscripten.h>
+
+#include <algorithm>
 #include <memory>
 #include <string>
 #include <vector>
@@ -119,6 +122,24 @@ val forward(val features, int frames, val w) {
   return val::array(y, y + static_cast<size_t>(g.model.config.out_channels()) * frames);
 }
 
+// benchForward(backend, frames, reps) -> median ms of one network pass on a
+// fixed input ("portable" or "eigen": the page's speed check), or -1.
+double bench_forward(const std::string& backend, int frames, int reps) {
+  mg::Backend b;
+  mg::Generator gen;
+  if (!g.walker || !mg::backend_parse(backend, &b).ok() || !gen.init(g.model, frames, b).ok()) return -1;
+  std::vector<float> f(static_cast<size_t>(3) * frames, 0.9f), w = g.model.style_mean_w[0];
+  std::vector<double> t;
+  for (int i = 0; i <= reps; ++i) {
+    double a = emscripten_get_now();
+    if (!gen.forward(f.data(), frames, w.data()).ok()) return -1;
+    if (i) t.push_back(emscripten_get_now() - a);
+  }
+  std::sort(t.begin(), t.end());
+  return t[t.size() / 2];
+}
+double macs(int frames) { return static_cast<double>(mg::model_macs(g.model.config, frames)); }
+
 // URL state: decode -> object or null (lastError), encode(object) -> string.
 val url_decode(const std::string& text) {
   mg::UrlState s;
@@ -160,6 +181,8 @@ EMSCRIPTEN_BINDINGS(mg) {
   emscripten::function("bvh", &bvh);
   emscripten::function("forward", &forward);
   emscripten::function("styleParse", &style_parse);
+  emscripten::function("benchForward", &bench_forward);
+  emscripten::function("macs", &macs);
   emscripten::function("urlDecode", &url_decode);
   emscripten::function("urlEncode", &url_encode);
 }

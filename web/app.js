@@ -369,7 +369,16 @@ async function main() {
     $('status').textContent = 'error';
   }
 }
-hook.bench = (reps = 20) => {  // ms per 10 s walk, median
+// Network pass of a 10 s walk in this browser: portable SIMD128 kernel vs the
+// same layers through Eigen (the baseline), GFLOP/s from the model's MACs.
+hook.benchBackends = (reps = 20) => {
+  const frames = Math.ceil(10 * fps / 8) * 8, gflop = 2 * mg.macs(frames) / 1e9;
+  const r = {};
+  for (const b of ['portable', 'eigen']) { const ms = mg.benchForward(b, frames, reps); r[b] = { ms, gflops: gflop / (ms / 1e3) }; }
+  r.speedup = r.eigen.ms / r.portable.ms;
+  return r;
+};
+hook.bench = (reps = 20) => {  // ms per 10 s walk (generate: network + solve + cleanup), median
   const path = [0, 0, 13, 0], t = [];
   for (let i = 0; i < reps; i++) { const a = performance.now(); mg.generate(path, state.style, 1.3, 1, 1, true); t.push(performance.now() - a); }
   t.sort((a, b) => a - b);

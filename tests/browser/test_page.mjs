@@ -115,9 +115,14 @@ test('phone-sized layout and in-page benchmark', async () => {
   const overflow = await page.evaluate(() => document.documentElement.scrollWidth - window.innerWidth);
   assert.ok(overflow <= 2, `horizontal overflow ${overflow}px`);
   const ms = await page.evaluate(() => window.__mg.bench(10));
-  writeFileSync(`${art}/bench.txt`, `ms per 10 s walk in Chromium (median of 10): ${ms.toFixed(2)}\n`);
-  console.log(`# ms per 10 s walk in Chromium: ${ms.toFixed(2)}`);
-  assert.ok(ms > 0);
+  const b = await page.evaluate(() => window.__mg.benchBackends(10));
+  const report = `ms per 10 s walk in Chromium (generate with solve + cleanup, median of 10): ${ms.toFixed(2)}\n` +
+    `network pass, portable SIMD128: ${b.portable.ms.toFixed(2)} ms, ${b.portable.gflops.toFixed(1)} GFLOP/s\n` +
+    `network pass, Eigen baseline:   ${b.eigen.ms.toFixed(2)} ms, ${b.eigen.gflops.toFixed(1)} GFLOP/s\n` +
+    `portable / Eigen speed-up: ${b.speedup.toFixed(2)}x\n`;
+  writeFileSync(`${art}/bench.txt`, report);
+  console.log(report.replace(/^/gm, '# '));
+  assert.ok(ms > 0 && b.portable.ms > 0 && b.eigen.ms > 0);
   assert.deepEqual(errors, []);
   await page.close();
 });
