@@ -23,7 +23,9 @@ constexpr int kVL = 8;
 #else
 constexpr int kVL = 4;  // SSE2, NEON, WebAssembly SIMD128
 #endif
-constexpr int kMR = 4;
+// Rows per micro-tile: 2 x kMR accumulators must fit the register file with
+// room for B and a broadcast (32 zmm with AVX-512; 16 xmm/ymm otherwise).
+constexpr int kMR = kVL == 16 ? 8 : 4;
 constexpr int kNR = 2 * kVL;
 
 struct PackedA {

@@ -77,7 +77,7 @@ struct Generator::Impl {
   std::vector<std::vector<float>> enc_out;  // e_i [c_i][3][T_i]
   std::vector<std::vector<float>> cat_buf;  // per level i: [2 c_{i-1}][H_{i-1}][T_{i-1}]
   std::vector<std::vector<float>> dec_out;  // per level i: [c_{i-1}][H_{i-1}][T_{i-1}]
-  std::vector<float> input, result, panels, scratch;
+  std::vector<float> input, result, panels, scratch, im2col;
   std::vector<int> tindex;
 #if MG_HAVE_XNNPACK
   // XNNPACK backend: NHWC buffers (H = joint axis, W = time), one operator per
@@ -180,6 +180,7 @@ Status Generator::Impl::build(const Model& m, int frames) {
   }
   need_panels(cfg.widths[0] * cfg.joint_axis(0), frames);
   panels.resize(panel_max);
+  im2col.resize(panel_max);
   int cmax = cfg.out_channels();
   for (int w : cfg.widths) cmax = std::max(cmax, 2 * w);
   scratch.resize(std::max(scratch_max, static_cast<size_t>(2 * cmax)));
@@ -196,39 +197,29 @@ void Generator::Impl::conv(Layer& L, const float* x, int T_in, float* y) {
   const int To = T_in / st, N = Ho * To, Kd = L.cin * kh * kw;
   for (int dw = 0; dw < kw; ++dw)
     for (int to = 0; to < To; ++to) tindex[static_cast<size_t>(dw) * To + to] = reflect(to * st + dw - pt, T_in);
-  if (backend == Backend::Eigen) {  // plain row-major im2col [Kd][N]
-    float* col = panels.data();
-    for (int ci = 0; ci < L.cin; ++ci)
-      for (int dh = 0; dh < kh; ++dh)
-        for (int dw = 0; dw < kw; ++dw, col += N) {
-          const int* ti = &tindex[static_cast<size_t>(dw) * To];
-          for (int ho = 0; ho < Ho; ++ho) {
-            const int hi = ho + dh - ph;
-            float* row = col + static_cast<size_t>(ho) * To;
-            if (hi < 0 || hi >= H) std::fill(row, row + To, 0.f);
-            else for (int to = 0; to < To; ++to) row[to] = x[(static_cast<size_t>(ci) * H + hi) * T_in + ti[to]];
+  // Plain row-major im2col [Kd][N] (row copies, no per-element index math);
+  // the portable path then packs it into kNR-column panels.
+  float* col = backend == Backend::Eigen ? panels.data() : im2col.data();
+  for (int ci = 0; ci < L.cin; ++ci)
+    for (int dh = 0; dh < kh; ++dh)
+      for (int dw = 0; dw < kw; ++dw, col += N) {
+        const int* ti = &tindex[static_cast<size_t>(dw) * To];
+        for (int ho = 0; ho < Ho; ++ho) {
+          const int hi = ho + dh - ph;
+          float* row = col + static_cast<size_t>(ho) * To;
+          if (hi < 0 || hi >= H) {
+            std::fill(row, row + To, 0.f);
+          } else {
+            const float* src = x + (static_cast<size_t>(ci) * H + hi) * T_in;
+            for (int to = 0; to < To; ++to) row[to] = src[ti[to]];
           }
         }
+      }
+  if (backend == Backend::Eigen) {
     gemm_eigen(L.cout, N, Kd, L.a_plain.data(), panels.data(), L.bias.data(), y);
     return;
   }
-  const int np = (N + kNR - 1) / kNR;
-  float* dst = panels.data();
-  for (int p = 0; p < np; ++p) {
-    const int n0 = p * kNR, w = std::min(kNR, N - n0);
-    for (int ci = 0; ci < L.cin; ++ci)
-      for (int dh = 0; dh < kh; ++dh)
-        for (int dw = 0; dw < kw; ++dw, dst += kNR) {
-          const int* ti = &tindex[static_cast<size_t>(dw) * To];
-          int ho = n0 / To, to = n0 % To;
-          for (int j = 0; j < w; ++j) {
-            const int hi = ho + dh - ph;
-            dst[j] = (hi >= 0 && hi < H) ? x[(static_cast<size_t>(ci) * H + hi) * T_in + ti[to]] : 0.f;
-            if (++to == To) { to = 0; ++ho; }
-          }
-          for (int j = w; j < kNR; ++j) dst[j] = 0.f;
-        }
-  }
+  gemm_pack_b(Kd, N, im2col.data(), N, panels.data());
   gemm_run(L.a, N, panels.data(), L.bias.data(), y, N);
 }
 
