@@ -44,20 +44,20 @@ typedef float vf __attribute__((vector_size(kVL * 4)));
 }  // namespace
 
 double bench_fma_peak_gflops() {
-  // 12 independent accumulators hide the FMA latency on current cores.
-  vf acc[12];
-  for (int i = 0; i < 12; ++i) acc[i] = (vf){} + 0.001f * i;
+  // 12 independent accumulators in registers hide the FMA latency; the empty
+  // asm keeps each in a register and stops the compiler folding the loop.
   const vf a = (vf){} + 0.999999f, b = (vf){} + 1e-7f;
-  const long iters = 20000000;
+  vf c0 = a, c1 = a, c2 = a, c3 = a, c4 = a, c5 = a, c6 = a, c7 = a, c8 = a, c9 = a, c10 = a, c11 = a;
+  const long iters = 50000000;
   auto t0 = Clock::now();
   for (long k = 0; k < iters; ++k) {
-    for (int i = 0; i < 12; ++i) acc[i] = acc[i] * a + b;
-    __asm__ volatile("" : "+x"(acc[0]), "+x"(acc[5]), "+x"(acc[11]));
+    c0 = c0 * a + b; c1 = c1 * a + b; c2 = c2 * a + b; c3 = c3 * a + b; c4 = c4 * a + b; c5 = c5 * a + b;
+    c6 = c6 * a + b; c7 = c7 * a + b; c8 = c8 * a + b; c9 = c9 * a + b; c10 = c10 * a + b; c11 = c11 * a + b;
+    __asm__ volatile("" : "+v"(c0), "+v"(c1), "+v"(c2), "+v"(c3), "+v"(c4), "+v"(c5), "+v"(c6), "+v"(c7), "+v"(c8), "+v"(c9), "+v"(c10), "+v"(c11));
   }
   double s = std::chrono::duration<double>(Clock::now() - t0).count();
-  float sink = 0;
-  for (int i = 0; i < 12; ++i) sink += acc[i][0];
-  if (sink == 12345.f) std::printf(" ");
+  vf sum = c0 + c1 + c2 + c3 + c4 + c5 + c6 + c7 + c8 + c9 + c10 + c11;
+  if (sum[0] == 12345.f) std::printf(" ");
   return 2.0 * 12 * kVL * iters / s / 1e9;
 }
 

@@ -324,7 +324,12 @@ function wire() {
     const want = ['old', 'normal', 'proud'].every((s) => styles.includes(s)) ? 'old - normal + proud' : `${styles[0]} - ${styles[1]} + ${styles[2]}`;
     if (setWeightsFromText(want)) { state.style = mixText(); changed(); }
   };
-  $('map').addEventListener('pointerdown', mapPick);
+  // Click a dot for that style; drag across the map to blend the nearest ones.
+  let mapDrag = false;
+  $('map').addEventListener('pointerdown', (e) => { mapDrag = true; $('map').setPointerCapture(e.pointerId); mapPick(e); });
+  $('map').addEventListener('pointermove', (e) => { if (mapDrag) mapPick(e); });
+  $('map').addEventListener('pointerup', () => { mapDrag = false; });
+  $('map').addEventListener('pointercancel', () => { mapDrag = false; });
   $('play').onclick = () => { playing = !playing; $('play').textContent = playing ? '⏸' : '▶'; };
   $('scrub').oninput = (e) => { playing = false; $('play').textContent = '▶'; frame = +e.target.value; poseFrame(frame); drawPath(); };
   $('share').onclick = async () => {
