@@ -474,6 +474,7 @@ Status Generator::init(const Model& model, int max_frames, Backend backend) {
   if (!backend_available(backend)) return errorf("backend '%s' is not built into this binary", backend_name(backend));
   MG_TRY(impl_->build(model, max_frames));
   impl_->backend = backend;
+  if (backend == Backend::Portable) gemm_set_threads(0);  // one worker per core, started once
 #if MG_HAVE_XNNPACK
   impl_->xnn.reset();
   if (backend == Backend::Xnnpack) MG_TRY(impl_->xnn_init());
