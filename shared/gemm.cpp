@@ -193,8 +193,8 @@ void gemm_run(const PackedA& A, int N, const float* b_panels, const float* bias,
   const int np = (N + kNR - 1) / kNR;
 #ifndef __EMSCRIPTEN__
   const int t = gemm_threads();
-  // Threads pay off only past a few hundred thousand multiply-adds.
-  if (t > 1 && np >= 2 * t && static_cast<double>(A.M) * A.K * N > 3e5) {
+  // Threads pay off only for large layers (measured: the default model's are too small).
+  if (t > 1 && np >= 2 * t && static_cast<double>(A.M) * A.K * N > 8e6) {
     struct Job {
       const PackedA* A;
       int N, ldc, np, t;

@@ -211,7 +211,14 @@ void Generator::Impl::conv(Layer& L, const float* x, int T_in, float* y) {
             std::fill(row, row + To, 0.f);
           } else {
             const float* src = x + (static_cast<size_t>(ci) * H + hi) * T_in;
-            for (int to = 0; to < To; ++to) row[to] = src[ti[to]];
+            if (st == 1 && To > 2 * pt) {  // contiguous interior; reflect only the ends
+              const int off = dw - pt, lo = std::max(0, -off), hi_t = std::min(To, T_in - off);
+              for (int to = 0; to < lo; ++to) row[to] = src[ti[to]];
+              std::memcpy(row + lo, src + lo + off, sizeof(float) * (hi_t - lo));
+              for (int to = hi_t; to < To; ++to) row[to] = src[ti[to]];
+            } else {
+              for (int to = 0; to < To; ++to) row[to] = src[ti[to]];
+            }
           }
         }
       }
