@@ -194,9 +194,9 @@ const renderer = new THREE.WebGLRenderer({ canvas: sceneCanvas, antialias: true,
 const scene = new THREE.Scene();
 scene.background = new THREE.Color(0xdfe6ee);
 const camera = new THREE.PerspectiveCamera(45, 1, 0.05, 200);
-camera.position.set(3, 2.2, 4.5);
+camera.position.set(4.2, 2.4, 6.2);
 const controls = new OrbitControls(camera, sceneCanvas);
-controls.target.set(0, 0.9, 0);
+controls.target.set(0, 0.8, 0);
 scene.add(new THREE.HemisphereLight(0xffffff, 0x778899, 2.5));
 const grid = new THREE.GridHelper(40, 40, 0x8899aa, 0xc4ccd6);
 scene.add(grid);
@@ -236,7 +236,7 @@ function poseFrame(f) {
   }
   jointMesh.instanceMatrix.needsUpdate = true;
   if ($('follow').checked) {
-    const root = new THREE.Vector3(positions[o], 0.9, positions[o + 2]);
+    const root = new THREE.Vector3(positions[o], 0.8, positions[o + 2]);
     camera.position.add(root.clone().sub(controls.target));
     controls.target.copy(root);
   }
