@@ -43,7 +43,8 @@ Status model_load(const uint8_t* bytes, size_t size, Model* out) {
     *v = &it->second;
     return Status();
   };
-  const std::string *format, *version, *config, *skel, *styles, *mean_w, *pmean, *pstd;
+  const std::string *format = nullptr, *version = nullptr, *config = nullptr, *skel = nullptr, *styles = nullptr, *mean_w = nullptr,
+                    *pmean = nullptr, *pstd = nullptr;
   MG_TRY(meta("format", &format));
   if (*format != kModelFormat) return errorf("the weight file's format is '%s', not '%s'", format->substr(0, 64).c_str(), kModelFormat);
   MG_TRY(meta("version", &version));
