@@ -35,3 +35,8 @@ if(MG_WITH_XNNPACK AND NOT EMSCRIPTEN)
     message(STATUS "XNNPACK not found: only the portable backend is built")
   endif()
 endif()
+
+# GCC 12 warns (maybe-uninitialized) inside Eigen's AVX-512 packet code.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  set_source_files_properties(gemm.cpp PROPERTIES COMPILE_OPTIONS "-Wno-maybe-uninitialized")
+endif()

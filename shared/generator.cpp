@@ -114,7 +114,7 @@ namespace {
 
 Layer make_layer(const Model& m, const std::string& prefix, Kind kind, int cin, int cout, int kh, int kw, int stride_t, int up, int level,
                  int h_in, int h_out) {
-  Layer L{kind, cin, cout, kh, kw, stride_t, up, level, h_in, h_out, {}, {}, {}, {}, {}};
+  Layer L{kind, cin, cout, kh, kw, stride_t, up, level, h_in, h_out, {}, {}, {}, {}, {}, {}};
   const std::vector<float>& w = m.tensor(kind == Kind::Out ? prefix + ".weight" : prefix + ".conv.weight");
   L.bias = m.tensor(kind == Kind::Out ? prefix + ".bias" : prefix + ".conv.bias");
   if (kind == Kind::ConvT) {
