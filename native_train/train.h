@@ -28,7 +28,9 @@ struct TrainConfig {
   double lr_g = 2e-4, lr_d = 1e-4, beta1 = 0.5, beta2 = 0.999;
   double w_adv = 1.0, w_style = 5.0, w_curve = 0.1, w_bone = 0.1, w_d_style = 1.0;
   double real_target = 0.9, fake_target = 0.1;
-  std::vector<double> speed_factors = {0.8, 1.0, 1.25};
+  std::vector<double> speed_factors = {0.8, 1.0, 1.25};  // frame-rate augmentation
+  // Random yaw needs no setting: poses and inputs are in the path's frame, so
+  // every yaw of a clip gives the same windows (tests/test_trainer.cpp).
   double smooth_sigma = 6;  // frames: turns captured root paths into drawn-like paths
   int curve_pool = 8;       // frames: the curve loss compares the root's drift, not its sway
   double checkpoint_minutes = 5;

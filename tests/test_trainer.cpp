@@ -184,3 +184,37 @@ TEST_CASE("trainer: 2 processes on localhost match 1 process with the combined b
   CHECK(upd > 0);
   CHECK(rel < 0.05);
 }
+
+// Random yaw augmentation is built in: poses and inputs live in the path's
+// frame, so a clip turned by any yaw gives the same training windows.
+TEST_CASE("trainer: training windows are invariant to the clip's yaw", "[trainer]") {
+  std::string bytes;
+  REQUIRE(mg::file_read(tiny_dataset(), &bytes).ok());
+  mg::Dataset d, r;
+  REQUIRE(mg::dataset_parse(bytes, &d).ok());
+  r = d;
+  const double yaw = 2.1, c = std::cos(yaw), s = std::sin(yaw);
+  const size_t N = d.root.size() / 3, J = d.num_joints();
+  for (size_t f = 0; f < N; ++f) {
+    float* rt = &r.root[3 * f];
+    const float x = rt[0], z = rt[2];
+    rt[0] = static_cast<float>(c * x + s * z);
+    rt[2] = static_cast<float>(-s * x + c * z);
+    for (size_t j = 0; j < J; ++j) {
+      float* p = &r.positions[(f * J + j) * 3];
+      const float px = p[0], pz = p[2];
+      p[0] = static_cast<float>(c * px + s * pz);
+      p[2] = static_cast<float>(-s * px + c * pz);
+    }
+  }
+  for (size_t k = 0; k < d.clips.size(); ++k) {
+    mg::TrainData::Entry a, b;
+    mg::clip_to_path_frame(d, d.clips[k], 1.25, 6, &a);
+    mg::clip_to_path_frame(r, r.clips[k], 1.25, 6, &b);
+    REQUIRE(a.frames == b.frames);
+    double worst = 0;
+    for (size_t i = 0; i < a.pose.size(); ++i) worst = std::max(worst, static_cast<double>(std::fabs(a.pose[i] - b.pose[i])));
+    for (size_t i = 0; i < a.feat.size(); ++i) worst = std::max(worst, static_cast<double>(std::fabs(a.feat[i] - b.feat[i])));
+    CHECK(worst < 1e-4);
+  }
+}
