@@ -330,8 +330,8 @@ function wire() {
   $('map').addEventListener('pointermove', (e) => { if (mapDrag) mapPick(e); });
   $('map').addEventListener('pointerup', () => { mapDrag = false; });
   $('map').addEventListener('pointercancel', () => { mapDrag = false; });
-  $('play').onclick = () => { playing = !playing; $('play').textContent = playing ? '⏸' : '▶'; };
-  $('scrub').oninput = (e) => { playing = false; $('play').textContent = '▶'; frame = +e.target.value; poseFrame(frame); drawPath(); };
+  $('play').onclick = () => { playing = !playing; $('play').textContent = playing ? 'pause' : 'play'; };
+  $('scrub').oninput = (e) => { playing = false; $('play').textContent = 'play'; frame = +e.target.value; poseFrame(frame); drawPath(); };
   $('share').onclick = async () => {
     try { await navigator.clipboard.writeText(location.href); $('status').textContent = 'link copied'; }
     catch { $('status').textContent = 'copy the address bar to share'; }
