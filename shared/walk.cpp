@@ -106,19 +106,28 @@ Status Walker::generate(const CurveSamples& curve, const float* w, const WalkOpt
   if (T < 2) return Status::error("the path gives fewer than two frames");
   std::vector<double> heading;
   path_headings(curve.position.data(), T, &heading);
-  std::vector<float> feat(static_cast<size_t>(T) * kPathFeatures);
-  path_features(curve.position.data(), heading.data(), T, feat.data());
+  std::vector<float> path_feat(static_cast<size_t>(T) * kPathFeatures);
+  path_features(curve.position.data(), heading.data(), T, path_feat.data());
+  // The path is extended by kLead frames at both ends (its first and last
+  // motion held), so the walk's own first and last frames are not the edges
+  // of a window: the network was trained on windows cut from inside clips.
+  const int kLead = 16, TE = T + 2 * kLead;
+  std::vector<float> feat(static_cast<size_t>(TE) * kPathFeatures);
+  for (int t = 0; t < TE; ++t) {
+    const int src = std::clamp(t - kLead, 0, T - 1);
+    std::copy_n(&path_feat[static_cast<size_t>(src) * kPathFeatures], kPathFeatures, &feat[static_cast<size_t>(t) * kPathFeatures]);
+  }
 
   // Windows: one if the path fits, else overlapping ones blended linearly.
-  std::vector<float> acc(static_cast<size_t>(T) * C, 0.f), wsum(T, 0.f);
+  std::vector<float> acc(static_cast<size_t>(TE) * C, 0.f), wsum(TE, 0.f);
   const int win = window_, overlap = std::max(mul, win / 8 / mul * mul);
   std::vector<std::pair<int, int>> spans;  // start, frames (valid)
-  if (T <= win) {
-    spans.push_back({0, T});
+  if (TE <= win) {
+    spans.push_back({0, TE});
   } else {
     for (int s = 0;; s += win - overlap) {
-      if (s + win >= T) {
-        spans.push_back({T - win, win});
+      if (s + win >= TE) {
+        spans.push_back({TE - win, win});
         break;
       }
       spans.push_back({s, win});
@@ -157,7 +166,7 @@ Status Walker::generate(const CurveSamples& curve, const float* w, const WalkOpt
       double* lv[3] = {&l.x, &l.y, &l.z};
       for (int k = 0; k < 3; ++k) {
         int ch = 3 * j + k;
-        *lv[k] = acc[static_cast<size_t>(f) * C + ch] / wsum[f] * m.pos_std[ch] + m.pos_mean[ch];
+        *lv[k] = acc[static_cast<size_t>(f + kLead) * C + ch] / wsum[f + kLead] * m.pos_std[ch] + m.pos_mean[ch];
       }
       wk.raw[static_cast<size_t>(f) * J + j] = path_to_world(l, curve.position[f], heading[f]);
     }
