@@ -13,7 +13,7 @@ target_link_libraries(mg PRIVATE mg_data CLI11::CLI11)
 # builds with data, generate and bench, and says how to get training.
 if(Torch_FOUND)
   message(STATUS "LibTorch found: building the trainer")
-  add_library(mg_train STATIC model.cpp train.cpp plot.cpp export.cpp distributed.cpp)
+  add_library(mg_train STATIC model.cpp train.cpp plot.cpp export.cpp distributed.cpp eval.cpp)
   target_include_directories(mg_train PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
   target_link_libraries(mg_train PUBLIC mg_data ${TORCH_LIBRARIES} ${CMAKE_DL_LIBS})
   # GCC 12 reports maybe-uninitialized inside LibTorch's headers; not ours.

@@ -15,6 +15,7 @@
 #include "io.h"
 #include "progress.h"
 #ifdef MG_HAVE_TORCH
+#include "eval.h"
 #include "export.h"
 #include "train.h"
 #endif
@@ -211,6 +212,21 @@ int main(int argc, char** argv) {
   gen->add_flag("--no-cleanup", ga.no_cleanup, "skip the foot-contact cleanup");
   gen->add_flag("--list-styles", ga.list_styles, "print the model's styles and exit");
 
+#ifdef MG_HAVE_TORCH
+  mg::EvalOptions vo;
+#else
+  struct { std::string model, data, out; int classifier_iters = 0, seeds = 0, window = 0; bool quick = false; } vo;
+#endif
+  vo.model = "models/default.safetensors";
+  vo.out = "docs/results";
+  CLI::App* ev = app.add_subcommand("eval", "evaluate a model: style classifier, trajectory, bones, foot skate, w-space analyses");
+  ev->add_option("--model", vo.model, "weight file")->capture_default_str();
+  ev->add_option("--data", vo.data, "dataset file from `mg data build` (its test split is used)")->required();
+  ev->add_option("--out", vo.out, "report folder (README.md + PNG plots)")->capture_default_str();
+  ev->add_option("--classifier-iters", vo.classifier_iters, "training steps of the style classifier")->capture_default_str();
+  ev->add_option("--seeds", vo.seeds, "noise seeds per style and curve")->capture_default_str();
+  ev->add_flag("--quick", vo.quick, "smoke run (CI): few steps, one seed, six test clips");
+
   mg::BenchOptions bo;
   CLI::App* bench = app.add_subcommand("bench", "generator speed per backend vs measured peak and LibTorch");
   bench->add_option("--model", bo.model, "weight file (default: models/default.safetensors unless --config)");
@@ -225,6 +241,14 @@ int main(int argc, char** argv) {
   bench->add_option("--batch", step_batch, "batch for --train-step")->capture_default_str();
 
   CLI11_PARSE(app, argc, argv);
+  if (ev->parsed()) {
+#ifdef MG_HAVE_TORCH
+    mg::Status st = mg::eval_run(vo);
+    return st ? 0 : fail(st);
+#else
+    return fail(mg::Status::error("mg eval needs a build with LibTorch"));
+#endif
+  }
   if (bench->parsed() && train_step) {
 #ifdef MG_HAVE_TORCH
     std::string text;

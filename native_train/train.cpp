@@ -130,6 +130,8 @@ void clip_to_path_frame(const Dataset& d, const Clip& c, double factor, double s
   e->feat.resize(static_cast<size_t>(T) * kPathFeatures);
   path_features(path.data(), heading.data(), T, e->feat.data());
   e->pose.resize(static_cast<size_t>(T) * J * 3);
+  e->path = path;
+  e->world = rs.positions;
   for (int f = 0; f < T; ++f)
     for (int j = 0; j < J; ++j) {
       Vec3 l = path_to_local(rs.at(f, j), path[f], heading[f]);

@@ -91,6 +91,8 @@ struct TrainData {
     int frames;
     std::vector<float> pose;  // frames x 3J, path frame, metres
     std::vector<float> feat;  // frames x 3
+    std::vector<Vec3> path;   // frames: the smoothed ground path (what a user would draw)
+    std::vector<Vec3> world;  // frames x J: world positions, metres
   };
   std::vector<Entry> entries;
   std::vector<std::vector<int>> by_style;

@@ -25,6 +25,10 @@ if(TARGET mg_train)
   add_dependencies(mg_trainer_tests mg)
   target_compile_options(mg_trainer_tests PRIVATE -Wno-unused-parameter)
   catch_discover_tests(mg_trainer_tests WORKING_DIRECTORY ${PROJECT_SOURCE_DIR} PROPERTIES ENVIRONMENT "OPENBLAS_NUM_THREADS=1")
+  add_test(NAME cli_eval_smoke
+    COMMAND ${CMAKE_COMMAND} -DMG=$<TARGET_FILE:mg> -DSRC=${PROJECT_SOURCE_DIR} -DOUT=${CMAKE_CURRENT_BINARY_DIR}
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/cli_eval.cmake)
+  set_tests_properties(cli_eval_smoke PROPERTIES ENVIRONMENT "OPENBLAS_NUM_THREADS=1" TIMEOUT 300)
 endif()
 
 add_test(NAME cli_data_build
