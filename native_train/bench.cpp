@@ -107,7 +107,7 @@ Status bench_run(const BenchOptions& o) {
     feat[2 * frames + t] = 0.f;
   }
   std::vector<float> w = m.style_mean_w[0];
-  std::printf("\n| backend | ms per %.0f s walk (network) | GFLOP/s | of 1-core peak | of %u-core peak | ms per walk (with solve + cleanup) |\n|---|---|---|---|---|---|\n", o.seconds, cores);
+  std::printf("\n| backend | ms per %.0f s walk (network) | GFLOP/s | of 1-core peak | of %u-core peak | ms per walk (with solve + cleanup) | conv layers only (of 1- / %u-core peak) |\n|---|---|---|---|---|---|---|\n", o.seconds, cores, cores);
   double portable_ms = 0, best_ms = 1e30;
   (void)portable_ms;
   for (Backend b : {Backend::Portable, Backend::Xnnpack, Backend::Eigen}) {
@@ -120,6 +120,10 @@ Status bench_run(const BenchOptions& o) {
       if (!s) err = s;
     });
     MG_TRY(err);
+    g.profile(true);  // the conv layers alone, over as many passes
+    for (int i = 0; i < o.reps; ++i) MG_TRY(g.forward(feat.data(), frames, w.data()));
+    const double conv_ms = g.conv_seconds() * 1e3 / o.reps;
+    g.profile(false);
     Walker walker;
     MG_TRY(walker.init(m, b, frames));
     std::vector<double> xz = {0, 0, o.seconds * 1.3 * 0.5, 1.0, o.seconds * 1.3, 0};
@@ -134,7 +138,9 @@ Status bench_run(const BenchOptions& o) {
     });
     MG_TRY(err);
     const double gf = gflop / (ms / 1e3);
-    std::printf("| %s | %.2f | %.1f | %.0f%% | %.0f%% | %.2f |\n", backend_name(b), ms, gf, 100 * gf / peak1, 100 * gf / (peak1 * cores), walk_ms);
+    const double cgf = gflop / (conv_ms / 1e3);
+    std::printf("| %s | %.2f | %.1f | %.0f%% | %.0f%% | %.2f | %.2f ms, %.1f GFLOP/s, %.0f%% / %.0f%% |\n", backend_name(b), ms, gf, 100 * gf / peak1,
+                100 * gf / (peak1 * cores), walk_ms, conv_ms, cgf, 100 * cgf / peak1, 100 * cgf / (peak1 * cores));
     if (b == Backend::Portable) portable_ms = ms;
     if (b != Backend::Eigen) best_ms = std::min(best_ms, ms);
   }
@@ -153,7 +159,7 @@ Status bench_run(const BenchOptions& o) {
     auto tw = torch::from_blob(w.data(), {1, c.style_dim}).clone();
     double ms = median_ms(o.reps, [&] { net->forward(tf, tw); });
     const double gf = gflop / (ms / 1e3);
-    std::printf("| libtorch %s (%d thread%s) | %.2f | %.1f | %.0f%% | %.0f%% | - |\n", TORCH_VERSION, o.threads, o.threads > 1 ? "s" : "", ms, gf,
+    std::printf("| libtorch %s (%d thread%s) | %.2f | %.1f | %.0f%% | %.0f%% | - | - |\n", TORCH_VERSION, o.threads, o.threads > 1 ? "s" : "", ms, gf,
                 100 * gf / peak1, 100 * gf / (peak1 * cores));
     std::printf("\nratio to LibTorch forward (same weights, same run): portable %.2fx, fastest backend %.2fx\n", ms / portable_ms, ms / best_ms);
   }

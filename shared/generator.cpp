@@ -1,6 +1,7 @@
 #include "generator.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstring>
 
@@ -79,6 +80,17 @@ struct Generator::Impl {
   std::vector<std::vector<float>> dec_out;  // per level i: [c_{i-1}][H_{i-1}][T_{i-1}]
   std::vector<float> input, result, panels, scratch, im2col;
   std::vector<int> tindex;
+  bool profiling = false;
+  double conv_s = 0;
+  // Adds the time of f() to conv_s when profiling.
+  template <class F>
+  auto timed(F&& f) {
+    if (!profiling) return f();
+    auto a = std::chrono::steady_clock::now();
+    auto r = f();
+    conv_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - a).count();
+    return r;
+  }
 #if MG_HAVE_XNNPACK
   // XNNPACK backend: NHWC buffers (H = joint axis, W = time), one operator per
   // conv layer, set up again only when T changes.
@@ -284,7 +296,7 @@ void Generator::Impl::run(int T) {
   for (int i = 0; i <= n; ++i) {
     Layer& L = enc[i];
     const int To = Tcur / L.stride_t;
-    conv(L, x, Tcur, enc_out[i].data());
+    timed([&] { conv(L, x, Tcur, enc_out[i].data()); return 0; });
     adain(L, enc_out[i].data(), 3 * To);
     x = enc_out[i].data();
     Tcur = To;
@@ -292,7 +304,7 @@ void Generator::Impl::run(int T) {
   for (int i = n; i >= 1; --i) {
     const int c = cfg.widths[i - 1], H = cfg.joint_axis(i - 1), To = Tcur * 2;
     float* cat = cat_buf[i].data();
-    conv_t(up[i], x, Tcur, cat);
+    timed([&] { conv_t(up[i], x, Tcur, cat); return 0; });
     adain(up[i], cat, H * To);
     // Skip: encoder features of level i-1 ([c][3][To]) tiled along H.
     const float* e = enc_out[i - 1].data();
@@ -300,18 +312,21 @@ void Generator::Impl::run(int T) {
     for (int ch = 0; ch < c; ++ch)
       for (int h = 0; h < H; ++h)
         std::memcpy(dst + (static_cast<size_t>(ch) * H + h) * To, e + (static_cast<size_t>(ch) * 3 + h % 3) * To, sizeof(float) * To);
-    conv(dec[i], cat, To, dec_out[i].data());
+    timed([&] { conv(dec[i], cat, To, dec_out[i].data()); return 0; });
     adain(dec[i], dec_out[i].data(), H * To);
     x = dec_out[i].data();
     Tcur = To;
   }
   const int Kd = out.cin * out.kh;
-  if (backend == Backend::Eigen) {
-    gemm_eigen(out.cout, T, Kd, out.a_plain.data(), x, out.bias.data(), result.data());
-    return;
-  }
-  gemm_pack_b(Kd, T, x, T, panels.data());
-  gemm_run(out.a, T, panels.data(), out.bias.data(), result.data(), T);
+  timed([&] {
+    if (backend == Backend::Eigen) {
+      gemm_eigen(out.cout, T, Kd, out.a_plain.data(), x, out.bias.data(), result.data());
+    } else {
+      gemm_pack_b(Kd, T, x, T, panels.data());
+      gemm_run(out.a, T, panels.data(), out.bias.data(), result.data(), T);
+    }
+    return 0;
+  });
 }
 
 #if MG_HAVE_XNNPACK
@@ -448,12 +463,12 @@ Status Generator::Impl::xnn_run(int T) {
   for (int i = 0; i <= n; ++i) {
     const int To = T >> i;
     if (i > 0) pad_time(X.enc_out[i - 1].data(), 3, T >> (i - 1), enc[i - 1].cout, p, X.enc_in[i].data(), enc[i - 1].cout, 0);
-    MG_TRY(xnn_check(xnn_run_operator(X.enc_op[i], X.pool), "convolution"));
+    MG_TRY(timed([&] { return xnn_check(xnn_run_operator(X.enc_op[i], X.pool), "convolution"); }));
     adain_nhwc(enc[i], X.enc_out[i].data(), 3 * To);
   }
   for (int i = n; i >= 1; --i) {
     const int To = T >> (i - 1), H = cfg.joint_axis(i - 1), c = cfg.widths[i - 1];
-    MG_TRY(xnn_check(xnn_run_operator(X.up_op[i], X.pool), "deconvolution"));
+    MG_TRY(timed([&] { return xnn_check(xnn_run_operator(X.up_op[i], X.pool), "deconvolution"); }));
     adain_nhwc(up[i], X.up_out[i].data(), H * To);
     pad_time(X.up_out[i].data(), H, To, c, p, X.dec_in[i].data(), 2 * c, 0);
     // Skip: encoder level i-1 ([3][To][c]) tiled along H into channels c..2c.
@@ -462,10 +477,10 @@ Status Generator::Impl::xnn_run(int T) {
       for (int t = 0; t < Tp; ++t)
         std::memcpy(X.dec_in[i].data() + (static_cast<size_t>(h) * Tp + t) * 2 * c + c,
                     X.enc_out[i - 1].data() + (static_cast<size_t>(h % 3) * To + reflect(t - p, To)) * c, sizeof(float) * c);
-    MG_TRY(xnn_check(xnn_run_operator(X.dec_op[i], X.pool), "convolution"));
+    MG_TRY(timed([&] { return xnn_check(xnn_run_operator(X.dec_op[i], X.pool), "convolution"); }));
     adain_nhwc(dec[i], X.dec_out[i].data(), H * To);
   }
-  MG_TRY(xnn_check(xnn_run_operator(X.out_op, X.pool), "convolution"));
+  MG_TRY(timed([&] { return xnn_check(xnn_run_operator(X.out_op, X.pool), "convolution"); }));
   const int C = out.cout;
   for (int t = 0; t < T; ++t)
     for (int c = 0; c < C; ++c) result[static_cast<size_t>(c) * T + t] = X.out_nhwc[static_cast<size_t>(t) * C + c];
@@ -481,7 +496,9 @@ Status Generator::init(const Model& model, int max_frames, Backend backend) {
   if (!backend_available(backend)) return errorf("backend '%s' is not built into this binary", backend_name(backend));
   MG_TRY(impl_->build(model, max_frames));
   impl_->backend = backend;
-  if (backend == Backend::Portable) gemm_set_threads(0);  // one worker per core, started once
+  // Portable runs one thread unless the caller asks for more with
+  // gemm_set_threads(): on the 2-core machine two threads measured slower and
+  // noisier for the default model (thread wake-ups cost more than they save).
 #if MG_HAVE_XNNPACK
   impl_->xnn.reset();
   if (backend == Backend::Xnnpack) MG_TRY(impl_->xnn_init());
@@ -543,6 +560,11 @@ Status Generator::forward(const float* features, int T, const float* w) {
 }
 
 const float* Generator::output() const { return impl_->result.data(); }
+void Generator::profile(bool on) {
+  impl_->profiling = on;
+  impl_->conv_s = 0;
+}
+double Generator::conv_seconds() const { return impl_->conv_s; }
 int Generator::max_frames() const { return impl_->max_frames; }
 Backend Generator::backend() const { return impl_->backend; }
 const Model* Generator::model() const { return impl_->model; }

@@ -39,6 +39,11 @@ class Generator {
   Status forward(const float* features_ct, int frames, const float* w);
   const float* output() const;
 
+  // Profiling for benchmarks: seconds spent inside the conv layers
+  // (im2col + GEMM + col2im, or the XNNPACK operators) since the last reset.
+  void profile(bool on);
+  double conv_seconds() const;
+
   int max_frames() const;
   Backend backend() const;
   const Model* model() const;
