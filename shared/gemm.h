@@ -36,11 +36,6 @@ struct PackedA {
 void gemm_pack_a(int M, int K, const float* a, PackedA* out);  // a: M x K row-major
 inline size_t gemm_b_size(int K, int N) { return static_cast<size_t>((N + kNR - 1) / kNR) * K * kNR; }
 void gemm_pack_b(int K, int N, const float* b, int ldb, float* panels);  // b: K x N row-major
-// Worker threads for gemm_run (native builds; WebAssembly runs one thread).
-// 0 = one per core. Threads are started here, once, never per call.
-void gemm_set_threads(int n);
-int gemm_threads();
-
 // C (M x N, row stride ldc) = A * B (+ bias[m] when bias is not null).
 void gemm_run(const PackedA& a, int N, const float* b_panels, const float* bias, float* c, int ldc);
 
