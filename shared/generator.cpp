@@ -50,7 +50,6 @@ enum class Kind { Conv, ConvT, Out };
 struct Layer {
   Kind kind;
   int cin, cout, kh, kw, stride_t, up;
-  int level;                 // time level of the output: T >> level
   int h_in, h_out;
   PackedA a;                 // Conv: [cout][cin*kh*kw]; ConvT: [cout*kh*kw][cin]; Out: [cout][cin*kh]
   std::vector<float> a_plain;  // the same A row-major, for the eigen baseline
@@ -58,6 +57,14 @@ struct Layer {
   std::vector<float> aff_w, aff_b;  // AdaIN affine [2*cout][W], [2*cout]; empty for Out
   std::vector<float> gamma_beta;    // [2*cout] for the current w
 };
+
+// AdaIN folded into one affine per channel: y = x * scale + shift, from the
+// channel's statistics and the style's gamma, beta. Both layouts use it.
+inline void adain_affine(const Layer& L, int c, double mean, double var, float eps, float* scale, float* shift) {
+  *scale = L.gamma_beta[c] / std::sqrt(static_cast<float>(var) + eps);
+  *shift = L.gamma_beta[L.cout + c] - static_cast<float>(mean) * *scale;
+}
+inline float leaky(float t, float slope) { return t >= 0 ? t : t * slope; }
 
 inline int reflect(int t, int T) {
   if (T == 1) return 0;
@@ -124,9 +131,9 @@ struct Generator::Impl {
 
 namespace {
 
-Layer make_layer(const Model& m, const std::string& prefix, Kind kind, int cin, int cout, int kh, int kw, int stride_t, int up, int level,
-                 int h_in, int h_out) {
-  Layer L{kind, cin, cout, kh, kw, stride_t, up, level, h_in, h_out, {}, {}, {}, {}, {}, {}};
+Layer make_layer(const Model& m, const std::string& prefix, Kind kind, int cin, int cout, int kh, int kw, int stride_t, int up, int h_in,
+                 int h_out) {
+  Layer L{kind, cin, cout, kh, kw, stride_t, up, h_in, h_out, {}, {}, {}, {}, {}, {}};
   const std::vector<float>& w = m.tensor(kind == Kind::Out ? prefix + ".weight" : prefix + ".conv.weight");
   L.bias = m.tensor(kind == Kind::Out ? prefix + ".bias" : prefix + ".conv.bias");
   if (kind == Kind::ConvT) {
@@ -163,13 +170,13 @@ Status Generator::Impl::build(const Model& m, int frames) {
   up.assign(n + 1, Layer{});
   dec.assign(n + 1, Layer{});
   for (int i = 0; i <= n; ++i)
-    enc.push_back(make_layer(m, "enc" + std::to_string(i), Kind::Conv, i == 0 ? 1 : cfg.widths[i - 1], cfg.widths[i], 3, K, i == 0 ? 1 : 2, 1, i, 3, 3));
+    enc.push_back(make_layer(m, "enc" + std::to_string(i), Kind::Conv, i == 0 ? 1 : cfg.widths[i - 1], cfg.widths[i], 3, K, i == 0 ? 1 : 2, 1, 3, 3));
   for (int i = n; i >= 1; --i) {
     const int hin = cfg.joint_axis(i), hout = cfg.joint_axis(i - 1), c = cfg.widths[i - 1];
-    up[i] = make_layer(m, "up" + std::to_string(i), Kind::ConvT, cfg.widths[i], c, cfg.joint_up[i - 1], 4, 2, cfg.joint_up[i - 1], i - 1, hin, hout);
-    dec[i] = make_layer(m, "dec" + std::to_string(i), Kind::Conv, 2 * c, c, 3, K, 1, 1, i - 1, hout, hout);
+    up[i] = make_layer(m, "up" + std::to_string(i), Kind::ConvT, cfg.widths[i], c, cfg.joint_up[i - 1], 4, 2, cfg.joint_up[i - 1], hin, hout);
+    dec[i] = make_layer(m, "dec" + std::to_string(i), Kind::Conv, 2 * c, c, 3, K, 1, 1, hout, hout);
   }
-  out = make_layer(m, "out", Kind::Out, cfg.widths[0], cfg.out_channels(), cfg.joint_axis(0), 1, 1, 1, 0, cfg.joint_axis(0), 1);
+  out = make_layer(m, "out", Kind::Out, cfg.widths[0], cfg.out_channels(), cfg.joint_axis(0), 1, 1, 1, cfg.joint_axis(0), 1);
 
   // Buffers for the largest T.
   enc_out.assign(n + 1, {});
@@ -203,7 +210,7 @@ Status Generator::Impl::build(const Model& m, int frames) {
 }
 
 // Conv2d with zero padding on H (kh / 2) and reflect padding on T (kw / 2):
-// im2col straight into packed B panels, then one GEMM.
+// im2col (row-major), packed into B panels, then one GEMM.
 void Generator::Impl::conv(Layer& L, const float* x, int T_in, float* y) {
   const int H = L.h_in, Ho = L.h_out, kh = L.kh, kw = L.kw, ph = kh / 2, pt = kw / 2, st = L.stride_t;
   const int To = T_in / st, N = Ho * To, Kd = L.cin * kh * kw;
@@ -280,12 +287,9 @@ void Generator::Impl::adain(const Layer& L, float* y, int n) const {
     const float mean = static_cast<float>(s / n);
     double q = 0;
     for (int i = 0; i < n; ++i) q += static_cast<double>(v[i] - mean) * (v[i] - mean);
-    const float inv = 1.0f / std::sqrt(static_cast<float>(q / n) + eps);
-    const float g = L.gamma_beta[c] * inv, b = L.gamma_beta[L.cout + c] - mean * g;
-    for (int i = 0; i < n; ++i) {
-      float t = v[i] * g + b;
-      v[i] = t >= 0 ? t : t * slope;
-    }
+    float g, b;
+    adain_affine(L, c, mean, q / n, eps, &g, &b);
+    for (int i = 0; i < n; ++i) v[i] = leaky(v[i] * g + b, slope);
   }
 }
 
@@ -332,20 +336,17 @@ void Generator::Impl::run(int T) {
 #if MG_HAVE_XNNPACK
 namespace {
 
-std::vector<float> ohwi_from_oihw(const std::vector<float>& w, int co, int ci, int kh, int kw) {
+// XNNPACK's kernel layout [out][kh][kw][in] from PyTorch's Conv2d
+// [out][in][kh][kw] or, with in_first, ConvTranspose2d [in][out][kh][kw].
+std::vector<float> to_ohwi(const std::vector<float>& w, int co, int ci, int kh, int kw, bool in_first) {
   std::vector<float> o(w.size());
   for (int a = 0; a < co; ++a)
     for (int b = 0; b < ci; ++b)
       for (int h = 0; h < kh; ++h)
-        for (int x = 0; x < kw; ++x) o[((static_cast<size_t>(a) * kh + h) * kw + x) * ci + b] = w[((static_cast<size_t>(a) * ci + b) * kh + h) * kw + x];
-  return o;
-}
-std::vector<float> ohwi_from_iohw(const std::vector<float>& w, int ci, int co, int kh, int kw) {
-  std::vector<float> o(w.size());
-  for (int b = 0; b < ci; ++b)
-    for (int a = 0; a < co; ++a)
-      for (int h = 0; h < kh; ++h)
-        for (int x = 0; x < kw; ++x) o[((static_cast<size_t>(a) * kh + h) * kw + x) * ci + b] = w[((static_cast<size_t>(b) * co + a) * kh + h) * kw + x];
+        for (int x = 0; x < kw; ++x) {
+          const size_t src = in_first ? ((static_cast<size_t>(b) * co + a) * kh + h) * kw + x : ((static_cast<size_t>(a) * ci + b) * kh + h) * kw + x;
+          o[((static_cast<size_t>(a) * kh + h) * kw + x) * ci + b] = w[src];
+        }
   return o;
 }
 Status xnn_check(xnn_status st, const char* what) {
@@ -382,7 +383,7 @@ Status Generator::Impl::xnn_init() {
   X.dec_out.resize(n + 1);
   for (int i = 0; i <= n; ++i) {
     const Layer& L = enc[i];
-    std::vector<float> k = ohwi_from_oihw(m.tensor("enc" + std::to_string(i) + ".conv.weight"), L.cout, L.cin, 3, K);
+    std::vector<float> k = to_ohwi(m.tensor("enc" + std::to_string(i) + ".conv.weight"), L.cout, L.cin, 3, K, false);
     MG_TRY(xnn_check(xnn_create_convolution2d_nhwc_f32(1, 0, 1, 0, 3, K, 1, L.stride_t, 1, 1, 1, L.cin, L.cout, L.cin, L.cout, k.data(),
                                                        L.bias.data(), lo, hi, 0, &X.enc_op[i]),
                      "convolution setup"));
@@ -393,11 +394,11 @@ Status Generator::Impl::xnn_init() {
   for (int i = n; i >= 1; --i) {
     const Layer& U = up[i];
     const Layer& D = dec[i];
-    std::vector<float> ku = ohwi_from_iohw(m.tensor("up" + std::to_string(i) + ".conv.weight"), U.cin, U.cout, U.up, 4);
+    std::vector<float> ku = to_ohwi(m.tensor("up" + std::to_string(i) + ".conv.weight"), U.cout, U.cin, U.up, 4, true);
     MG_TRY(xnn_check(xnn_create_deconvolution2d_nhwc_f32(0, 1, 0, 1, U.up, 4, U.up, 2, 1, 1, 1, U.cin, U.cout, U.cin, U.cout, ku.data(),
                                                          U.bias.data(), lo, hi, 0, &X.up_op[i]),
                      "deconvolution setup"));
-    std::vector<float> kd = ohwi_from_oihw(m.tensor("dec" + std::to_string(i) + ".conv.weight"), D.cout, D.cin, 3, K);
+    std::vector<float> kd = to_ohwi(m.tensor("dec" + std::to_string(i) + ".conv.weight"), D.cout, D.cin, 3, K, false);
     MG_TRY(xnn_check(xnn_create_convolution2d_nhwc_f32(1, 0, 1, 0, 3, K, 1, 1, 1, 1, 1, D.cin, D.cout, D.cin, D.cout, kd.data(),
                                                        D.bias.data(), lo, hi, 0, &X.dec_op[i]),
                      "convolution setup"));
@@ -406,7 +407,7 @@ Status Generator::Impl::xnn_init() {
     X.dec_in[i].resize(static_cast<size_t>(H) * (T + 2 * p) * D.cin);
     X.dec_out[i].resize(static_cast<size_t>(H) * T * D.cout);
   }
-  std::vector<float> ko = ohwi_from_oihw(m.tensor("out.weight"), out.cout, out.cin, out.kh, 1);
+  std::vector<float> ko = to_ohwi(m.tensor("out.weight"), out.cout, out.cin, out.kh, 1, false);
   MG_TRY(xnn_check(xnn_create_convolution2d_nhwc_f32(0, 0, 0, 0, out.kh, 1, 1, 1, 1, 1, 1, out.cin, out.cout, out.cin, out.cout, ko.data(),
                                                      out.bias.data(), lo, hi, 0, &X.out_op),
                    "convolution setup"));
@@ -428,16 +429,11 @@ void Generator::Impl::adain_nhwc(const Layer& L, float* y, int pixels) {
       float d = y[static_cast<size_t>(i) * C + c] - mean[c];
       var[c] += d * d;
     }
-  for (int c = 0; c < C; ++c) {
-    float g = L.gamma_beta[c] / std::sqrt(var[c] / pixels + eps);
-    var[c] = L.gamma_beta[C + c] - mean[c] * g;  // shift
-    mean[c] = g;                                 // scale
-  }
+  for (int c = 0; c < C; ++c) adain_affine(L, c, mean[c], var[c] / pixels, eps, &mean[c], &var[c]);  // -> scale, shift
   for (int i = 0; i < pixels; ++i)
     for (int c = 0; c < C; ++c) {
       float& v = y[static_cast<size_t>(i) * C + c];
-      float t = v * mean[c] + var[c];
-      v = t >= 0 ? t : t * slope;
+      v = leaky(v * mean[c] + var[c], slope);
     }
 }
 
@@ -496,9 +492,6 @@ Status Generator::init(const Model& model, int max_frames, Backend backend) {
   if (!backend_available(backend)) return errorf("backend '%s' is not built into this binary", backend_name(backend));
   MG_TRY(impl_->build(model, max_frames));
   impl_->backend = backend;
-  // Portable runs one thread unless the caller asks for more with
-  // gemm_set_threads(): on the 2-core machine two threads measured slower and
-  // noisier for the default model (thread wake-ups cost more than they save).
 #if MG_HAVE_XNNPACK
   impl_->xnn.reset();
   if (backend == Backend::Xnnpack) MG_TRY(impl_->xnn_init());
