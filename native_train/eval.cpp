@@ -169,35 +169,20 @@ Status eval_run(const EvalOptions& o) {
   const int J = d.num_joints(), S = static_cast<int>(d.styles.size()), W = o.window;
   const int iters = o.quick ? 60 : o.classifier_iters, seeds = o.quick ? 1 : o.seeds;
   TrainConfig tc;
-  tc.speed_factors = {0.8, 1.0, 1.25};
   std::printf("eval: %s on %s: %d styles, window %d frames\n", o.model.c_str(), o.data.c_str(), S, W);
 
-  // Real clips (train for the classifier, test for everything else).
+  // Real clips: training windows (all speed factors) for the classifier,
+  // test clips (as captured) for everything else; the trainer's own builder.
+  TrainData td_train = train_data_build(d, tc, W, false);
+  TrainConfig tc_test = tc;
+  tc_test.speed_factors = {1.0};
+  TrainData td_test = train_data_build(d, tc_test, W, true);
+  std::vector<float> mean, stdv;
+  train_pose_stats(td_train, &mean, &stdv);
   std::vector<Clipish> train, test;
-  std::vector<float> mean(3 * J, 0.f), stdv(3 * J, 0.f);
-  {
-    long n = 0;
-    std::vector<double> s1(3 * J, 0), s2(3 * J, 0);
-    for (const Clip& c : d.clips)
-      for (double f : c.test ? std::vector<double>{1.0} : tc.speed_factors) {
-        TrainData::Entry e;
-        clip_to_path_frame(d, c, f, tc.smooth_sigma, &e);
-        if (e.frames < W) continue;
-        Clipish k{c.style, e.frames, e.world, e.path};
-        (c.test ? test : train).push_back(k);
-        if (!c.test)
-          for (int t = 0; t < e.frames; ++t, ++n)
-            for (int q = 0; q < 3 * J; ++q) {
-              double v = e.pose[static_cast<size_t>(t) * 3 * J + q];
-              s1[q] += v;
-              s2[q] += v * v;
-            }
-      }
-    for (int q = 0; q < 3 * J; ++q) {
-      mean[q] = static_cast<float>(s1[q] / n);
-      stdv[q] = static_cast<float>(std::sqrt(std::max(s2[q] / n - mean[q] * mean[q], 1e-6)));
-    }
-  }
+  for (const TrainData::Entry& e : td_train.entries) train.push_back({e.style, e.frames, e.world, e.path});
+  for (const TrainData::Entry& e : td_test.entries) test.push_back({e.style, e.frames, e.world, e.path});
+  if (test.empty()) return errorf("no test clip is at least %d frames long", W);
   if (o.quick && test.size() > 6) test.resize(6);
   std::vector<torch::Tensor> tw(S);
   for (const Clipish& c : train) {

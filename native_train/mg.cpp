@@ -251,10 +251,13 @@ int main(int argc, char** argv) {
   }
   if (bench->parsed() && train_step) {
 #ifdef MG_HAVE_TORCH
-    std::string text;
+    std::string text, skel_text;
+    mg::Skeleton skel;
     mg::Status st = mg::file_read(bo.config.empty() ? "configs/default.json" : bo.config, &text);
+    if (st) st = mg::file_read("data/skeletons/canonical.tsv", &skel_text);
+    if (st) st = mg::skeleton_parse(skel_text, &skel);
     double ms = 0;
-    if (st) st = mg::train_bench_step(text, step_batch, bo.reps, 16, &ms);
+    if (st) st = mg::train_bench_step(text, skel, step_batch, bo.reps, 16, &ms);
     if (!st) return fail(st);
     std::printf("C++ (LibTorch %s) training step, batch %d: %.1f ms (median of %d)\n", TORCH_VERSION, step_batch, ms, bo.reps);
     return 0;

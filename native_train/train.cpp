@@ -142,6 +142,27 @@ void clip_to_path_frame(const Dataset& d, const Clip& c, double factor, double s
     }
 }
 
+void train_pose_stats(const TrainData& td, std::vector<float>* mean, std::vector<float>* stdv) {
+  const int C = td.num_joints * 3;
+  std::vector<double> s(C, 0), s2(C, 0);
+  long long n = 0;
+  for (const TrainData::Entry& e : td.entries)
+    for (int f = 0; f < e.frames; ++f, ++n)
+      for (int k = 0; k < C; ++k) {
+        double v = e.pose[static_cast<size_t>(f) * C + k];
+        s[k] += v;
+        s2[k] += v * v;
+      }
+  mean->assign(C, 0.f);
+  stdv->assign(C, 1.f);
+  if (n == 0) return;
+  for (int k = 0; k < C; ++k) {
+    double mu = s[k] / n;
+    (*mean)[k] = static_cast<float>(mu);
+    (*stdv)[k] = static_cast<float>(std::sqrt(std::max(s2[k] / n - mu * mu, 1e-6)));
+  }
+}
+
 TrainData train_data_build(const Dataset& d, const TrainConfig& tc, int window, bool test_split) {
   TrainData td;
   td.num_joints = d.num_joints();
@@ -431,17 +452,12 @@ Status checkpoint_load(const std::string& run_dir, Trainer* t, bool with_opt) {
 
 }  // namespace
 
-Status train_bench_step(const std::string& config_text, int batch, int reps, int num_styles, double* ms) {
+Status train_bench_step(const std::string& config_text, const Skeleton& skeleton, int batch, int reps, int num_styles, double* ms) {
   Trainer t;
   MG_TRY(run_config_parse(config_text, &t.st.cfg));
   Skeleton& sk = t.st.skeleton;
-  for (int j = 0; j < 21; ++j) {  // the canonical topology, unit bones
-    static const int parents[21] = {-1, 0, 1, 2, 3, 2, 5, 6, 7, 2, 9, 10, 11, 0, 13, 14, 15, 0, 17, 18, 19};
-    sk.names.push_back(j == 0 ? "Hips" : "J" + std::to_string(j));
-    sk.parents.push_back(parents[j]);
-    sk.bone_length.push_back(j ? 0.2 : 0.0);
-    sk.rest_dir.push_back({0, 1, 0});
-  }
+  sk = skeleton;
+  for (int j = 1; j < sk.size(); ++j) sk.bone_length[j] = 0.2;  // random data: any positive lengths
   for (int s = 0; s < num_styles; ++s) t.st.styles.push_back("s" + std::to_string(s));
   MG_TRY(models_make(&t.st));
   const ModelConfig& mc = t.st.cfg.model;
@@ -544,23 +560,10 @@ Status train_run_impl(const TrainOptions& o) {
     MG_TRY(checkpoint_load(o.run_dir, &t, true));
   } else {
     // Normalisation statistics of path-frame poses over training windows (speed factor 1 and others alike).
-    const int C = td.num_joints * 3;
-    std::vector<double> s(C, 0), s2(C, 0);
-    long long n = 0;
-    for (const TrainData::Entry& e : td.entries)
-      for (int f = 0; f < e.frames; ++f, ++n)
-        for (int k = 0; k < C; ++k) {
-          double v = e.pose[static_cast<size_t>(f) * C + k];
-          s[k] += v;
-          s2[k] += v * v;
-        }
-    t.st.pos_mean = torch::empty({C});
-    t.st.pos_std = torch::empty({C});
-    for (int k = 0; k < C; ++k) {
-      double mu = s[k] / n;
-      t.st.pos_mean[k] = mu;
-      t.st.pos_std[k] = std::sqrt(std::max(s2[k] / n - mu * mu, 1e-6));
-    }
+    std::vector<float> mean, stdv;
+    train_pose_stats(td, &mean, &stdv);
+    t.st.pos_mean = torch::tensor(mean);
+    t.st.pos_std = torch::tensor(stdv);
     if (writer) {
       MG_TRY(file_write_atomic(o.run_dir + "/config.json", text));
       MG_TRY(meta_write(o.run_dir, data));

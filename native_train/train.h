@@ -78,7 +78,7 @@ Status run_load(const std::string& run_dir, RunState* out);
 
 // Median milliseconds of one training iteration (D step + G step) of a config
 // on random data of the real shapes (the C++ side of scripts/bench_train_step.sh).
-Status train_bench_step(const std::string& config_text, int batch, int reps, int num_styles, double* ms);
+Status train_bench_step(const std::string& config_text, const Skeleton& skeleton, int batch, int reps, int num_styles, double* ms);
 
 // Sets OpenBLAS to one thread (LibTorch's own threads parallelise) and
 // LibTorch to `threads`.
@@ -99,6 +99,8 @@ struct TrainData {
   int num_joints = 0;
 };
 TrainData train_data_build(const Dataset& d, const TrainConfig& tc, int window, bool test_split);
+// Per-channel mean and standard deviation (floored at 1e-3) of the entries' poses.
+void train_pose_stats(const TrainData& td, std::vector<float>* mean, std::vector<float>* std);
 // Poses of a dataset clip range in the path frame (shared with eval).
 void clip_to_path_frame(const Dataset& d, const Clip& c, double speed_factor, double sigma, TrainData::Entry* e);
 

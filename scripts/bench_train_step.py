@@ -74,7 +74,11 @@ class Disc(nn.Module):
         h = x.mean(2)
         return s.head(h).squeeze(1), s.cls(h)
 
-parents = [-1, 0, 1, 2, 3, 2, 5, 6, 7, 2, 9, 10, 11, 0, 13, 14, 15, 0, 17, 18, 19]
+# The canonical skeleton's topology, from the same file the C++ side reads.
+rows = [l.split('\t') for l in open('data/skeletons/canonical.tsv') if l.strip() and not l.startswith('#')]
+names = [r[0] for r in rows]
+parents = [-1 if r[1] == '-' else names.index(r[1]) for r in rows]
+assert len(parents) == J
 child = torch.tensor(list(range(1, J))); par = torch.tensor(parents[1:]); L = torch.full((J,), 0.2)
 def shape_losses(pose):
     p = pose.view(pose.size(0), J, 3, -1)
