@@ -24,3 +24,8 @@ if(Torch_FOUND)
 else()
   message(STATUS "LibTorch not found (or MG_WITH_TORCH=OFF): the trainer is skipped; install libtorch-dev (scripts/deps.sh) to train")
 endif()
+
+# GCC 12 warns (maybe-/uninitialized) inside Eigen's AVX-512 code used by eval.cpp.
+if(TARGET mg_train AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  set_source_files_properties(eval.cpp PROPERTIES COMPILE_OPTIONS "-Wno-uninitialized;-Wno-maybe-uninitialized")
+endif()
