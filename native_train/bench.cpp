@@ -5,6 +5,9 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <functional>
+#include <memory>
+#include <string>
 #include <thread>
 #include <vector>
 
@@ -93,9 +96,12 @@ Status bench_run(const BenchOptions& o) {
   const ModelConfig& c = m.config;
   const int mul = c.time_multiple();
   const int frames = static_cast<int>(std::ceil(o.seconds * c.fps / mul)) * mul;
-  const double gflop = 2.0 * model_macs(c, frames) / 1e9;
-  std::printf("model %s: %lld parameters, %.1f MMAC per %d-frame pass (%.1f s at %g fps)\n", c.name.c_str(),
-              static_cast<long long>(model_parameters(c)), model_macs(c, frames) / 1e6, frames, o.seconds, c.fps);
+  // Speeds count the MACs the core executes (the skip halves of the decoder
+  // over 6 rows, see model_macs_executed), not the graph's nominal MACs.
+  const double gflop = 2.0 * model_macs_executed(c, frames) / 1e9;
+  std::printf("model %s: %lld parameters, %.1f MMAC per %d-frame pass (%.1f s at %g fps); the core executes %.1f MMAC of them\n",
+              c.name.c_str(), static_cast<long long>(model_parameters(c)), model_macs(c, frames) / 1e6, frames, o.seconds, c.fps,
+              model_macs_executed(c, frames) / 1e6);
   const double peak1 = bench_fma_peak_gflops();
   const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
   std::printf("fp32 peak (measured FMA loop, %d-wide vectors): %.1f GFLOP/s per core, %.1f GFLOP/s for %u cores\n", kVL, peak1, peak1 * cores, cores);
@@ -107,63 +113,94 @@ Status bench_run(const BenchOptions& o) {
     feat[2 * frames + t] = 0.f;
   }
   std::vector<float> w = m.style_mean_w[0];
-  std::printf("\n| backend | ms per %.0f s walk (network) | GFLOP/s | of 1-core peak | of %u-core peak | ms per walk (with solve + cleanup) | conv layers only (of 1- / %u-core peak) |\n|---|---|---|---|---|---|---|\n", o.seconds, cores, cores);
-  double portable_ms = 0, best_ms = 1e30;
-  (void)portable_ms;
+
+  // Every contestant runs once per round, rounds interleaved, so a load
+  // change on this shared machine hits all of them alike; medians per row.
+  struct Row {
+    std::string name;
+    std::function<Status()> pass;
+    std::vector<double> ms;
+    Backend backend = Backend::Auto;
+    double nominal = 1;  // 1: the GFLOP/s of this row count the graph's nominal MACs
+  };
+  std::vector<Row> rows;
+  std::vector<std::unique_ptr<Generator>> gens;
   for (Backend b : {Backend::Portable, Backend::Xnnpack, Backend::Eigen}) {
     if (!backend_available(b)) continue;
-    Generator g;
-    MG_TRY(g.init(m, frames, b));
-    Status err;
-    double ms = median_ms(o.reps, [&] {
-      Status s = g.forward(feat.data(), frames, w.data());
-      if (!s) err = s;
-    });
-    MG_TRY(err);
+    gens.emplace_back(new Generator);
+    Generator* g = gens.back().get();
+    MG_TRY(g->init(m, frames, b));
+    rows.push_back({backend_name(b), [g, &feat, &w, frames] { return g->forward(feat.data(), frames, w.data()); }, {}, b, 0});
+  }
+#ifdef MG_HAVE_TORCH
+  // LibTorch forward of the same weights.
+  train_set_threads(o.threads);
+  torch::NoGradGuard ng;
+  GenNet net(c);
+  net->eval();
+  for (auto& p : net->named_parameters(true)) {
+    const std::vector<float>& v = m.tensor(p.key());
+    p.value().copy_(torch::from_blob(const_cast<float*>(v.data()), p.value().sizes()));
+  }
+  auto tf = torch::from_blob(feat.data(), {1, 3, frames}).clone();
+  auto tw = torch::from_blob(w.data(), {1, c.style_dim}).clone();
+  char tname[64];
+  std::snprintf(tname, sizeof tname, "libtorch %s (%d thread%s)", TORCH_VERSION, o.threads, o.threads > 1 ? "s" : "");
+  rows.push_back({tname, [&] { net->forward(tf, tw); return Status(); }, {}, Backend::Auto, 1});
+#endif
+  for (Row& r : rows) MG_TRY(r.pass());  // warm
+  for (int i = 0; i < o.reps; ++i)
+    for (Row& r : rows) {
+      auto t0 = Clock::now();
+      MG_TRY(r.pass());
+      r.ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+    }
+  auto median = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return v[v.size() / 2];
+  };
+
+  std::printf("\n| backend | ms per %.0f s walk (network) | GFLOP/s | of 1-core peak | of %u-core peak | ms per walk (with solve + cleanup) | conv layers only (of 1- / %u-core peak) |\n|---|---|---|---|---|---|---|\n", o.seconds, cores, cores);
+  const double gflop_nominal = 2.0 * model_macs(c, frames) / 1e9;
+  double portable_ms = 0, best_ms = 1e30, torch_ms = 0;
+  for (size_t k = 0; k < rows.size(); ++k) {
+    const Row& r = rows[k];
+    const double ms = median(r.ms), gf = (r.nominal ? gflop_nominal : gflop) / (ms / 1e3);
+    std::printf("| %s | %.2f | %.1f | %.0f%% | %.0f%% |", r.name.c_str(), ms, gf, 100 * gf / peak1, 100 * gf / (peak1 * cores));
+    if (r.nominal) {
+      torch_ms = ms;
+      std::printf(" - | - |\n");
+      continue;
+    }
+    Generator& g = *gens[k];
     g.profile(true);  // the conv layers alone, over as many passes
     for (int i = 0; i < o.reps; ++i) MG_TRY(g.forward(feat.data(), frames, w.data()));
     const double conv_ms = g.conv_seconds() * 1e3 / o.reps;
     g.profile(false);
     Walker walker;
-    MG_TRY(walker.init(m, b, frames));
+    MG_TRY(walker.init(m, r.backend, frames));
     std::vector<double> xz = {0, 0, o.seconds * 1.3 * 0.5, 1.0, o.seconds * 1.3, 0};
     CurveOptions co;
     co.fps = c.fps;
     CurveSamples cs;
     MG_TRY(curve_resample(xz.data(), 3, co, &cs));
     Walk walk;
+    Status err;
     double walk_ms = median_ms(std::max(3, o.reps / 3), [&] {
       Status s = walker.generate(cs, w.data(), WalkOptions(), &walk);
       if (!s) err = s;
     });
     MG_TRY(err);
-    const double gf = gflop / (ms / 1e3);
     const double cgf = gflop / (conv_ms / 1e3);
-    std::printf("| %s | %.2f | %.1f | %.0f%% | %.0f%% | %.2f | %.2f ms, %.1f GFLOP/s, %.0f%% / %.0f%% |\n", backend_name(b), ms, gf, 100 * gf / peak1,
-                100 * gf / (peak1 * cores), walk_ms, conv_ms, cgf, 100 * cgf / peak1, 100 * cgf / (peak1 * cores));
-    if (b == Backend::Portable) portable_ms = ms;
-    if (b != Backend::Eigen) best_ms = std::min(best_ms, ms);
+    std::printf(" %.2f | %.2f ms, %.1f GFLOP/s, %.0f%% / %.0f%% |\n", walk_ms, conv_ms, cgf, 100 * cgf / peak1, 100 * cgf / (peak1 * cores));
+    if (r.backend == Backend::Portable) portable_ms = ms;
+    if (r.backend != Backend::Eigen) best_ms = std::min(best_ms, ms);
   }
-#ifdef MG_HAVE_TORCH
-  {
-    // LibTorch forward of the same weights.
-    train_set_threads(o.threads);
-    torch::NoGradGuard ng;
-    GenNet net(c);
-    net->eval();
-    for (auto& p : net->named_parameters(true)) {
-      const std::vector<float>& v = m.tensor(p.key());
-      p.value().copy_(torch::from_blob(const_cast<float*>(v.data()), p.value().sizes()));
-    }
-    auto tf = torch::from_blob(feat.data(), {1, 3, frames}).clone();
-    auto tw = torch::from_blob(w.data(), {1, c.style_dim}).clone();
-    double ms = median_ms(o.reps, [&] { net->forward(tf, tw); });
-    const double gf = gflop / (ms / 1e3);
-    std::printf("| libtorch %s (%d thread%s) | %.2f | %.1f | %.0f%% | %.0f%% | - | - |\n", TORCH_VERSION, o.threads, o.threads > 1 ? "s" : "", ms, gf,
-                100 * gf / peak1, 100 * gf / (peak1 * cores));
-    std::printf("\nratio to LibTorch forward (same weights, same run): portable %.2fx, fastest backend %.2fx\n", ms / portable_ms, ms / best_ms);
-  }
-#endif
+  std::printf("\nGFLOP/s count the MACs each one executes: the core's backends %.1f MMAC, LibTorch the graph's %.1f MMAC.\n",
+              model_macs_executed(c, frames) / 1e6, model_macs(c, frames) / 1e6);
+  if (torch_ms > 0)
+    std::printf("ratio to LibTorch forward (same weights, same run, interleaved): portable %.2fx, fastest backend %.2fx\n", torch_ms / portable_ms,
+                torch_ms / best_ms);
   return Status();
 }
 

@@ -28,26 +28,10 @@ void gemm_pack_a(int M, int K, const float* a, PackedA* out) {
       }
 }
 
-void gemm_pack_b(int K, int N, const float* b, int ldb, float* panels) {
-  const int np = (N + kNR - 1) / kNR;
-  for (int p = 0; p < np; ++p) {
-    const int n0 = p * kNR, w = std::min(kNR, N - n0);
-    float* dst = panels + static_cast<size_t>(p) * K * kNR;
-    for (int k = 0; k < K; ++k, dst += kNR) {
-      const float* src = b + static_cast<size_t>(k) * ldb + n0;
-      if (w == kNR) {
-        std::memcpy(dst, src, sizeof(float) * kNR);
-      } else {
-        std::memcpy(dst, src, sizeof(float) * w);
-        std::memset(dst + w, 0, sizeof(float) * (kNR - w));
-      }
-    }
-  }
-}
-
-// One kMR x kNR block: acc += A_panel * B_panel over K.
-static inline void kernel(int K, const float* __restrict a, const float* __restrict b, vf acc[kMR][2]) {
-  for (int k = 0; k < K; ++k, a += kMR, b += kNR) {
+// One kMR x kNR block: acc += A_panel * B over K, B row k at x + off[k].
+static inline void kernel(int K, const float* __restrict a, const float* __restrict x, const int* __restrict off, vf acc[kMR][2]) {
+  for (int k = 0; k < K; ++k, a += kMR) {
+    const float* b = x + off[k];
     vf b0 = load(b), b1 = load(b + kVL);
     for (int r = 0; r < kMR; ++r) {
       vf av = a[r] - (vf){};  // broadcast
@@ -57,34 +41,34 @@ static inline void kernel(int K, const float* __restrict a, const float* __restr
   }
 }
 
-void gemm_run(const PackedA& A, int N, const float* b_panels, const float* bias, float* c, int ldc) {
-  const int M = A.M, K = A.K;
-  const int mp = (M + kMR - 1) / kMR, np = (N + kNR - 1) / kNR;
-  for (int q = 0; q < np; ++q) {
-    const float* bp = b_panels + static_cast<size_t>(q) * K * kNR;
-    const int n0 = q * kNR, w = std::min(kNR, N - n0);
-    for (int p = 0; p < mp; ++p) {
-      vf acc[kMR][2];
-      for (int r = 0; r < kMR; ++r) {
-        float bv = (bias && p * kMR + r < M) ? bias[p * kMR + r] : 0.f;
-        acc[r][0] = bv - (vf){};
-        acc[r][1] = acc[r][0];
-      }
-      kernel(K, A.data.data() + static_cast<size_t>(p) * K * kMR, bp, acc);
-      for (int r = 0; r < kMR && p * kMR + r < M; ++r) {
-        float* dst = c + static_cast<size_t>(p * kMR + r) * ldc + n0;
-        if (w == kNR) {
-          store(dst, acc[r][0]);
-          store(dst + kVL, acc[r][1]);
-        } else {
-          float tmp[kNR];
-          store(tmp, acc[r][0]);
-          store(tmp + kVL, acc[r][1]);
-          std::memcpy(dst, tmp, sizeof(float) * w);
+void gemm_conv(const PackedA& A, const int* off, const float* x, size_t x_row, int rows, int cols, const float* bias, GemmOut out) {
+  const int M = A.M, K = A.K, mp = (M + kMR - 1) / kMR;
+  for (int r = 0; r < rows; ++r)
+    for (int t0 = 0; t0 < cols; t0 += kNR) {
+      const float* xb = x + r * x_row + t0;
+      const int w = std::min(kNR, cols - t0);
+      for (int p = 0; p < mp; ++p) {
+        vf acc[kMR][2];
+        for (int i = 0; i < kMR; ++i) {
+          const int m = p * kMR + i;
+          acc[i][0] = ((bias && m < M) ? bias[m] : 0.f) - (vf){};
+          acc[i][1] = acc[i][0];
+        }
+        kernel(K, A.data.data() + static_cast<size_t>(p) * K * kMR, xb, off, acc);
+        for (int i = 0; i < kMR && p * kMR + i < M; ++i) {
+          float* dst = out.c + static_cast<size_t>(p * kMR + i) * out.ld_m + r * out.ld_row + t0;
+          if (w == kNR) {
+            store(dst, acc[i][0]);
+            store(dst + kVL, acc[i][1]);
+          } else {
+            float tmp[kNR];
+            store(tmp, acc[i][0]);
+            store(tmp + kVL, acc[i][1]);
+            std::memcpy(dst, tmp, sizeof(float) * w);
+          }
         }
       }
     }
-  }
 }
 
 void gemm_eigen(int M, int N, int K, const float* a, const float* b, const float* bias, float* c) {

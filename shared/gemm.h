@@ -1,14 +1,19 @@
 // gemm.h: the portable backend's packed GEMM micro-kernel.
 //
-//   mg::PackedA a;  mg::gemm_pack_a(M, K, weights, &a);          // once, at load
-//   float* panels = ...; mg::gemm_pack_b(K, N, src, ld, panels); // per call, into a planned buffer
-//   mg::gemm_run(a, N, panels, bias, C, ldc);                    // C[M x N] = A B + bias
+//   mg::PackedA a;  mg::gemm_pack_a(M, K, weights, &a);           // once, at load
+//   mg::gemm_conv(a, off, x, x_row, rows, cols, bias, {c, ld_m, ld_row});
+//       // C[m][r][t] = bias[m] + sum_k A[m][k] * x[r * x_row + t + off[k]]
 //
-// A (weights) is packed in panels of kMR rows, k-major; B in panels of kNR
-// columns, k-major and zero-padded, so the kernel streams both contiguously
-// and keeps a kMR x kNR block of C in registers. Written with GCC/Clang vector
-// extensions: the same source becomes SSE/AVX/AVX-512 natively and
-// WebAssembly SIMD128 under Emscripten (-msimd128).
+// A (weights) is packed in panels of kMR rows, k-major. B is never packed or
+// copied: it is read in place through a table of offsets, one per k (an
+// "implicit" or indirect GEMM, as in XNNPACK's igemm). For a stride-1
+// convolution over an activation stored with its padding, off[k] is the
+// offset of input channel ci, kernel row dh, kernel column dw, so the kernel
+// reads shifted rows of the activation itself and no im2col is built; a plain
+// row-major K x N matrix is off[k] = k * N with rows = 1. The kernel keeps a
+// kMR x kNR block of C in registers. Written with GCC/Clang vector extensions:
+// the same source becomes SSE/AVX/AVX-512 natively and WebAssembly SIMD128
+// under Emscripten (-msimd128).
 #pragma once
 
 #include <cstddef>
@@ -27,6 +32,9 @@ constexpr int kVL = 4;  // SSE2, NEON, WebAssembly SIMD128
 // room for B and a broadcast (32 zmm with AVX-512; 16 xmm/ymm otherwise).
 constexpr int kMR = kVL == 16 ? 8 : 4;
 constexpr int kNR = 2 * kVL;
+// gemm_conv reads up to this many floats past the last column it computes
+// (the tail of the last tile): inputs need that much slack after their end.
+constexpr int kGemmSlack = kNR;
 
 struct PackedA {
   int M = 0, K = 0;
@@ -34,10 +42,15 @@ struct PackedA {
 };
 
 void gemm_pack_a(int M, int K, const float* a, PackedA* out);  // a: M x K row-major
-inline size_t gemm_b_size(int K, int N) { return static_cast<size_t>((N + kNR - 1) / kNR) * K * kNR; }
-void gemm_pack_b(int K, int N, const float* b, int ldb, float* panels);  // b: K x N row-major
-// C (M x N, row stride ldc) = A * B (+ bias[m] when bias is not null).
-void gemm_run(const PackedA& a, int N, const float* b_panels, const float* bias, float* c, int ldc);
+
+struct GemmOut {
+  float* c;    // element (m, r, t) at c[m * ld_m + r * ld_row + t]
+  size_t ld_m;
+  size_t ld_row;
+};
+// For r < rows and t < cols: C(m, r, t) = bias[m] (0 when bias is null) +
+// sum_k A(m, k) * x[r * x_row + t + off[k]], where off has A.K entries.
+void gemm_conv(const PackedA& a, const int* off, const float* x, size_t x_row, int rows, int cols, const float* bias, GemmOut out);
 
 // Baseline: Eigen's GEMM on row-major A (M x K) and B (K x N); used by the
 // `eigen` backend, which exists to measure the portable kernel against.

@@ -51,10 +51,11 @@ struct Layer {
   Kind kind;
   int cin, cout, kh, kw, stride_t, up;
   int h_in, h_out;
-  PackedA a;                 // Conv: [cout][cin*kh*kw]; ConvT: [cout*kh*kw][cin]; Out: [cout][cin*kh]
-  std::vector<float> a_plain;  // the same A row-major, for the eigen baseline
-  std::vector<float> bias;   // [cout]
-  std::vector<float> aff_w, aff_b;  // AdaIN affine [2*cout][W], [2*cout]; empty for Out
+  std::vector<float> w;      // PyTorch layout ([cout][cin][kh][kw]; ConvT [cin][cout][kh][kw])
+  PackedA a;                 // portable: Conv/Out [cout][cin*kh*kw]; ConvT [cout*kh*kw][cin]
+  std::vector<float> a_plain;  // eigen baseline: the same A row-major
+  std::vector<float> bias;   // [cout]; empty: none
+  std::vector<float> aff_w, aff_b;  // AdaIN affine [2*cout][W], [2*cout]; empty: no AdaIN
   std::vector<float> gamma_beta;    // [2*cout] for the current w
 };
 
@@ -72,6 +73,55 @@ inline int reflect(int t, int T) {
   return t;
 }
 
+// The decoder's skip input is the encoder feature map (3 rows) tiled along
+// the joint axis H, and a conv with kernel height 3 and zero padding sees
+// only 5 distinct row neighbourhoods in it: the top row, the three interior
+// phases and the bottom row. So the skip half of dec{i} is computed over a
+// 6-row tiling (rows s0 s1 s2 s0 s1 s2) and output row h takes row
+// skip_row(h, H) of that: exact, and 27 / 6 times less work at H = 27.
+inline int skip_rows(int H) { return model_skip_rows(H); }
+inline int skip_row(int h, int H) {
+  if (H <= 6) return h;
+  if (h == 0) return 0;
+  if (h == H - 1) return 5;
+  return h % 3 == 0 ? 3 : h % 3;
+}
+
+// Input channels [from, from + count) of a PyTorch Conv2d weight [cout][cin][kh][kw].
+std::vector<float> slice_in(const std::vector<float>& w, int cout, int cin, int khw, int from, int count) {
+  std::vector<float> o(static_cast<size_t>(cout) * count * khw);
+  for (int co = 0; co < cout; ++co)
+    std::memcpy(&o[static_cast<size_t>(co) * count * khw], &w[(static_cast<size_t>(co) * cin + from) * khw], sizeof(float) * count * khw);
+  return o;
+}
+
+// A feature map [C][H][T] stored with its padding: every channel has a zero
+// row above and below (the conv's zero padding on H) and every row p
+// reflected frames at both ends (the reflect padding in time), so a stride-1
+// conv reads its input in place. Row stride R = T + 2p.
+struct Act {
+  float* d = nullptr;
+  int C = 0, H = 0, T = 0, p = 0;
+  size_t R() const { return static_cast<size_t>(T) + 2 * p; }
+  float* row(int c, int h) const { return d + (static_cast<size_t>(c) * (H + 2) + h + 1) * R() + p; }  // h in [-1, H]
+  static size_t floats(int C, int H, int T, int p) { return static_cast<size_t>(C) * (H + 2) * (T + 2 * p) + kGemmSlack + 2 * p; }
+};
+
+// Zero rows and reflected ends of every row, after the interior is written.
+void fill_pads(const Act& a) {
+  for (int c = 0; c < a.C; ++c) {
+    std::fill(a.row(c, -1) - a.p, a.row(c, -1) - a.p + a.R(), 0.f);
+    std::fill(a.row(c, a.H) - a.p, a.row(c, a.H) - a.p + a.R(), 0.f);
+    for (int h = 0; h < a.H; ++h) {
+      float* r = a.row(c, h);
+      for (int t = 1; t <= a.p; ++t) {
+        r[-t] = r[reflect(-t, a.T)];
+        r[a.T - 1 + t] = r[reflect(a.T - 1 + t, a.T)];
+      }
+    }
+  }
+}
+
 }  // namespace
 
 struct Generator::Impl {
@@ -79,14 +129,13 @@ struct Generator::Impl {
   ModelConfig cfg;
   Backend backend = Backend::Portable;
   int max_frames = 0;
-  std::vector<Layer> enc, up, dec;  // up/dec indexed by level 1..n (0 unused)
+  std::vector<Layer> enc, up, dec, skip;  // up/dec/skip indexed by level 1..n (0 unused); skip: dec's skip half
   Layer out;
-  // Planned buffers.
-  std::vector<std::vector<float>> enc_out;  // e_i [c_i][3][T_i]
-  std::vector<std::vector<float>> cat_buf;  // per level i: [2 c_{i-1}][H_{i-1}][T_{i-1}]
-  std::vector<std::vector<float>> dec_out;  // per level i: [c_{i-1}][H_{i-1}][T_{i-1}]
-  std::vector<float> input, result, panels, scratch, im2col;
-  std::vector<int> tindex;
+  // Planned buffers (padded activations, see Act).
+  std::vector<float> input_buf;
+  std::vector<std::vector<float>> enc_buf, up_buf, skip_buf, dec_buf;
+  std::vector<float> input, result, scratch, cols, skip_sum;
+  std::vector<int> off;
   bool profiling = false;
   double conv_s = 0;
   // Adds the time of f() to conv_s when profiling.
@@ -103,13 +152,13 @@ struct Generator::Impl {
   // conv layer, set up again only when T changes.
   struct Xnn {
     pthreadpool_t pool = nullptr;
-    std::vector<xnn_operator_t> enc_op, up_op, dec_op;
+    std::vector<xnn_operator_t> enc_op, up_op, dec_op, skip_op;
     xnn_operator_t out_op = nullptr;
-    std::vector<std::vector<float>> enc_in, enc_out, up_out, dec_in, dec_out;  // padded inputs / outputs
+    std::vector<std::vector<float>> enc_in, enc_out, up_out, dec_in, dec_out, skip_in, skip_out;  // padded inputs / outputs
     std::vector<float> out_nhwc;
     int setup_T = -1;
     ~Xnn() {
-      for (auto* v : {&enc_op, &up_op, &dec_op})
+      for (auto* v : {&enc_op, &up_op, &dec_op, &skip_op})
         for (xnn_operator_t op : *v)
           if (op) xnn_delete_operator(op);
       if (out_op) xnn_delete_operator(out_op);
@@ -122,215 +171,256 @@ struct Generator::Impl {
   void adain_nhwc(const Layer& L, float* y, int pixels);
 #endif
 
+  Layer make_layer(const std::string& prefix, Kind kind, int cin, int cout, int kh, int kw, int stride_t, int up, int h_in, int h_out,
+                   std::vector<float> w, std::vector<float> bias, bool adain) const;
   Status build(const Model& m, int frames);
-  void conv(Layer& L, const float* x, int T_in, float* y);
-  void conv_t(Layer& L, const float* x, int T_in, float* y);
-  void adain(const Layer& L, float* y, int n) const;
+  Act act(std::vector<float>& buf, int C, int H, int T) const { return Act{buf.data(), C, H, T, cfg.kernel / 2}; }
+  void im2col(const Layer& L, const Act& x, int To, float* col);
+  void conv(const Layer& L, const Act& x, GemmOut y);
+  void conv_t(const Layer& L, const Act& x, const Act& y);
+  void adain(const Layer& L, const Act& y) const;
   void run(int T);
 };
 
-namespace {
-
-Layer make_layer(const Model& m, const std::string& prefix, Kind kind, int cin, int cout, int kh, int kw, int stride_t, int up, int h_in,
-                 int h_out) {
-  Layer L{kind, cin, cout, kh, kw, stride_t, up, h_in, h_out, {}, {}, {}, {}, {}, {}};
-  const std::vector<float>& w = m.tensor(kind == Kind::Out ? prefix + ".weight" : prefix + ".conv.weight");
-  L.bias = m.tensor(kind == Kind::Out ? prefix + ".bias" : prefix + ".conv.bias");
-  if (kind == Kind::ConvT) {
-    // PyTorch [cin][cout][kh][kw] -> A[(cout, kh, kw)][cin].
-    const int rows = cout * kh * kw;
-    std::vector<float> a(static_cast<size_t>(rows) * cin);
-    for (int ci = 0; ci < cin; ++ci)
-      for (int r = 0; r < rows; ++r) a[static_cast<size_t>(r) * cin + ci] = w[static_cast<size_t>(ci) * rows + r];
-    gemm_pack_a(rows, cin, a.data(), &L.a);
-    L.a_plain = std::move(a);
-  } else {
-    gemm_pack_a(cout, cin * kh * kw, w.data(), &L.a);  // [cout][cin][kh][kw] is already row-major M x K
-    L.a_plain = w;
+Layer Generator::Impl::make_layer(const std::string& prefix, Kind kind, int cin, int cout, int kh, int kw, int stride_t, int up, int h_in,
+                                  int h_out, std::vector<float> w, std::vector<float> bias, bool with_adain) const {
+  Layer L{kind, cin, cout, kh, kw, stride_t, up, h_in, h_out, std::move(w), {}, {}, std::move(bias), {}, {}, {}};
+  if (backend == Backend::Portable || backend == Backend::Eigen) {
+    std::vector<float> a;
+    int rows = cout, depth = cin * kh * kw;
+    if (kind == Kind::ConvT) {  // PyTorch [cin][cout][kh][kw] -> A[(cout, kh, kw)][cin]
+      rows = cout * kh * kw;
+      depth = cin;
+      a.resize(static_cast<size_t>(rows) * cin);
+      for (int ci = 0; ci < cin; ++ci)
+        for (int r = 0; r < rows; ++r) a[static_cast<size_t>(r) * cin + ci] = L.w[static_cast<size_t>(ci) * rows + r];
+    } else {
+      a = L.w;  // [cout][cin][kh][kw] is already row-major M x K
+    }
+    if (backend == Backend::Portable) gemm_pack_a(rows, depth, a.data(), &L.a);
+    else L.a_plain = std::move(a);
   }
-  if (kind != Kind::Out) {
-    L.aff_w = m.tensor(prefix + ".affine.weight");
-    L.aff_b = m.tensor(prefix + ".affine.bias");
+  if (with_adain) {
+    L.aff_w = model->tensor(prefix + ".affine.weight");
+    L.aff_b = model->tensor(prefix + ".affine.bias");
     L.gamma_beta.resize(2 * static_cast<size_t>(cout));
   }
   return L;
 }
 
-}  // namespace
-
 Status Generator::Impl::build(const Model& m, int frames) {
   model = &m;
   cfg = m.config;
-  const int n = cfg.levels(), K = cfg.kernel;
+  const int n = cfg.levels(), K = cfg.kernel, p = K / 2;
   if (frames < cfg.time_multiple() * 2 || frames % cfg.time_multiple() != 0)
     return errorf("max_frames %d must be a multiple of %d and at least %d", frames, cfg.time_multiple(), 2 * cfg.time_multiple());
   if (frames > (1 << 16)) return errorf("max_frames %d is above the limit of 65536", frames);
   max_frames = frames;
+  auto conv_w = [&](const std::string& pre) { return m.tensor(pre + ".conv.weight"); };
+  auto conv_b = [&](const std::string& pre) { return m.tensor(pre + ".conv.bias"); };
   enc.clear();
   up.assign(n + 1, Layer{});
   dec.assign(n + 1, Layer{});
-  for (int i = 0; i <= n; ++i)
-    enc.push_back(make_layer(m, "enc" + std::to_string(i), Kind::Conv, i == 0 ? 1 : cfg.widths[i - 1], cfg.widths[i], 3, K, i == 0 ? 1 : 2, 1, 3, 3));
-  for (int i = n; i >= 1; --i) {
-    const int hin = cfg.joint_axis(i), hout = cfg.joint_axis(i - 1), c = cfg.widths[i - 1];
-    up[i] = make_layer(m, "up" + std::to_string(i), Kind::ConvT, cfg.widths[i], c, cfg.joint_up[i - 1], 4, 2, cfg.joint_up[i - 1], hin, hout);
-    dec[i] = make_layer(m, "dec" + std::to_string(i), Kind::Conv, 2 * c, c, 3, K, 1, 1, hout, hout);
+  skip.assign(n + 1, Layer{});
+  for (int i = 0; i <= n; ++i) {
+    const std::string pre = "enc" + std::to_string(i);
+    enc.push_back(make_layer(pre, Kind::Conv, i == 0 ? 1 : cfg.widths[i - 1], cfg.widths[i], 3, K, i == 0 ? 1 : 2, 1, 3, 3, conv_w(pre),
+                             conv_b(pre), true));
   }
-  out = make_layer(m, "out", Kind::Out, cfg.widths[0], cfg.out_channels(), cfg.joint_axis(0), 1, 1, 1, cfg.joint_axis(0), 1);
+  for (int i = n; i >= 1; --i) {
+    const int hin = cfg.joint_axis(i), hout = cfg.joint_axis(i - 1), c = cfg.widths[i - 1], u = cfg.joint_up[i - 1];
+    const std::string pu = "up" + std::to_string(i), pd = "dec" + std::to_string(i);
+    up[i] = make_layer(pu, Kind::ConvT, cfg.widths[i], c, u, 4, 2, u, hin, hout, conv_w(pu), conv_b(pu), true);
+    // dec{i} over concat(up, skip): the up half with bias and AdaIN, the skip half on its own rows.
+    const std::vector<float>& wd = m.tensor(pd + ".conv.weight");
+    dec[i] = make_layer(pd, Kind::Conv, c, c, 3, K, 1, 1, hout, hout, slice_in(wd, c, 2 * c, 3 * K, 0, c), conv_b(pd), true);
+    skip[i] = make_layer(pd, Kind::Conv, c, c, 3, K, 1, 1, skip_rows(hout), skip_rows(hout), slice_in(wd, c, 2 * c, 3 * K, c, c), {}, false);
+  }
+  const int h0 = cfg.joint_axis(0);
+  out = make_layer("out", Kind::Out, cfg.widths[0], cfg.out_channels(), h0, 1, 1, 1, h0, 1, m.tensor("out.weight"), m.tensor("out.bias"), false);
 
   // Buffers for the largest T.
-  enc_out.assign(n + 1, {});
-  cat_buf.assign(n + 1, {});
-  dec_out.assign(n + 1, {});
-  size_t panel_max = 0, scratch_max = 0;
-  auto need_panels = [&](int Kdim, int N) { panel_max = std::max(panel_max, gemm_b_size(Kdim, N)); };
+  input_buf.assign(Act::floats(1, 3, frames, p), 0.f);
+  enc_buf.assign(n + 1, {});
+  up_buf.assign(n + 1, {});
+  skip_buf.assign(n + 1, {});
+  dec_buf.assign(n + 1, {});
+  size_t cols_max = 0, scratch_max = 0, skip_max = 0, off_max = static_cast<size_t>(out.cin) * out.kh;
   for (int i = 0; i <= n; ++i) {
     const int T = frames >> i;
-    enc_out[i].resize(static_cast<size_t>(cfg.widths[i]) * 3 * T);
-    need_panels(enc[i].cin * 3 * K, 3 * T);
+    enc_buf[i].assign(Act::floats(cfg.widths[i], 3, T, p), 0.f);
+    cols_max = std::max(cols_max, static_cast<size_t>(enc[i].cin) * 3 * K * 3 * T);  // im2col (stride 2, eigen)
+    scratch_max = std::max(scratch_max, static_cast<size_t>(cfg.widths[i]) * 3 * T);  // eigen's dense output
+    off_max = std::max(off_max, static_cast<size_t>(enc[i].cin) * 3 * K);
   }
   for (int i = n; i >= 1; --i) {
-    const int T = frames >> (i - 1), H = cfg.joint_axis(i - 1), c = cfg.widths[i - 1];
-    cat_buf[i].resize(static_cast<size_t>(2 * c) * H * T);
-    dec_out[i].resize(static_cast<size_t>(c) * H * T);
-    need_panels(cfg.widths[i], cfg.joint_axis(i) * (frames >> i));  // up: B = X [cin][Hin*Tin]
+    const int T = frames >> (i - 1), H = cfg.joint_axis(i - 1), c = cfg.widths[i - 1], hs = skip_rows(H);
+    up_buf[i].assign(Act::floats(c, H, T, p), 0.f);
+    skip_buf[i].assign(Act::floats(c, hs, T, p), 0.f);
+    dec_buf[i].assign(Act::floats(c, H, T, p), 0.f);
     scratch_max = std::max(scratch_max, static_cast<size_t>(c) * cfg.joint_up[i - 1] * 4 * cfg.joint_axis(i) * (frames >> i));
-    need_panels(2 * c * 3 * K, H * T);
+    skip_max = std::max(skip_max, static_cast<size_t>(c) * hs * T);
+    scratch_max = std::max(scratch_max, static_cast<size_t>(c) * H * T);
+    cols_max = std::max(cols_max, static_cast<size_t>(c) * 3 * K * H * T);
+    cols_max = std::max(cols_max, static_cast<size_t>(cfg.widths[i]) * cfg.joint_axis(i) * (frames >> i));
+    off_max = std::max(off_max, std::max(static_cast<size_t>(c) * 3 * K, static_cast<size_t>(cfg.widths[i])));
   }
-  need_panels(cfg.widths[0] * cfg.joint_axis(0), frames);
-  panels.resize(panel_max);
-  im2col.resize(panel_max);
-  int cmax = cfg.out_channels();
-  for (int w : cfg.widths) cmax = std::max(cmax, 2 * w);
-  scratch.resize(std::max(scratch_max, static_cast<size_t>(2 * cmax)));
+  cols_max = std::max(cols_max, static_cast<size_t>(out.cin) * h0 * frames);
+  cols.assign(cols_max + kGemmSlack, 0.f);
+  scratch.assign(std::max(scratch_max, static_cast<size_t>(2 * std::max(cfg.out_channels(), 2 * cfg.widths.back()))), 0.f);
+  for (int w : cfg.widths) scratch.resize(std::max(scratch.size(), static_cast<size_t>(4 * w)));
+  skip_sum.assign(skip_max, 0.f);
+  off.assign(off_max, 0);
   input.resize(static_cast<size_t>(3) * frames);
   result.resize(static_cast<size_t>(cfg.out_channels()) * frames);
-  tindex.resize(static_cast<size_t>(K) * frames);
   return Status();
 }
 
-// Conv2d with zero padding on H (kh / 2) and reflect padding on T (kw / 2):
-// im2col (row-major), packed into B panels, then one GEMM.
-void Generator::Impl::conv(Layer& L, const float* x, int T_in, float* y) {
-  const int H = L.h_in, Ho = L.h_out, kh = L.kh, kw = L.kw, ph = kh / 2, pt = kw / 2, st = L.stride_t;
-  const int To = T_in / st, N = Ho * To, Kd = L.cin * kh * kw;
-  for (int dw = 0; dw < kw; ++dw)
-    for (int to = 0; to < To; ++to) tindex[static_cast<size_t>(dw) * To + to] = reflect(to * st + dw - pt, T_in);
-  // Plain row-major im2col [Kd][N] (row copies, no per-element index math);
-  // the portable path then packs it into kNR-column panels.
-  float* col = backend == Backend::Eigen ? panels.data() : im2col.data();
+// Row-major im2col [cin * kh * kw][h_out * To] of a padded feature map, for
+// the stride-2 convs and the eigen baseline (zero padding kh / 2 on H unless
+// kh spans all of H as in `out`; reflect padding kw / 2 in time).
+void Generator::Impl::im2col(const Layer& L, const Act& x, int To, float* col) {
+  const int ph = L.kind == Kind::Out ? 0 : L.kh / 2, pw = L.kw / 2, st = L.stride_t;
   for (int ci = 0; ci < L.cin; ++ci)
-    for (int dh = 0; dh < kh; ++dh)
-      for (int dw = 0; dw < kw; ++dw, col += N) {
-        const int* ti = &tindex[static_cast<size_t>(dw) * To];
-        for (int ho = 0; ho < Ho; ++ho) {
-          const int hi = ho + dh - ph;
-          float* row = col + static_cast<size_t>(ho) * To;
-          if (hi < 0 || hi >= H) {
-            std::fill(row, row + To, 0.f);
-          } else {
-            const float* src = x + (static_cast<size_t>(ci) * H + hi) * T_in;
-            if (st == 1 && To > 2 * pt) {  // contiguous interior; reflect only the ends
-              const int off = dw - pt, lo = std::max(0, -off), hi_t = std::min(To, T_in - off);
-              for (int to = 0; to < lo; ++to) row[to] = src[ti[to]];
-              std::memcpy(row + lo, src + lo + off, sizeof(float) * (hi_t - lo));
-              for (int to = hi_t; to < To; ++to) row[to] = src[ti[to]];
-            } else {
-              for (int to = 0; to < To; ++to) row[to] = src[ti[to]];
-            }
-          }
+    for (int dh = 0; dh < L.kh; ++dh)
+      for (int dw = 0; dw < L.kw; ++dw)
+        for (int ho = 0; ho < L.h_out; ++ho, col += To) {
+          const float* src = x.row(ci, ho + dh - ph) + dw - pw;
+          if (st == 1) std::memcpy(col, src, sizeof(float) * To);
+          else
+            for (int to = 0; to < To; ++to) col[to] = src[st * to];
         }
-      }
+}
+
+// Conv2d (kernel kh x kw, stride (1, stride_t)) of a padded map into y
+// (element (co, ho, to) at y.c[co * ld_m + ho * ld_row + to]). Portable,
+// stride 1: the implicit GEMM reads x in place; otherwise im2col first.
+void Generator::Impl::conv(const Layer& L, const Act& x, GemmOut y) {
+  const int To = x.T / L.stride_t, Kd = L.cin * L.kh * L.kw;
   if (backend == Backend::Eigen) {
-    gemm_eigen(L.cout, N, Kd, L.a_plain.data(), panels.data(), L.bias.data(), y);
+    im2col(L, x, To, cols.data());
+    const int N = L.h_out * To;
+    float* dense = scratch.data();
+    if ((L.h_out == 1 || y.ld_row == static_cast<size_t>(To)) && y.ld_m == static_cast<size_t>(N)) dense = y.c;
+    gemm_eigen(L.cout, N, Kd, L.a_plain.data(), cols.data(), L.bias.empty() ? nullptr : L.bias.data(), dense);
+    if (dense != y.c)
+      for (int co = 0; co < L.cout; ++co)
+        for (int ho = 0; ho < L.h_out; ++ho)
+          std::memcpy(y.c + co * y.ld_m + ho * y.ld_row, dense + (static_cast<size_t>(co) * L.h_out + ho) * To, sizeof(float) * To);
     return;
   }
-  gemm_pack_b(Kd, N, im2col.data(), N, panels.data());
-  gemm_run(L.a, N, panels.data(), L.bias.data(), y, N);
+  const float* bias = L.bias.empty() ? nullptr : L.bias.data();
+  if (L.stride_t == 1) {
+    const int ph = L.kind == Kind::Out ? 0 : L.kh / 2, pw = L.kw / 2;
+    const size_t R = x.R();
+    int* o = off.data();
+    for (int ci = 0; ci < L.cin; ++ci)
+      for (int dh = 0; dh < L.kh; ++dh)
+        for (int dw = 0; dw < L.kw; ++dw) *o++ = static_cast<int>((static_cast<size_t>(ci) * (x.H + 2) + dh - ph + 1) * R + dw - pw + x.p);
+    gemm_conv(L.a, off.data(), x.d, R, L.h_out, To, bias, y);
+    return;
+  }
+  const size_t N = static_cast<size_t>(L.h_out) * To;
+  im2col(L, x, To, cols.data());
+  for (int k = 0; k < Kd; ++k) off[k] = static_cast<int>(k * N);
+  gemm_conv(L.a, off.data(), cols.data(), To, L.h_out, To, bias, y);
 }
 
 // ConvTranspose2d, kernel (u, 4), stride (u, 2), padding (0, 1): a GEMM to
-// columns, then col2im.
-void Generator::Impl::conv_t(Layer& L, const float* x, int T_in, float* y) {
-  const int Hin = L.h_in, u = L.up, To = 2 * T_in, Ho = Hin * u, Nin = Hin * T_in;
+// columns [(cout, kh, kw)][Hin][Tin], then col2im into y's interior.
+void Generator::Impl::conv_t(const Layer& L, const Act& x, const Act& y) {
+  const int Hin = x.H, Tin = x.T, u = L.up, Nin = Hin * Tin;
   if (backend == Backend::Eigen) {
-    gemm_eigen(L.cout * L.kh * L.kw, Nin, L.cin, L.a_plain.data(), x, nullptr, scratch.data());
+    for (int ci = 0; ci < L.cin; ++ci)
+      for (int h = 0; h < Hin; ++h) std::memcpy(&cols[(static_cast<size_t>(ci) * Hin + h) * Tin], x.row(ci, h), sizeof(float) * Tin);
+    gemm_eigen(L.cout * L.kh * L.kw, Nin, L.cin, L.a_plain.data(), cols.data(), nullptr, scratch.data());
   } else {
-    gemm_pack_b(L.cin, Nin, x, Nin, panels.data());
-    gemm_run(L.a, Nin, panels.data(), nullptr, scratch.data(), Nin);
+    for (int ci = 0; ci < L.cin; ++ci) off[ci] = static_cast<int>(static_cast<size_t>(ci) * (Hin + 2) * x.R());
+    gemm_conv(L.a, off.data(), x.row(0, 0), x.R(), Hin, Tin, nullptr, GemmOut{scratch.data(), static_cast<size_t>(Nin), static_cast<size_t>(Tin)});
   }
   for (int co = 0; co < L.cout; ++co) {
-    float* yc = y + static_cast<size_t>(co) * Ho * To;
-    std::fill(yc, yc + static_cast<size_t>(Ho) * To, L.bias[co]);
+    for (int h = 0; h < y.H; ++h) std::fill(y.row(co, h), y.row(co, h) + y.T, L.bias[co]);
     for (int kh = 0; kh < u; ++kh)
       for (int kw = 0; kw < 4; ++kw) {
         const float* col = &scratch[((static_cast<size_t>(co) * u + kh) * 4 + kw) * Nin];
         for (int hi = 0; hi < Hin; ++hi) {
-          float* row = yc + static_cast<size_t>(hi * u + kh) * To;
-          const float* src = col + static_cast<size_t>(hi) * T_in;
-          for (int ti = 0; ti < T_in; ++ti) {
-            const int to = 2 * ti + kw - 1;
-            if (to >= 0 && to < To) row[to] += src[ti];
-          }
+          float* row = y.row(co, hi * u + kh);
+          const float* src = col + static_cast<size_t>(hi) * Tin;
+          // to = 2 ti + kw - 1 must lie in [0, 2 Tin).
+          const int t_lo = kw == 0 ? 1 : 0, t_hi = kw == 3 ? Tin - 1 : Tin;
+          for (int ti = t_lo; ti < t_hi; ++ti) row[2 * ti + kw - 1] += src[ti];
         }
       }
   }
 }
 
-// AdaIN then LeakyReLU, in place over n = H * T values per channel.
-void Generator::Impl::adain(const Layer& L, float* y, int n) const {
+// AdaIN then LeakyReLU, in place over the interior of y, then its padding.
+void Generator::Impl::adain(const Layer& L, const Act& y) const {
   const float slope = cfg.leaky_slope, eps = cfg.norm_eps;
+  const double n = static_cast<double>(y.H) * y.T;
   for (int c = 0; c < L.cout; ++c) {
-    float* v = y + static_cast<size_t>(c) * n;
     double s = 0;
-    for (int i = 0; i < n; ++i) s += v[i];
+    for (int h = 0; h < y.H; ++h) {
+      const float* v = y.row(c, h);
+      for (int t = 0; t < y.T; ++t) s += v[t];
+    }
     const float mean = static_cast<float>(s / n);
     double q = 0;
-    for (int i = 0; i < n; ++i) q += static_cast<double>(v[i] - mean) * (v[i] - mean);
+    for (int h = 0; h < y.H; ++h) {
+      const float* v = y.row(c, h);
+      for (int t = 0; t < y.T; ++t) q += static_cast<double>(v[t] - mean) * (v[t] - mean);
+    }
     float g, b;
     adain_affine(L, c, mean, q / n, eps, &g, &b);
-    for (int i = 0; i < n; ++i) v[i] = leaky(v[i] * g + b, slope);
+    for (int h = 0; h < y.H; ++h) {
+      float* v = y.row(c, h);
+      for (int t = 0; t < y.T; ++t) v[t] = leaky(v[t] * g + b, slope);
+    }
   }
+  fill_pads(y);
 }
 
 void Generator::Impl::run(int T) {
   const int n = cfg.levels();
-  const float* x = input.data();
-  int Tcur = T;
+  auto into = [](const Act& a) { return GemmOut{a.row(0, 0), (static_cast<size_t>(a.H) + 2) * a.R(), a.R()}; };
+  Act x = act(input_buf, 1, 3, T);
+  for (int h = 0; h < 3; ++h) std::memcpy(x.row(0, h), &input[static_cast<size_t>(h) * T], sizeof(float) * T);
+  fill_pads(x);
   for (int i = 0; i <= n; ++i) {
-    Layer& L = enc[i];
-    const int To = Tcur / L.stride_t;
-    timed([&] { conv(L, x, Tcur, enc_out[i].data()); return 0; });
-    adain(L, enc_out[i].data(), 3 * To);
-    x = enc_out[i].data();
-    Tcur = To;
+    const Layer& L = enc[i];
+    Act y = act(enc_buf[i], L.cout, 3, x.T / L.stride_t);
+    timed([&] { conv(L, x, into(y)); return 0; });
+    adain(L, y);
+    x = y;
   }
   for (int i = n; i >= 1; --i) {
-    const int c = cfg.widths[i - 1], H = cfg.joint_axis(i - 1), To = Tcur * 2;
-    float* cat = cat_buf[i].data();
-    timed([&] { conv_t(up[i], x, Tcur, cat); return 0; });
-    adain(up[i], cat, H * To);
-    // Skip: encoder features of level i-1 ([c][3][To]) tiled along H.
-    const float* e = enc_out[i - 1].data();
-    float* dst = cat + static_cast<size_t>(c) * H * To;
-    for (int ch = 0; ch < c; ++ch)
-      for (int h = 0; h < H; ++h)
-        std::memcpy(dst + (static_cast<size_t>(ch) * H + h) * To, e + (static_cast<size_t>(ch) * 3 + h % 3) * To, sizeof(float) * To);
-    timed([&] { conv(dec[i], cat, To, dec_out[i].data()); return 0; });
-    adain(dec[i], dec_out[i].data(), H * To);
-    x = dec_out[i].data();
-    Tcur = To;
-  }
-  const int Kd = out.cin * out.kh;
-  timed([&] {
-    if (backend == Backend::Eigen) {
-      gemm_eigen(out.cout, T, Kd, out.a_plain.data(), x, out.bias.data(), result.data());
-    } else {
-      gemm_pack_b(Kd, T, x, T, panels.data());
-      gemm_run(out.a, T, panels.data(), out.bias.data(), result.data(), T);
+    const int c = cfg.widths[i - 1], H = cfg.joint_axis(i - 1), To = x.T * 2, hs = skip_rows(H);
+    Act u = act(up_buf[i], c, H, To);
+    timed([&] { conv_t(up[i], x, u); return 0; });
+    adain(up[i], u);
+    // The skip half: encoder level i-1 ([c][3][To], padded) tiled to hs rows.
+    Act e = act(enc_buf[i - 1], c, 3, To), s = act(skip_buf[i], c, hs, To);
+    for (int ch = 0; ch < c; ++ch) {
+      std::fill(s.row(ch, -1) - s.p, s.row(ch, -1) - s.p + s.R(), 0.f);
+      std::fill(s.row(ch, hs) - s.p, s.row(ch, hs) - s.p + s.R(), 0.f);
+      for (int h = 0; h < hs; ++h) std::memcpy(s.row(ch, h) - s.p, e.row(ch, h % 3) - e.p, sizeof(float) * s.R());
     }
-    return 0;
-  });
+    Act y = act(dec_buf[i], c, H, To);
+    timed([&] {
+      conv(dec[i], u, into(y));
+      conv(skip[i], s, GemmOut{skip_sum.data(), static_cast<size_t>(hs) * To, static_cast<size_t>(To)});
+      for (int ch = 0; ch < c; ++ch)
+        for (int h = 0; h < H; ++h) {
+          float* dst = y.row(ch, h);
+          const float* add = &skip_sum[(static_cast<size_t>(ch) * hs + skip_row(h, H)) * To];
+          for (int t = 0; t < To; ++t) dst[t] += add[t];
+        }
+      return 0;
+    });
+    adain(dec[i], y);
+    x = y;
+  }
+  timed([&] { conv(out, x, GemmOut{result.data(), static_cast<size_t>(T), 0}); return 0; });
 }
 
 #if MG_HAVE_XNNPACK
@@ -372,10 +462,12 @@ Status Generator::Impl::xnn_init() {
   X.pool = pthreadpool_create(0);
   const int n = cfg.levels(), K = cfg.kernel, p = K / 2, F = max_frames;
   const float lo = -INFINITY, hi = INFINITY;
-  const Model& m = *model;
   X.enc_op.assign(n + 1, nullptr);
   X.up_op.assign(n + 1, nullptr);
   X.dec_op.assign(n + 1, nullptr);
+  X.skip_op.assign(n + 1, nullptr);
+  X.skip_in.resize(n + 1);
+  X.skip_out.resize(n + 1);
   X.enc_in.resize(n + 1);
   X.enc_out.resize(n + 1);
   X.up_out.resize(n + 1);
@@ -383,7 +475,7 @@ Status Generator::Impl::xnn_init() {
   X.dec_out.resize(n + 1);
   for (int i = 0; i <= n; ++i) {
     const Layer& L = enc[i];
-    std::vector<float> k = to_ohwi(m.tensor("enc" + std::to_string(i) + ".conv.weight"), L.cout, L.cin, 3, K, false);
+    std::vector<float> k = to_ohwi(L.w, L.cout, L.cin, 3, K, false);
     MG_TRY(xnn_check(xnn_create_convolution2d_nhwc_f32(1, 0, 1, 0, 3, K, 1, L.stride_t, 1, 1, 1, L.cin, L.cout, L.cin, L.cout, k.data(),
                                                        L.bias.data(), lo, hi, 0, &X.enc_op[i]),
                      "convolution setup"));
@@ -394,20 +486,27 @@ Status Generator::Impl::xnn_init() {
   for (int i = n; i >= 1; --i) {
     const Layer& U = up[i];
     const Layer& D = dec[i];
-    std::vector<float> ku = to_ohwi(m.tensor("up" + std::to_string(i) + ".conv.weight"), U.cout, U.cin, U.up, 4, true);
+    const Layer& S = skip[i];
+    std::vector<float> ku = to_ohwi(U.w, U.cout, U.cin, U.up, 4, true);
     MG_TRY(xnn_check(xnn_create_deconvolution2d_nhwc_f32(0, 1, 0, 1, U.up, 4, U.up, 2, 1, 1, 1, U.cin, U.cout, U.cin, U.cout, ku.data(),
                                                          U.bias.data(), lo, hi, 0, &X.up_op[i]),
                      "deconvolution setup"));
-    std::vector<float> kd = to_ohwi(m.tensor("dec" + std::to_string(i) + ".conv.weight"), D.cout, D.cin, 3, K, false);
+    std::vector<float> kd = to_ohwi(D.w, D.cout, D.cin, 3, K, false), ks = to_ohwi(S.w, S.cout, S.cin, 3, K, false);
     MG_TRY(xnn_check(xnn_create_convolution2d_nhwc_f32(1, 0, 1, 0, 3, K, 1, 1, 1, 1, 1, D.cin, D.cout, D.cin, D.cout, kd.data(),
                                                        D.bias.data(), lo, hi, 0, &X.dec_op[i]),
+                     "convolution setup"));
+    const std::vector<float> zero(S.cout, 0.f);
+    MG_TRY(xnn_check(xnn_create_convolution2d_nhwc_f32(1, 0, 1, 0, 3, K, 1, 1, 1, 1, 1, S.cin, S.cout, S.cin, S.cout, ks.data(),
+                                                       zero.data(), lo, hi, 0, &X.skip_op[i]),
                      "convolution setup"));
     const int T = F >> (i - 1), H = cfg.joint_axis(i - 1);
     X.up_out[i].resize(static_cast<size_t>(H) * T * U.cout);
     X.dec_in[i].resize(static_cast<size_t>(H) * (T + 2 * p) * D.cin);
     X.dec_out[i].resize(static_cast<size_t>(H) * T * D.cout);
+    X.skip_in[i].resize(static_cast<size_t>(S.h_in) * (T + 2 * p) * S.cin);
+    X.skip_out[i].resize(static_cast<size_t>(S.h_out) * T * S.cout);
   }
-  std::vector<float> ko = to_ohwi(m.tensor("out.weight"), out.cout, out.cin, out.kh, 1, false);
+  std::vector<float> ko = to_ohwi(out.w, out.cout, out.cin, out.kh, 1, false);
   MG_TRY(xnn_check(xnn_create_convolution2d_nhwc_f32(0, 0, 0, 0, out.kh, 1, 1, 1, 1, 1, 1, out.cin, out.cout, out.cin, out.cout, ko.data(),
                                                      out.bias.data(), lo, hi, 0, &X.out_op),
                    "convolution setup"));
@@ -450,6 +549,9 @@ Status Generator::Impl::xnn_run(int T) {
       const float* src = i == n ? X.enc_out[n].data() : X.dec_out[i + 1].data();
       MG_TRY(xnn_check(xnn_setup_deconvolution2d_nhwc_f32(X.up_op[i], 1, Hin, Tin, 0, 0, src, X.up_out[i].data(), X.pool), "setup"));
       MG_TRY(xnn_check(xnn_setup_convolution2d_nhwc_f32(X.dec_op[i], 1, H, (T >> (i - 1)) + 2 * p, X.dec_in[i].data(), X.dec_out[i].data(), X.pool), "setup"));
+      MG_TRY(xnn_check(xnn_setup_convolution2d_nhwc_f32(X.skip_op[i], 1, skip_rows(H), (T >> (i - 1)) + 2 * p, X.skip_in[i].data(),
+                                                        X.skip_out[i].data(), X.pool),
+                       "setup"));
     }
     MG_TRY(xnn_check(xnn_setup_convolution2d_nhwc_f32(X.out_op, 1, cfg.joint_axis(0), T, X.dec_out[1].data(), X.out_nhwc.data(), X.pool), "setup"));
     X.setup_T = T;
@@ -466,14 +568,24 @@ Status Generator::Impl::xnn_run(int T) {
     const int To = T >> (i - 1), H = cfg.joint_axis(i - 1), c = cfg.widths[i - 1];
     MG_TRY(timed([&] { return xnn_check(xnn_run_operator(X.up_op[i], X.pool), "deconvolution"); }));
     adain_nhwc(up[i], X.up_out[i].data(), H * To);
-    pad_time(X.up_out[i].data(), H, To, c, p, X.dec_in[i].data(), 2 * c, 0);
-    // Skip: encoder level i-1 ([3][To][c]) tiled along H into channels c..2c.
-    const int Tp = To + 2 * p;
-    for (int h = 0; h < H; ++h)
+    pad_time(X.up_out[i].data(), H, To, c, p, X.dec_in[i].data(), c, 0);
+    // Skip half: encoder level i-1 ([3][To][c]) tiled to skip_rows(H) rows.
+    const int Tp = To + 2 * p, hs = skip_rows(H);
+    for (int h = 0; h < hs; ++h)
       for (int t = 0; t < Tp; ++t)
-        std::memcpy(X.dec_in[i].data() + (static_cast<size_t>(h) * Tp + t) * 2 * c + c,
+        std::memcpy(X.skip_in[i].data() + (static_cast<size_t>(h) * Tp + t) * c,
                     X.enc_out[i - 1].data() + (static_cast<size_t>(h % 3) * To + reflect(t - p, To)) * c, sizeof(float) * c);
-    MG_TRY(timed([&] { return xnn_check(xnn_run_operator(X.dec_op[i], X.pool), "convolution"); }));
+    MG_TRY(timed([&] {
+      MG_TRY(xnn_check(xnn_run_operator(X.dec_op[i], X.pool), "convolution"));
+      MG_TRY(xnn_check(xnn_run_operator(X.skip_op[i], X.pool), "convolution"));
+      float* y = X.dec_out[i].data();
+      for (int h = 0; h < H; ++h) {
+        const float* add = X.skip_out[i].data() + static_cast<size_t>(skip_row(h, H)) * To * c;
+        float* dst = y + static_cast<size_t>(h) * To * c;
+        for (int k = 0; k < To * c; ++k) dst[k] += add[k];
+      }
+      return Status();
+    }));
     adain_nhwc(dec[i], X.dec_out[i].data(), H * To);
   }
   MG_TRY(timed([&] { return xnn_check(xnn_run_operator(X.out_op, X.pool), "convolution"); }));
@@ -490,8 +602,8 @@ Generator::~Generator() = default;
 Status Generator::init(const Model& model, int max_frames, Backend backend) {
   if (backend == Backend::Auto) backend = backend_available(Backend::Xnnpack) ? Backend::Xnnpack : Backend::Portable;
   if (!backend_available(backend)) return errorf("backend '%s' is not built into this binary", backend_name(backend));
-  MG_TRY(impl_->build(model, max_frames));
   impl_->backend = backend;
+  MG_TRY(impl_->build(model, max_frames));
 #if MG_HAVE_XNNPACK
   impl_->xnn.reset();
   if (backend == Backend::Xnnpack) MG_TRY(impl_->xnn_init());

@@ -122,7 +122,7 @@ int64_t model_parameters(const ModelConfig& c) {
   return n;
 }
 
-int64_t model_macs(const ModelConfig& c, int frames) {
+static int64_t count_macs(const ModelConfig& c, int frames, bool executed) {
   const int n = c.levels();
   const int64_t K = c.kernel;
   int64_t macs = 0;
@@ -133,10 +133,14 @@ int64_t model_macs(const ModelConfig& c, int frames) {
   for (int i = n; i >= 1; --i) {
     int64_t Tin = frames >> i, Hin = c.joint_axis(i), Hout = c.joint_axis(i - 1), Tout = frames >> (i - 1);
     macs += Hin * Tin * c.widths[i] * c.widths[i - 1] * c.joint_up[i - 1] * 4;
-    macs += Hout * Tout * c.widths[i - 1] * 2 * c.widths[i - 1] * 3 * K;
+    const int64_t skip_h = executed ? model_skip_rows(static_cast<int>(Hout)) : Hout;
+    macs += (Hout + skip_h) * Tout * c.widths[i - 1] * c.widths[i - 1] * 3 * K;
   }
   macs += static_cast<int64_t>(frames) * c.out_channels() * c.widths[0] * c.joint_axis(0);
   return macs;
 }
+
+int64_t model_macs(const ModelConfig& c, int frames) { return count_macs(c, frames, false); }
+int64_t model_macs_executed(const ModelConfig& c, int frames) { return count_macs(c, frames, true); }
 
 }  // namespace mg

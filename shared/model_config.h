@@ -62,8 +62,15 @@ struct TensorSpec {
 std::vector<TensorSpec> model_tensor_specs(const ModelConfig& c);
 
 // Multiply-accumulates of one generator forward over `frames` frames (conv
-// layers and style affines; the MLP is counted once).
+// layers; the graph as the trainer runs it).
 int64_t model_macs(const ModelConfig& c, int frames);
+// The rows of the tiled skip input that dec{i} needs: the tiling repeats the
+// 3 encoder rows, so a kernel-height-3 conv with zero padding sees only the
+// top row, 3 interior phases and the bottom row (see generator.cpp).
+inline int model_skip_rows(int H) { return H < 6 ? H : 6; }
+// The same forward as the core executes it: the skip half of each dec{i}
+// over model_skip_rows(H) rows instead of H. Speeds are reported on these.
+int64_t model_macs_executed(const ModelConfig& c, int frames);
 int64_t model_parameters(const ModelConfig& c);
 
 }  // namespace mg

@@ -47,20 +47,50 @@ double max_rel_err(const float* a, const std::vector<float>& ref) {
 }  // namespace
 
 TEST_CASE("gemm: packed micro-kernel matches the naive reference", "[gemm]") {
+  // As a plain GEMM: B row-major K x N, off[k] = k * N, one row.
   for (int M : {1, 3, 4, 7, 16, 33})
     for (int N : {1, 5, mg::kNR, mg::kNR + 3, 100})
       for (int K : {1, 2, 15, 64}) {
-        std::vector<float> a(M * K), b(K * N), bias(M), c(M * N), ref(M * N);
+        std::vector<float> a(M * K), b(K * N + mg::kGemmSlack), bias(M), c(M * N), ref(M * N);
         for (size_t i = 0; i < a.size(); ++i) a[i] = std::sin(i * 0.37f);
         for (size_t i = 0; i < b.size(); ++i) b[i] = std::cos(i * 0.11f);
         for (int i = 0; i < M; ++i) bias[i] = 0.1f * i;
         mg::PackedA pa;
         mg::gemm_pack_a(M, K, a.data(), &pa);
-        std::vector<float> panels(mg::gemm_b_size(K, N));
-        mg::gemm_pack_b(K, N, b.data(), N, panels.data());
-        mg::gemm_run(pa, N, panels.data(), bias.data(), c.data(), N);
+        std::vector<int> off(K);
+        for (int k = 0; k < K; ++k) off[k] = k * N;
+        mg::gemm_conv(pa, off.data(), b.data(), 0, 1, N, bias.data(), mg::GemmOut{c.data(), static_cast<size_t>(N), 0});
         mg::gemm_naive(M, N, K, a.data(), b.data(), bias.data(), ref.data());
         for (int i = 0; i < M * N; ++i) REQUIRE(c[i] == Approx(ref[i]).margin(1e-4));
+      }
+}
+
+TEST_CASE("gemm: implicit conv form reads shifted rows in place", "[gemm]") {
+  // C(m, r, t) = sum_k A(m, k) x[r * x_row + t + off[k]] with scattered
+  // offsets, several rows and a strided output, without bias.
+  for (int M : {2, 9})
+    for (int rows : {1, 3})
+      for (int cols : {3, mg::kNR + 1, 40}) {
+        const int K = 7, x_row = cols + 11;
+        std::vector<int> off(K);
+        for (int k = 0; k < K; ++k) off[k] = (k * 37) % 50 + (k % 3) * rows * x_row;
+        std::vector<float> a(M * K), x(static_cast<size_t>(3 * rows * x_row + 60 + cols + mg::kGemmSlack));
+        for (size_t i = 0; i < a.size(); ++i) a[i] = std::sin(i * 0.71f);
+        for (size_t i = 0; i < x.size(); ++i) x[i] = std::cos(i * 0.13f);
+        mg::PackedA pa;
+        mg::gemm_pack_a(M, K, a.data(), &pa);
+        const size_t ld_row = cols + 2, ld_m = rows * ld_row + 5;
+        std::vector<float> c(M * ld_m, -7.f);
+        mg::gemm_conv(pa, off.data(), x.data(), x_row, rows, cols, nullptr, mg::GemmOut{c.data(), ld_m, ld_row});
+        for (int m = 0; m < M; ++m)
+          for (int r = 0; r < rows; ++r) {
+            for (int t = 0; t < cols; ++t) {
+              double s = 0;
+              for (int k = 0; k < K; ++k) s += static_cast<double>(a[m * K + k]) * x[r * x_row + t + off[k]];
+              REQUIRE(c[m * ld_m + r * ld_row + t] == Approx(s).margin(1e-4));
+            }
+            REQUIRE(c[m * ld_m + r * ld_row + cols] == -7.f);  // nothing written past the last column
+          }
       }
 }
 

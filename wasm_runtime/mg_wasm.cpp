@@ -138,7 +138,8 @@ double bench_forward(const std::string& backend, int frames, int reps) {
   std::sort(t.begin(), t.end());
   return t[t.size() / 2];
 }
-double macs(int frames) { return static_cast<double>(mg::model_macs(g.model.config, frames)); }
+// MACs one pass executes (see mg::model_macs_executed), for GFLOP/s.
+double macs(int frames) { return static_cast<double>(mg::model_macs_executed(g.model.config, frames)); }
 
 // URL state: decode -> object or null (lastError), encode(object) -> string.
 val url_decode(const std::string& text) {
