@@ -94,8 +94,8 @@ Status bench_run(const BenchOptions& o) {
   Model m;
   MG_TRY(model_load(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size(), &m));
   const ModelConfig& c = m.config;
-  const int mul = c.time_multiple();
-  const int frames = static_cast<int>(std::ceil(o.seconds * c.fps / mul)) * mul;
+  // One generator pass of a walk this long (the path plus the walker's lead-in and lead-out).
+  const int frames = walk_pass_frames(c, static_cast<int>(std::ceil(o.seconds * c.fps)));
   // Speeds count the MACs the core executes (the skip halves of the decoder
   // over 6 rows, see model_macs_executed), not the graph's nominal MACs.
   const double gflop = 2.0 * model_macs_executed(c, frames) / 1e9;

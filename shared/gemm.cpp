@@ -29,14 +29,14 @@ void gemm_pack_a(int M, int K, const float* a, PackedA* out) {
 }
 
 // One kMR x kNR block: acc += A_panel * B over K, B row k at x + off[k].
-static inline void kernel(int K, const float* __restrict a, const float* __restrict x, const int* __restrict off, vf acc[kMR][2]) {
+static inline void kernel(int K, const float* __restrict a, const float* __restrict x, const int* __restrict off, vf acc[kMR][kNV]) {
   for (int k = 0; k < K; ++k, a += kMR) {
     const float* b = x + off[k];
-    vf b0 = load(b), b1 = load(b + kVL);
+    vf bv[kNV];
+    for (int v = 0; v < kNV; ++v) bv[v] = load(b + v * kVL);
     for (int r = 0; r < kMR; ++r) {
       vf av = a[r] - (vf){};  // broadcast
-      acc[r][0] += av * b0;
-      acc[r][1] += av * b1;
+      for (int v = 0; v < kNV; ++v) acc[r][v] += av * bv[v];
     }
   }
 }
@@ -48,22 +48,20 @@ void gemm_conv(const PackedA& A, const int* off, const float* x, size_t x_row, i
       const float* xb = x + r * x_row + t0;
       const int w = std::min(kNR, cols - t0);
       for (int p = 0; p < mp; ++p) {
-        vf acc[kMR][2];
+        vf acc[kMR][kNV];
         for (int i = 0; i < kMR; ++i) {
           const int m = p * kMR + i;
-          acc[i][0] = ((bias && m < M) ? bias[m] : 0.f) - (vf){};
-          acc[i][1] = acc[i][0];
+          const vf b = ((bias && m < M) ? bias[m] : 0.f) - (vf){};
+          for (int v = 0; v < kNV; ++v) acc[i][v] = b;
         }
         kernel(K, A.data.data() + static_cast<size_t>(p) * K * kMR, xb, off, acc);
         for (int i = 0; i < kMR && p * kMR + i < M; ++i) {
           float* dst = out.c + static_cast<size_t>(p * kMR + i) * out.ld_m + r * out.ld_row + t0;
           if (w == kNR) {
-            store(dst, acc[i][0]);
-            store(dst + kVL, acc[i][1]);
+            for (int v = 0; v < kNV; ++v) store(dst + v * kVL, acc[i][v]);
           } else {
             float tmp[kNR];
-            store(tmp, acc[i][0]);
-            store(tmp + kVL, acc[i][1]);
+            for (int v = 0; v < kNV; ++v) store(tmp + v * kVL, acc[i][v]);
             std::memcpy(dst, tmp, sizeof(float) * w);
           }
         }

@@ -30,8 +30,15 @@ constexpr int kVL = 4;  // SSE2, NEON, WebAssembly SIMD128
 #endif
 // Rows per micro-tile: 2 x kMR accumulators must fit the register file with
 // room for B and a broadcast (32 zmm with AVX-512; 16 xmm/ymm otherwise).
-constexpr int kMR = kVL == 16 ? 8 : 4;
-constexpr int kNR = 2 * kVL;
+#ifndef MG_GEMM_MR
+#define MG_GEMM_MR (kVL == 16 ? 8 : 4)
+#endif
+#ifndef MG_GEMM_NV
+#define MG_GEMM_NV 2
+#endif
+constexpr int kMR = MG_GEMM_MR;
+constexpr int kNV = MG_GEMM_NV;  // vectors per tile row
+constexpr int kNR = kNV * kVL;
 // gemm_conv reads up to this many floats past the last column it computes
 // (the tail of the last tile): inputs need that much slack after their end.
 constexpr int kGemmSlack = kNR;

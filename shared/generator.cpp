@@ -355,26 +355,51 @@ void Generator::Impl::conv_t(const Layer& L, const Act& x, const Act& y) {
 }
 
 // AdaIN then LeakyReLU, in place over the interior of y, then its padding.
+// One pass gathers the channel's statistics around its first value (shifted
+// sums keep the variance exact to float rounding), one applies them; both in
+// kVL-wide vectors.
 void Generator::Impl::adain(const Layer& L, const Act& y) const {
+  typedef float vf __attribute__((vector_size(kVL * 4)));
   const float slope = cfg.leaky_slope, eps = cfg.norm_eps;
-  const double n = static_cast<double>(y.H) * y.T;
+  const int T = y.T, tv = T / kVL * kVL;
+  const double n = static_cast<double>(y.H) * T;
   for (int c = 0; c < L.cout; ++c) {
-    double s = 0;
+    const float x0 = y.row(c, 0)[0];
+    vf s = {}, q = {};
+    float ss = 0, qs = 0;
     for (int h = 0; h < y.H; ++h) {
       const float* v = y.row(c, h);
-      for (int t = 0; t < y.T; ++t) s += v[t];
+      for (int t = 0; t < tv; t += kVL) {
+        vf d;
+        std::memcpy(&d, v + t, sizeof d);
+        d -= x0;
+        s += d;
+        q += d * d;
+      }
+      for (int t = tv; t < T; ++t) {
+        const float d = v[t] - x0;
+        ss += d;
+        qs += d * d;
+      }
     }
-    const float mean = static_cast<float>(s / n);
-    double q = 0;
-    for (int h = 0; h < y.H; ++h) {
-      const float* v = y.row(c, h);
-      for (int t = 0; t < y.T; ++t) q += static_cast<double>(v[t] - mean) * (v[t] - mean);
+    for (int k = 0; k < kVL; ++k) {
+      ss += s[k];
+      qs += q[k];
     }
+    const double m1 = ss / n;
     float g, b;
-    adain_affine(L, c, mean, q / n, eps, &g, &b);
+    adain_affine(L, c, x0 + m1, std::max(0.0, qs / n - m1 * m1), eps, &g, &b);
     for (int h = 0; h < y.H; ++h) {
       float* v = y.row(c, h);
-      for (int t = 0; t < y.T; ++t) v[t] = leaky(v[t] * g + b, slope);
+      for (int t = 0; t < tv; t += kVL) {
+        vf d;
+        std::memcpy(&d, v + t, sizeof d);
+        d = d * g + b;
+        const vf e = d * slope;
+        d = d > e ? d : e;  // LeakyReLU as max(x, slope x), 0 <= slope <= 1
+        std::memcpy(v + t, &d, sizeof d);
+      }
+      for (int t = tv; t < T; ++t) v[t] = leaky(v[t] * g + b, slope);
     }
   }
   fill_pads(y);

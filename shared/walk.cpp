@@ -111,7 +111,7 @@ Status Walker::generate(const CurveSamples& curve, const float* w, const WalkOpt
   // The path is extended by kLead frames at both ends (its first and last
   // motion held), so the walk's own first and last frames are not the edges
   // of a window: the network was trained on windows cut from inside clips.
-  const int kLead = 16, TE = T + 2 * kLead;
+  const int kLead = kWalkLead, TE = T + 2 * kLead;
   std::vector<float> feat(static_cast<size_t>(TE) * kPathFeatures);
   for (int t = 0; t < TE; ++t) {
     const int src = std::clamp(t - kLead, 0, T - 1);

@@ -46,6 +46,15 @@ struct Walk {
   const Vec3& at(int f, int j) const { return positions[static_cast<size_t>(f) * joints + j]; }
 };
 
+// Frames the path is extended by at each end before the network (the walk's
+// first and last frames are then not window edges), and the frames of one
+// generator pass for a path of `path_frames` frames that fits one window.
+constexpr int kWalkLead = 16;
+inline int walk_pass_frames(const ModelConfig& c, int path_frames) {
+  const int m = c.time_multiple(), n = path_frames + 2 * kWalkLead;
+  return n < 2 * m ? 2 * m : (n + m - 1) / m * m;
+}
+
 class Walker {
  public:
   // window: frames per generator pass (a multiple of the model's time

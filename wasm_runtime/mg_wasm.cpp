@@ -13,6 +13,7 @@
 
 #include "bvh.h"
 #include "curve.h"
+#include "gemm.h"
 #include "model_file.h"
 #include "style.h"
 #include "walk.h"
@@ -122,22 +123,61 @@ val forward(val features, int frames, val w) {
   return val::array(y, y + static_cast<size_t>(g.model.config.out_channels()) * frames);
 }
 
-// benchForward(backend, frames, reps) -> median ms of one network pass on a
-// fixed input ("portable" or "eigen": the page's speed check), or -1.
-double bench_forward(const std::string& backend, int frames, int reps) {
-  mg::Backend b;
-  mg::Generator gen;
-  if (!g.walker || !mg::backend_parse(backend, &b).ok() || !gen.init(g.model, frames, b).ok()) return -1;
+// benchBackends(frames, reps) -> {portable, eigen}: median ms of one network
+// pass on a fixed input per backend, the two interleaved pass by pass so a
+// load change hits both alike; null on failure.
+val bench_backends(int frames, int reps) {
+  if (!g.walker || reps < 1 || reps > 1000) return val::null();
+  const mg::Backend bs[2] = {mg::Backend::Portable, mg::Backend::Eigen};
+  mg::Generator gen[2];
+  std::vector<double> t[2];
   std::vector<float> f(static_cast<size_t>(3) * frames, 0.9f), w = g.model.style_mean_w[0];
-  std::vector<double> t;
-  for (int i = 0; i <= reps; ++i) {
-    double a = emscripten_get_now();
-    if (!gen.forward(f.data(), frames, w.data()).ok()) return -1;
-    if (i) t.push_back(emscripten_get_now() - a);
+  for (int k = 0; k < 2; ++k)
+    if (!gen[k].init(g.model, frames, bs[k]).ok()) return val::null();
+  for (int i = 0; i <= reps; ++i)
+    for (int k = 0; k < 2; ++k) {
+      double a = emscripten_get_now();
+      if (!gen[k].forward(f.data(), frames, w.data()).ok()) return val::null();
+      if (i) t[k].push_back(emscripten_get_now() - a);  // pass 0 warms up
+    }
+  val o = val::object();
+  for (int k = 0; k < 2; ++k) {
+    std::sort(t[k].begin(), t[k].end());
+    o.set(mg::backend_name(bs[k]), t[k][t[k].size() / 2]);
   }
-  std::sort(t.begin(), t.end());
-  return t[t.size() / 2];
+  return o;
 }
+// benchGemm(M, N, K, reps) -> {portable, eigen}: median ms of one plain
+// C = A B (row-major, M x K times K x N) through the portable kernel and
+// through Eigen, interleaved: the kernels alone, without the layers around them.
+val bench_gemm(int M, int N, int K, int reps) {
+  if (M < 1 || N < 1 || K < 1 || static_cast<double>(M) * N * K > 1e9 || reps < 1 || reps > 1000) return val::null();
+  std::vector<float> a(static_cast<size_t>(M) * K), b(static_cast<size_t>(K) * N + mg::kGemmSlack), c(static_cast<size_t>(M) * N);
+  for (size_t i = 0; i < a.size(); ++i) a[i] = static_cast<float>((i * 7 % 13) - 6) * 0.1f;
+  for (size_t i = 0; i < b.size(); ++i) b[i] = static_cast<float>((i * 5 % 11) - 5) * 0.1f;
+  mg::PackedA pa;
+  mg::gemm_pack_a(M, K, a.data(), &pa);
+  std::vector<int> off(K);
+  for (int k = 0; k < K; ++k) off[k] = k * N;
+  std::vector<double> t[2];
+  for (int i = 0; i <= reps; ++i)
+    for (int k = 0; k < 2; ++k) {
+      double s = emscripten_get_now();
+      if (k == 0) mg::gemm_conv(pa, off.data(), b.data(), 0, 1, N, nullptr, mg::GemmOut{c.data(), static_cast<size_t>(N), 0});
+      else mg::gemm_eigen(M, N, K, a.data(), b.data(), nullptr, c.data());
+      if (i) t[k].push_back(emscripten_get_now() - s);
+    }
+  val o = val::object();
+  for (int k = 0; k < 2; ++k) {
+    std::sort(t[k].begin(), t[k].end());
+    o.set(k == 0 ? "portable" : "eigen", t[k][t[k].size() / 2]);
+  }
+  return o;
+}
+// The model's config as JSON (widths, joint_up, kernel, ...).
+std::string config_json() { return mg::model_config_to_json(g.model.config); }
+// Frames of the network pass for a path of path_frames frames (one window).
+int pass_frames(int path_frames) { return mg::walk_pass_frames(g.model.config, path_frames); }
 // MACs one pass executes (see mg::model_macs_executed), for GFLOP/s.
 double macs(int frames) { return static_cast<double>(mg::model_macs_executed(g.model.config, frames)); }
 
@@ -182,7 +222,10 @@ EMSCRIPTEN_BINDINGS(mg) {
   emscripten::function("bvh", &bvh);
   emscripten::function("forward", &forward);
   emscripten::function("styleParse", &style_parse);
-  emscripten::function("benchForward", &bench_forward);
+  emscripten::function("benchBackends", &bench_backends);
+  emscripten::function("passFrames", &pass_frames);
+  emscripten::function("benchGemm", &bench_gemm);
+  emscripten::function("configJson", &config_json);
   emscripten::function("macs", &macs);
   emscripten::function("urlDecode", &url_decode);
   emscripten::function("urlEncode", &url_encode);

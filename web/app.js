@@ -375,12 +375,22 @@ async function main() {
   }
 }
 // Network pass of a 10 s walk in this browser: portable SIMD128 kernel vs the
-// same layers through Eigen (the baseline), GFLOP/s from the model's MACs.
+// same layers through Eigen (the baseline), interleaved pass by pass;
+// GFLOP/s from the MACs the core executes.
 hook.benchBackends = (reps = 20) => {
-  const frames = Math.ceil(10 * fps / 8) * 8, gflop = 2 * mg.macs(frames) / 1e9;
-  const r = {};
-  for (const b of ['portable', 'eigen']) { const ms = mg.benchForward(b, frames, reps); r[b] = { ms, gflops: gflop / (ms / 1e3) }; }
+  const frames = mg.passFrames(Math.ceil(10 * fps)), gflop = 2 * mg.macs(frames) / 1e9;
+  const m = mg.benchBackends(frames, reps);
+  if (!m) throw new Error('benchmark failed');
+  const r = { frames };
+  for (const b of ['portable', 'eigen']) r[b] = { ms: m[b], gflops: gflop / (m[b] / 1e3) };
   r.speedup = r.eigen.ms / r.portable.ms;
+  // The kernels alone on plain GEMMs: the largest layer's shape (dec1's up
+  // half, one row block per output channel) and a square 256^3.
+  const cfg = JSON.parse(mg.configJson()), c0 = cfg.widths[0], h0 = 3 * cfg.joint_up.reduce((a, b) => a * b, 1);
+  r.gemm = [[c0, h0 * frames, c0 * 3 * cfg.kernel], [256, 256, 256]].map(([M, N, K]) => {
+    const g = mg.benchGemm(M, N, K, reps), f = 2 * M * N * K / 1e9;
+    return { M, N, K, portable: f / (g.portable / 1e3), eigen: f / (g.eigen / 1e3), speedup: g.eigen / g.portable };
+  });
   return r;
 };
 hook.bench = (reps = 20) => {  // ms per 10 s walk (generate: network + solve + cleanup), median

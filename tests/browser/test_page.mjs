@@ -119,7 +119,8 @@ test('phone-sized layout and in-page benchmark', async () => {
   const report = `ms per 10 s walk in Chromium (generate with solve + cleanup, median of 10): ${ms.toFixed(2)}\n` +
     `network pass, portable SIMD128: ${b.portable.ms.toFixed(2)} ms, ${b.portable.gflops.toFixed(1)} GFLOP/s\n` +
     `network pass, Eigen baseline:   ${b.eigen.ms.toFixed(2)} ms, ${b.eigen.gflops.toFixed(1)} GFLOP/s\n` +
-    `portable / Eigen speed-up: ${b.speedup.toFixed(2)}x\n`;
+    `portable / Eigen speed-up: ${b.speedup.toFixed(2)}x (network pass of ${b.frames} frames, interleaved)\n` +
+    b.gemm.map((g) => `GEMM alone ${g.M}x${g.N}x${g.K}: portable ${g.portable.toFixed(1)} GFLOP/s, Eigen ${g.eigen.toFixed(1)} GFLOP/s, ${g.speedup.toFixed(2)}x\n`).join('');
   writeFileSync(`${art}/bench.txt`, report);
   console.log(report.replace(/^/gm, '# '));
   assert.ok(ms > 0 && b.portable.ms > 0 && b.eigen.ms > 0);
