@@ -129,8 +129,10 @@ Status bench_run(const BenchOptions& o) {
     if (!backend_available(b)) continue;
     gens.emplace_back(new Generator);
     Generator* g = gens.back().get();
-    MG_TRY(g->init(m, frames, b));
-    rows.push_back({backend_name(b), [g, &feat, &w, frames] { return g->forward(feat.data(), frames, w.data()); }, {}, b, 0});
+    MG_TRY(g->init(m, frames, b, o.threads));  // as many threads as LibTorch below (eigen: one)
+    std::string name = backend_name(b);
+    if (b != Backend::Eigen) name += " (" + std::to_string(o.threads) + (o.threads > 1 ? " threads)" : " thread)");
+    rows.push_back({name, [g, &feat, &w, frames] { return g->forward(feat.data(), frames, w.data()); }, {}, b, 0});
   }
 #ifdef MG_HAVE_TORCH
   // LibTorch forward of the same weights.
@@ -178,7 +180,7 @@ Status bench_run(const BenchOptions& o) {
     const double conv_ms = g.conv_seconds() * 1e3 / o.reps;
     g.profile(false);
     Walker walker;
-    MG_TRY(walker.init(m, r.backend, frames));
+    MG_TRY(walker.init(m, r.backend, frames, o.threads));
     std::vector<double> xz = {0, 0, o.seconds * 1.3 * 0.5, 1.0, o.seconds * 1.3, 0};
     CurveOptions co;
     co.fps = c.fps;
@@ -199,7 +201,7 @@ Status bench_run(const BenchOptions& o) {
   std::printf("\nGFLOP/s count the MACs each one executes: the core's backends %.1f MMAC, LibTorch the graph's %.1f MMAC.\n",
               model_macs_executed(c, frames) / 1e6, model_macs(c, frames) / 1e6);
   if (torch_ms > 0)
-    std::printf("ratio to LibTorch forward (same weights, same run, interleaved): portable %.2fx, fastest backend %.2fx\n", torch_ms / portable_ms,
+    std::printf("ratio to LibTorch forward (same weights, same run, interleaved, ours and LibTorch on %d thread%s): portable %.2fx, fastest backend %.2fx\n", o.threads, o.threads > 1 ? "s" : "", torch_ms / portable_ms,
                 torch_ms / best_ms);
   return Status();
 }

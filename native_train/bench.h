@@ -14,7 +14,7 @@ struct BenchOptions {
   std::string config;  // configs/*.json: random weights from the trainer's initialisation (needs LibTorch)
   double seconds = 10; // walk length
   int reps = 30;
-  int threads = 1;     // LibTorch threads (XNNPACK uses its own pool of all cores)
+  int threads = 1;     // threads of LibTorch and of the core's backends alike (the eigen baseline runs on one)
 };
 
 Status bench_run(const BenchOptions& o);

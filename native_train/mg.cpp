@@ -233,7 +233,7 @@ int main(int argc, char** argv) {
   bench->add_option("--config", bo.config, "benchmark a config with random weights instead (e.g. configs/paper.json)");
   bench->add_option("--seconds", bo.seconds, "walk length in seconds")->capture_default_str()->check(CLI::Range(1.0, 600.0));
   bench->add_option("--reps", bo.reps, "timed repetitions (median reported)")->capture_default_str()->check(CLI::Range(1, 10000));
-  bench->add_option("--threads", bo.threads, "LibTorch threads for the comparison")->capture_default_str()->check(CLI::Range(1, 256));
+  bench->add_option("--threads", bo.threads, "threads for LibTorch and the core's backends alike (the eigen baseline uses one)")->capture_default_str()->check(CLI::Range(1, 256));
 
   bool train_step = false;
   int step_batch = 32;

@@ -15,6 +15,10 @@ add_library(mg_core STATIC
 )
 target_include_directories(mg_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(mg_core PUBLIC nlohmann_json::nlohmann_json Eigen3::Eigen)
+if(NOT EMSCRIPTEN)  # the portable GEMM splits big layers over threads natively
+  find_package(Threads REQUIRED)
+  target_link_libraries(mg_core PUBLIC Threads::Threads)
+endif()
 
 # XNNPACK backend (native only): Debian's libxnnpack-dev has no CMake or
 # pkg-config file, so look for the header and libraries directly.

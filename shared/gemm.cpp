@@ -3,6 +3,10 @@
 #include <Eigen/Core>
 #include <algorithm>
 #include <cstring>
+#include <functional>
+#if MG_GEMM_THREADS
+#include <thread>
+#endif
 
 namespace mg {
 
@@ -41,20 +45,66 @@ static inline void kernel(int K, const float* __restrict a, const float* __restr
   }
 }
 
-void gemm_conv(const PackedA& A, const int* off, const float* x, size_t x_row, int rows, int cols, const float* bias, GemmOut out) {
-  const int M = A.M, K = A.K, mp = (M + kMR - 1) / kMR;
-  for (int r = 0; r < rows; ++r)
-    for (int t0 = 0; t0 < cols; t0 += kNR) {
+// The same over a packed B panel: row k at b + k * kNR.
+#ifndef MG_GEMM_PACK_PANELS
+#define MG_GEMM_PACK_PANELS 4
+#endif
+constexpr int kPackPanels = MG_GEMM_PACK_PANELS;  // pack B when M has at least this many kMR-row panels
+
+static inline void kernel_packed(int K, const float* __restrict a, const float* __restrict b, vf acc[kMR][kNV]) {
+  for (int k = 0; k < K; ++k, a += kMR, b += kNR) {
+    vf bv[kNV];
+    for (int v = 0; v < kNV; ++v) bv[v] = load(b + v * kVL);
+    for (int r = 0; r < kMR; ++r) {
+      vf av = a[r] - (vf){};  // broadcast
+      for (int v = 0; v < kNV; ++v) acc[r][v] += av * bv[v];
+    }
+  }
+}
+
+namespace {
+
+// Tiles [tile_begin, tile_end) of the (row, kNR-column) tiles of gemm_conv.
+void conv_tiles(const PackedA& A, const int* off, const float* x, size_t x_row, int cols, const float* bias, GemmOut out, int tile_begin,
+                int tile_end) {
+  // K is cut into blocks of kKC so that one tile's B rows (kKC x kNR floats)
+  // stay in L1 while every A panel streams past them; C holds the partial
+  // sums between blocks (GotoBLAS-style blocking, on the implicit B).
+  constexpr int kKC = 256;
+  alignas(64) float panel[kKC * kNR];
+  const int M = A.M, K = A.K, mp = (M + kMR - 1) / kMR, tiles_per_row = (cols + kNR - 1) / kNR;
+  for (int k0 = 0; k0 < K; k0 += kKC) {
+    const int kc = std::min(kKC, K - k0);
+    const bool first = k0 == 0;
+    for (int tile = tile_begin; tile < tile_end; ++tile) {
+      const int r = tile / tiles_per_row, t0 = tile % tiles_per_row * kNR;
       const float* xb = x + r * x_row + t0;
       const int w = std::min(kNR, cols - t0);
+      // With many A panels per tile, gather the tile's B rows into one
+      // contiguous panel first: the rows of a conv input lie far apart (one
+      // page or more each), the panel is read once per A panel.
+      const bool pack = mp >= kPackPanels;
+      if (pack)
+        for (int k = 0; k < kc; ++k) std::memcpy(panel + static_cast<size_t>(k) * kNR, xb + off[k0 + k], sizeof(float) * kNR);
       for (int p = 0; p < mp; ++p) {
         vf acc[kMR][kNV];
         for (int i = 0; i < kMR; ++i) {
           const int m = p * kMR + i;
-          const vf b = ((bias && m < M) ? bias[m] : 0.f) - (vf){};
-          for (int v = 0; v < kNV; ++v) acc[i][v] = b;
+          const float* src = out.c + static_cast<size_t>(m) * out.ld_m + r * out.ld_row + t0;
+          if (first || m >= M) {
+            const vf b = ((first && bias && m < M) ? bias[m] : 0.f) - (vf){};
+            for (int v = 0; v < kNV; ++v) acc[i][v] = b;
+          } else if (w == kNR) {
+            for (int v = 0; v < kNV; ++v) acc[i][v] = load(src + v * kVL);
+          } else {
+            float tmp[kNR] = {};
+            std::memcpy(tmp, src, sizeof(float) * w);
+            for (int v = 0; v < kNV; ++v) acc[i][v] = load(tmp + v * kVL);
+          }
         }
-        kernel(K, A.data.data() + static_cast<size_t>(p) * K * kMR, xb, off, acc);
+        const float* ap = A.data.data() + (static_cast<size_t>(p) * K + k0) * kMR;
+        if (pack) kernel_packed(kc, ap, panel, acc);
+        else kernel(kc, ap, xb, off + k0, acc);
         for (int i = 0; i < kMR && p * kMR + i < M; ++i) {
           float* dst = out.c + static_cast<size_t>(p * kMR + i) * out.ld_m + r * out.ld_row + t0;
           if (w == kNR) {
@@ -67,6 +117,31 @@ void gemm_conv(const PackedA& A, const int* off, const float* x, size_t x_row, i
         }
       }
     }
+  }
+}
+
+}  // namespace
+
+void gemm_conv(const PackedA& A, const int* off, const float* x, size_t x_row, int rows, int cols, const float* bias, GemmOut out,
+               int threads) {
+  const int tiles = rows * ((cols + kNR - 1) / kNR);
+  const double flops = 2.0 * A.M * A.K * rows * cols;
+#if MG_GEMM_THREADS
+  // Threads only where a GEMM is big enough to repay starting them (about
+  // 50 us each): the paper-size layers, not the default model's.
+  if (threads > 1 && flops >= kGemmThreadFlops && tiles >= 2 * threads) {
+    std::vector<std::thread> pool;
+    for (int t = 1; t < threads; ++t)
+      pool.emplace_back(conv_tiles, std::cref(A), off, x, x_row, cols, bias, out, static_cast<int>(static_cast<long>(tiles) * t / threads),
+                        static_cast<int>(static_cast<long>(tiles) * (t + 1) / threads));
+    conv_tiles(A, off, x, x_row, cols, bias, out, 0, tiles / threads);
+    for (std::thread& th : pool) th.join();
+    return;
+  }
+#endif
+  (void)threads;
+  (void)flops;
+  conv_tiles(A, off, x, x_row, cols, bias, out, 0, tiles);
 }
 
 void gemm_eigen(int M, int N, int K, const float* a, const float* b, const float* bias, float* c) {

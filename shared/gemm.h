@@ -57,7 +57,18 @@ struct GemmOut {
 };
 // For r < rows and t < cols: C(m, r, t) = bias[m] (0 when bias is null) +
 // sum_k A(m, k) * x[r * x_row + t + off[k]], where off has A.K entries.
-void gemm_conv(const PackedA& a, const int* off, const float* x, size_t x_row, int rows, int cols, const float* bias, GemmOut out);
+// threads > 1 splits the tiles over that many threads when the GEMM has at
+// least kGemmThreadFlops (native builds; WebAssembly runs one thread).
+void gemm_conv(const PackedA& a, const int* off, const float* x, size_t x_row, int rows, int cols, const float* bias, GemmOut out,
+               int threads = 1);
+constexpr double kGemmThreadFlops = 50e6;
+#if !defined(MG_GEMM_THREADS)
+#if defined(__EMSCRIPTEN__) && !defined(__EMSCRIPTEN_PTHREADS__)
+#define MG_GEMM_THREADS 0
+#else
+#define MG_GEMM_THREADS 1
+#endif
+#endif
 
 // Baseline: Eigen's GEMM on row-major A (M x K) and B (K x N); used by the
 // `eigen` backend, which exists to measure the portable kernel against.

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <thread>
 
 #include "gemm.h"
 
@@ -128,6 +129,7 @@ struct Generator::Impl {
   const Model* model = nullptr;
   ModelConfig cfg;
   Backend backend = Backend::Portable;
+  int threads = 1;  // portable GEMM threads (big layers only)
   int max_frames = 0;
   std::vector<Layer> enc, up, dec, skip;  // up/dec/skip indexed by level 1..n (0 unused); skip: dec's skip half
   Layer out;
@@ -166,7 +168,7 @@ struct Generator::Impl {
     }
   };
   std::unique_ptr<Xnn> xnn;
-  Status xnn_init();
+  Status xnn_init(int threads);
   Status xnn_run(int T);
   void adain_nhwc(const Layer& L, float* y, int pixels);
 #endif
@@ -317,13 +319,13 @@ void Generator::Impl::conv(const Layer& L, const Act& x, GemmOut y) {
     for (int ci = 0; ci < L.cin; ++ci)
       for (int dh = 0; dh < L.kh; ++dh)
         for (int dw = 0; dw < L.kw; ++dw) *o++ = static_cast<int>((static_cast<size_t>(ci) * (x.H + 2) + dh - ph + 1) * R + dw - pw + x.p);
-    gemm_conv(L.a, off.data(), x.d, R, L.h_out, To, bias, y);
+    gemm_conv(L.a, off.data(), x.d, R, L.h_out, To, bias, y, threads);
     return;
   }
   const size_t N = static_cast<size_t>(L.h_out) * To;
   im2col(L, x, To, cols.data());
   for (int k = 0; k < Kd; ++k) off[k] = static_cast<int>(k * N);
-  gemm_conv(L.a, off.data(), cols.data(), To, L.h_out, To, bias, y);
+  gemm_conv(L.a, off.data(), cols.data(), To, L.h_out, To, bias, y, threads);
 }
 
 // ConvTranspose2d, kernel (u, 4), stride (u, 2), padding (0, 1): a GEMM to
@@ -336,7 +338,8 @@ void Generator::Impl::conv_t(const Layer& L, const Act& x, const Act& y) {
     gemm_eigen(L.cout * L.kh * L.kw, Nin, L.cin, L.a_plain.data(), cols.data(), nullptr, scratch.data());
   } else {
     for (int ci = 0; ci < L.cin; ++ci) off[ci] = static_cast<int>(static_cast<size_t>(ci) * (Hin + 2) * x.R());
-    gemm_conv(L.a, off.data(), x.row(0, 0), x.R(), Hin, Tin, nullptr, GemmOut{scratch.data(), static_cast<size_t>(Nin), static_cast<size_t>(Tin)});
+    gemm_conv(L.a, off.data(), x.row(0, 0), x.R(), Hin, Tin, nullptr, GemmOut{scratch.data(), static_cast<size_t>(Nin), static_cast<size_t>(Tin)},
+              threads);
   }
   for (int co = 0; co < L.cout; ++co) {
     for (int h = 0; h < y.H; ++h) std::fill(y.row(co, h), y.row(co, h) + y.T, L.bias[co]);
@@ -480,11 +483,11 @@ void pad_time(const float* src, int H, int T, int C, int p, float* dst, int dst_
 
 }  // namespace
 
-Status Generator::Impl::xnn_init() {
+Status Generator::Impl::xnn_init(int threads) {
   MG_TRY(xnn_check(xnn_initialize(nullptr), "initialisation"));
   xnn.reset(new Xnn);
   Xnn& X = *xnn;
-  X.pool = pthreadpool_create(0);
+  X.pool = pthreadpool_create(static_cast<size_t>(threads));
   const int n = cfg.levels(), K = cfg.kernel, p = K / 2, F = max_frames;
   const float lo = -INFINITY, hi = INFINITY;
   X.enc_op.assign(n + 1, nullptr);
@@ -624,14 +627,16 @@ Status Generator::Impl::xnn_run(int T) {
 Generator::Generator() : impl_(new Impl) {}
 Generator::~Generator() = default;
 
-Status Generator::init(const Model& model, int max_frames, Backend backend) {
+Status Generator::init(const Model& model, int max_frames, Backend backend, int threads) {
+  if (threads < 0 || threads > 256) return errorf("%d threads: use 0 (one per core) to 256", threads);
   if (backend == Backend::Auto) backend = backend_available(Backend::Xnnpack) ? Backend::Xnnpack : Backend::Portable;
   if (!backend_available(backend)) return errorf("backend '%s' is not built into this binary", backend_name(backend));
   impl_->backend = backend;
+  impl_->threads = threads > 0 ? threads : std::max(1u, std::thread::hardware_concurrency());
   MG_TRY(impl_->build(model, max_frames));
 #if MG_HAVE_XNNPACK
   impl_->xnn.reset();
-  if (backend == Backend::Xnnpack) MG_TRY(impl_->xnn_init());
+  if (backend == Backend::Xnnpack) MG_TRY(impl_->xnn_init(threads));
 #endif
   return Status();
 }

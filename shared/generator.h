@@ -33,7 +33,10 @@ class Generator {
   Generator(const Generator&) = delete;
   Generator& operator=(const Generator&) = delete;
 
-  Status init(const Model& model, int max_frames, Backend backend = Backend::Auto);
+  // threads: worker threads (0: one per core) of the xnnpack backend, and of
+  // the portable backend's GEMMs big enough to repay them (see gemm.h); the
+  // eigen baseline runs on the calling thread.
+  Status init(const Model& model, int max_frames, Backend backend = Backend::Auto, int threads = 0);
   // The style MLP: w[style_dim] = mapping(style, z[z_dim]).
   void style_w(int style, const float* z, float* w) const;
   Status forward(const float* features_ct, int frames, const float* w);

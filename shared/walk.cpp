@@ -6,11 +6,11 @@
 
 namespace mg {
 
-Status Walker::init(const Model& model, Backend backend, int window) {
+Status Walker::init(const Model& model, Backend backend, int window, int threads) {
   const int m = model.config.time_multiple();
   if (window < 2 * m) window = 2 * m;
   window = (window + m - 1) / m * m;
-  MG_TRY(gen_.init(model, window, backend));
+  MG_TRY(gen_.init(model, window, backend, threads));
   model_ = &model;
   window_ = window;
   feat_.assign(static_cast<size_t>(3) * window, 0.f);

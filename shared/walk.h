@@ -59,7 +59,7 @@ class Walker {
  public:
   // window: frames per generator pass (a multiple of the model's time
   // multiple); longer paths run in windows overlapping by window / 8.
-  Status init(const Model& model, Backend backend = Backend::Auto, int window = 512);
+  Status init(const Model& model, Backend backend = Backend::Auto, int window = 512, int threads = 0);  // threads: see Generator::init
   Status generate(const CurveSamples& curve, const float* w, const WalkOptions& opt, Walk* out);
   Generator& generator() { return gen_; }
   const Model* model() const { return model_; }

@@ -50,7 +50,7 @@ TEST_CASE("gemm: packed micro-kernel matches the naive reference", "[gemm]") {
   // As a plain GEMM: B row-major K x N, off[k] = k * N, one row.
   for (int M : {1, 3, 4, 7, 16, 33})
     for (int N : {1, 5, mg::kNR, mg::kNR + 3, 100})
-      for (int K : {1, 2, 15, 64}) {
+      for (int K : {1, 2, 15, 64, 300}) {
         std::vector<float> a(M * K), b(K * N + mg::kGemmSlack), bias(M), c(M * N), ref(M * N);
         for (size_t i = 0; i < a.size(); ++i) a[i] = std::sin(i * 0.37f);
         for (size_t i = 0; i < b.size(); ++i) b[i] = std::cos(i * 0.11f);
