@@ -543,25 +543,36 @@ Status Generator::Impl::xnn_init(int threads) {
 }
 
 void Generator::Impl::adain_nhwc(const Layer& L, float* y, int pixels) {
+  // One pass of sums shifted by the first pixel (as in adain()), one apply;
+  // the inner loops run over contiguous channels and vectorise.
   const int C = L.cout;
   const float slope = cfg.leaky_slope, eps = cfg.norm_eps;
-  float* mean = scratch.data();  // 2C floats of planned scratch
-  float* var = mean + C;
-  std::fill(mean, mean + 2 * C, 0.f);
-  for (int i = 0; i < pixels; ++i)
-    for (int c = 0; c < C; ++c) mean[c] += y[static_cast<size_t>(i) * C + c];
-  for (int c = 0; c < C; ++c) mean[c] /= pixels;
-  for (int i = 0; i < pixels; ++i)
+  float* sum = scratch.data();  // 4C floats of planned scratch
+  float* sq = sum + C;
+  float* x0 = sq + C;
+  std::memcpy(x0, y, sizeof(float) * C);
+  std::fill(sum, sum + 2 * C, 0.f);
+  for (int i = 0; i < pixels; ++i) {
+    const float* v = y + static_cast<size_t>(i) * C;
     for (int c = 0; c < C; ++c) {
-      float d = y[static_cast<size_t>(i) * C + c] - mean[c];
-      var[c] += d * d;
+      const float d = v[c] - x0[c];
+      sum[c] += d;
+      sq[c] += d * d;
     }
-  for (int c = 0; c < C; ++c) adain_affine(L, c, mean[c], var[c] / pixels, eps, &mean[c], &var[c]);  // -> scale, shift
-  for (int i = 0; i < pixels; ++i)
+  }
+  float* scale = sum;
+  float* shift = sq;
+  for (int c = 0; c < C; ++c) {
+    const double m1 = static_cast<double>(sum[c]) / pixels;
+    adain_affine(L, c, x0[c] + m1, std::max(0.0, static_cast<double>(sq[c]) / pixels - m1 * m1), eps, &scale[c], &shift[c]);
+  }
+  for (int i = 0; i < pixels; ++i) {
+    float* v = y + static_cast<size_t>(i) * C;
     for (int c = 0; c < C; ++c) {
-      float& v = y[static_cast<size_t>(i) * C + c];
-      v = leaky(v * mean[c] + var[c], slope);
+      const float t = v[c] * scale[c] + shift[c];
+      v[c] = t > t * slope ? t : t * slope;  // LeakyReLU, 0 <= slope <= 1
     }
+  }
 }
 
 Status Generator::Impl::xnn_run(int T) {

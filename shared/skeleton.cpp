@@ -282,29 +282,39 @@ void skeleton_rest_offsets(const Skeleton& s, const Vec3* mean_pose, std::vector
   }
 }
 
-void skeleton_solve(const Skeleton& s, const std::vector<Vec3>& rest, const Vec3* p, Quat* g) {
-  // Children found by scanning parents: O(J^2) per frame, no allocation.
-  const int J = s.size();
-  for (int j = 0; j < J; ++j) {
+void skeleton_solve(const Skeleton& s, const std::vector<Vec3>& rest, const Vec3* positions, Quat* globals, int frames) {
+  // Per joint, once: its first child, its Left*/Right* children, and for a
+  // joint with both the rest frame they span.
+  struct Node {
     int first = -1, left = -1, right = -1, count = 0;
-    for (int k = j + 1; k < J; ++k) {
-      if (s.parents[k] != j) continue;
-      if (first < 0) first = k;
-      ++count;
-      if (left < 0 && s.names[k].rfind("Left", 0) == 0) left = k;
-      if (right < 0 && s.names[k].rfind("Right", 0) == 0) right = k;
-    }
-    Quat parent = j == 0 ? Quat{} : g[s.parents[j]];
-    if (count == 0) {
-      g[j] = parent;
-    } else if (count == 1 || left < 0 || right < 0) {
-      Vec3 want = unit(p[first] - p[j]);
-      Vec3 have = unit(rotate(parent, rest[first]));
-      g[j] = quat_normalize(quat_between(have, want) * parent);
-    } else {
-      Quat obs = frame_quat(p[first] - p[j], p[left] - p[right]);
-      Quat rst = frame_quat(rest[first], rest[left] - rest[right]);
-      g[j] = quat_normalize(obs * conj(rst));
+    Quat rest_frame;
+  };
+  const int J = s.size();
+  std::vector<Node> node(J);
+  for (int k = 1; k < J; ++k) {
+    Node& n = node[s.parents[k]];
+    if (n.first < 0) n.first = k;
+    ++n.count;
+    if (n.left < 0 && s.names[k].rfind("Left", 0) == 0) n.left = k;
+    if (n.right < 0 && s.names[k].rfind("Right", 0) == 0) n.right = k;
+  }
+  for (Node& n : node)
+    if (n.count > 1 && n.left >= 0 && n.right >= 0) n.rest_frame = conj(frame_quat(rest[n.first], rest[n.left] - rest[n.right]));
+  for (int f = 0; f < frames; ++f) {
+    const Vec3* p = positions + static_cast<size_t>(f) * J;
+    Quat* g = globals + static_cast<size_t>(f) * J;
+    for (int j = 0; j < J; ++j) {
+      const Node& n = node[j];
+      const Quat parent = j == 0 ? Quat{} : g[s.parents[j]];
+      if (n.count == 0) {
+        g[j] = parent;
+      } else if (n.count == 1 || n.left < 0 || n.right < 0) {
+        Vec3 want = unit(p[n.first] - p[j]);
+        Vec3 have = unit(rotate(parent, rest[n.first]));
+        g[j] = quat_normalize(quat_between(have, want) * parent);
+      } else {
+        g[j] = quat_normalize(frame_quat(p[n.first] - p[j], p[n.left] - p[n.right]) * n.rest_frame);
+      }
     }
   }
 }

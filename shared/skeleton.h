@@ -82,7 +82,7 @@ namespace mg {
 // ---- Positions -> rotations, for BVH export ------------------------------
 //
 //   std::vector<Vec3> rest;  skeleton_rest_offsets(sk, mean_pose, &rest);
-//   skeleton_solve(sk, rest, positions_of_frame, prev_or_null, globals);  // per frame
+//   skeleton_solve(sk, rest, positions, globals, frames);  // frames x J each
 //   skeleton_fk(sk, rest, root_position, globals, positions);
 //   Bvh b = skeleton_to_bvh(sk, rest, roots, globals, frames, fps);
 //
@@ -94,7 +94,7 @@ namespace mg {
 // children (side). FK of the solved rotations gives a rigid skeleton.
 
 void skeleton_rest_offsets(const Skeleton& s, const Vec3* mean_pose, std::vector<Vec3>* rest);
-void skeleton_solve(const Skeleton& s, const std::vector<Vec3>& rest, const Vec3* positions, Quat* globals);
+void skeleton_solve(const Skeleton& s, const std::vector<Vec3>& rest, const Vec3* positions, Quat* globals, int frames = 1);
 void skeleton_fk(const Skeleton& s, const std::vector<Vec3>& rest, Vec3 root, const Quat* globals, Vec3* positions);
 // Euler angles (degrees) of a rotation for channels Zrotation Xrotation Yrotation,
 // nearest to `prev` (unwrapped) when given.

@@ -176,14 +176,14 @@ Status Walker::generate(const CurveSamples& curve, const float* w, const WalkOpt
   skeleton_rest_offsets(m.skeleton, mean_pose.data(), &wk.rest);
   wk.globals.resize(static_cast<size_t>(T) * J);
   wk.positions.resize(static_cast<size_t>(T) * J);
+  skeleton_solve(m.skeleton, wk.rest, wk.raw.data(), wk.globals.data(), T);
   for (int f = 0; f < T; ++f) {
-    skeleton_solve(m.skeleton, wk.rest, &wk.raw[static_cast<size_t>(f) * J], &wk.globals[static_cast<size_t>(f) * J]);
     skeleton_fk(m.skeleton, wk.rest, wk.raw[static_cast<size_t>(f) * J], &wk.globals[static_cast<size_t>(f) * J],
                 &wk.positions[static_cast<size_t>(f) * J]);
   }
   walk_foot_cleanup(m.skeleton, opt, &wk);
   if (opt.foot_cleanup)
-    for (int f = 0; f < T; ++f) skeleton_solve(m.skeleton, wk.rest, &wk.positions[static_cast<size_t>(f) * J], &wk.globals[static_cast<size_t>(f) * J]);
+    skeleton_solve(m.skeleton, wk.rest, wk.positions.data(), wk.globals.data(), T);
   *out = std::move(wk);
   return Status();
 }
