@@ -179,13 +179,13 @@ Status bench_run(const BenchOptions& o) {
     for (int i = 0; i < o.reps; ++i) MG_TRY(g.forward(feat.data(), frames, w.data()));
     const double conv_ms = g.conv_seconds() * 1e3 / o.reps;
     g.profile(false);
-    Walker walker;
-    MG_TRY(walker.init(m, r.backend, frames, o.threads));
     std::vector<double> xz = {0, 0, o.seconds * 1.3 * 0.5, 1.0, o.seconds * 1.3, 0};
     CurveOptions co;
     co.fps = c.fps;
     CurveSamples cs;
     MG_TRY(curve_resample(xz.data(), 3, co, &cs));
+    Walker walker;  // one window for the whole walk, as in the network rows
+    MG_TRY(walker.init(m, r.backend, std::max(frames, walk_pass_frames(c, cs.num_frames())), o.threads));
     Walk walk;
     Status err;
     double walk_ms = median_ms(std::max(3, o.reps / 3), [&] {
