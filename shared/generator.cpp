@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <thread>
 
@@ -241,37 +242,51 @@ Status Generator::Impl::build(const Model& m, int frames) {
   const int h0 = cfg.joint_axis(0);
   out = make_layer("out", Kind::Out, cfg.widths[0], cfg.out_channels(), h0, 1, 1, 1, h0, 1, m.tensor("out.weight"), m.tensor("out.bias"), false);
 
-  // Buffers for the largest T.
-  input_buf.assign(Act::floats(1, 3, frames, p), 0.f);
+  // Buffers for the largest T. A plan that would not fit is refused before
+  // anything is allocated: offsets into one buffer are ints, and all buffers
+  // together are capped at 2 GiB (the wasm heap's limit).
+  std::vector<std::pair<std::vector<float>*, size_t>> plan;
+  auto alloc = [&](std::vector<float>& v, size_t n) { plan.push_back({&v, n}); };
+  alloc(input_buf, Act::floats(1, 3, frames, p));
   enc_buf.assign(n + 1, {});
   up_buf.assign(n + 1, {});
   skip_buf.assign(n + 1, {});
   dec_buf.assign(n + 1, {});
+  const bool eigen = backend == Backend::Eigen;
   size_t cols_max = 0, scratch_max = 0, skip_max = 0, off_max = static_cast<size_t>(out.cin) * out.kh;
   for (int i = 0; i <= n; ++i) {
     const int T = frames >> i;
-    enc_buf[i].assign(Act::floats(cfg.widths[i], 3, T, p), 0.f);
+    alloc(enc_buf[i], Act::floats(cfg.widths[i], 3, T, p));
     cols_max = std::max(cols_max, static_cast<size_t>(enc[i].cin) * 3 * K * 3 * T);  // im2col (stride 2, eigen)
-    scratch_max = std::max(scratch_max, static_cast<size_t>(cfg.widths[i]) * 3 * T);  // eigen's dense output
+    if (eigen) scratch_max = std::max(scratch_max, static_cast<size_t>(cfg.widths[i]) * 3 * T);  // eigen's dense output
     off_max = std::max(off_max, static_cast<size_t>(enc[i].cin) * 3 * K);
   }
   for (int i = n; i >= 1; --i) {
     const int T = frames >> (i - 1), H = cfg.joint_axis(i - 1), c = cfg.widths[i - 1], hs = skip_rows(H);
-    up_buf[i].assign(Act::floats(c, H, T, p), 0.f);
-    skip_buf[i].assign(Act::floats(c, hs, T, p), 0.f);
-    dec_buf[i].assign(Act::floats(c, H, T, p), 0.f);
+    alloc(up_buf[i], Act::floats(c, H, T, p));
+    alloc(skip_buf[i], Act::floats(c, hs, T, p));
+    alloc(dec_buf[i], Act::floats(c, H, T, p));
     scratch_max = std::max(scratch_max, static_cast<size_t>(c) * cfg.joint_up[i - 1] * 4 * cfg.joint_axis(i) * (frames >> i));
     skip_max = std::max(skip_max, static_cast<size_t>(c) * hs * T);
-    scratch_max = std::max(scratch_max, static_cast<size_t>(c) * H * T);
-    cols_max = std::max(cols_max, static_cast<size_t>(c) * 3 * K * H * T);
-    cols_max = std::max(cols_max, static_cast<size_t>(cfg.widths[i]) * cfg.joint_axis(i) * (frames >> i));
+    if (eigen) {  // im2col of the stride-1 convs, the gathered ConvT input, the dense outputs
+      scratch_max = std::max(scratch_max, static_cast<size_t>(c) * H * T);
+      cols_max = std::max(cols_max, static_cast<size_t>(c) * 3 * K * H * T);
+      cols_max = std::max(cols_max, static_cast<size_t>(cfg.widths[i]) * cfg.joint_axis(i) * (frames >> i));
+    }
     off_max = std::max(off_max, std::max(static_cast<size_t>(c) * 3 * K, static_cast<size_t>(cfg.widths[i])));
   }
-  cols_max = std::max(cols_max, static_cast<size_t>(out.cin) * h0 * frames);
-  cols.assign(cols_max + kGemmSlack, 0.f);
-  scratch.assign(std::max(scratch_max, static_cast<size_t>(2 * std::max(cfg.out_channels(), 2 * cfg.widths.back()))), 0.f);
-  for (int w : cfg.widths) scratch.resize(std::max(scratch.size(), static_cast<size_t>(4 * w)));
-  skip_sum.assign(skip_max, 0.f);
+  if (eigen) cols_max = std::max(cols_max, static_cast<size_t>(out.cin) * h0 * frames);
+  alloc(cols, cols_max + kGemmSlack);
+  for (int w : cfg.widths) scratch_max = std::max(scratch_max, static_cast<size_t>(4 * w));
+  alloc(scratch, std::max(scratch_max, static_cast<size_t>(2 * cfg.out_channels())));
+  alloc(skip_sum, skip_max);
+  size_t planned = 0;
+  for (const auto& b : plan) {
+    planned += b.second;
+    if (b.second > static_cast<size_t>(INT32_MAX) / 2 || planned > (size_t{1} << 29))
+      return errorf("the generator's buffers for %d frames of this model would need more than 2 GiB; use fewer frames per pass", frames);
+  }
+  for (const auto& b : plan) b.first->assign(b.second, 0.f);
   off.assign(off_max, 0);
   input.resize(static_cast<size_t>(3) * frames);
   result.resize(static_cast<size_t>(cfg.out_channels()) * frames);
@@ -642,17 +657,22 @@ Status Generator::init(const Model& model, int max_frames, Backend backend, int 
   if (threads < 0 || threads > 256) return errorf("%d threads: use 0 (one per core) to 256", threads);
   if (backend == Backend::Auto) backend = backend_available(Backend::Xnnpack) ? Backend::Xnnpack : Backend::Portable;
   if (!backend_available(backend)) return errorf("backend '%s' is not built into this binary", backend_name(backend));
-  impl_->backend = backend;
-  impl_->threads = threads > 0 ? threads : std::max(1u, std::thread::hardware_concurrency());
-  MG_TRY(impl_->build(model, max_frames));
+  // A fresh plan each time; on failure the generator is left uninitialised
+  // (forward() then says so) rather than half re-planned.
+  std::unique_ptr<Impl> next(new Impl);
+  next->backend = backend;
+  next->threads = threads > 0 ? threads : std::max(1u, std::thread::hardware_concurrency());
+  impl_.reset(new Impl);
+  MG_TRY(next->build(model, max_frames));
 #if MG_HAVE_XNNPACK
-  impl_->xnn.reset();
-  if (backend == Backend::Xnnpack) MG_TRY(impl_->xnn_init(threads));
+  if (backend == Backend::Xnnpack) MG_TRY(next->xnn_init(threads));
 #endif
+  impl_ = std::move(next);
   return Status();
 }
 
 void Generator::style_w(int style, const float* z, float* w) const {
+  if (!impl_->model || style < 0 || style >= impl_->cfg.num_styles) return;  // not initialised or no such style: w untouched
   const ModelConfig& c = impl_->cfg;
   const Model& m = *impl_->model;
   const std::vector<float>& emb = m.tensor("mapping.embed.weight");

@@ -37,7 +37,8 @@ class Generator {
   // the portable backend's GEMMs big enough to repay them (see gemm.h); the
   // eigen baseline runs on the calling thread.
   Status init(const Model& model, int max_frames, Backend backend = Backend::Auto, int threads = 0);
-  // The style MLP: w[style_dim] = mapping(style, z[z_dim]).
+  // The style MLP: w[style_dim] = mapping(style, z[z_dim]); w is left as it
+  // is when the generator is not initialised or style is out of range.
   void style_w(int style, const float* z, float* w) const;
   Status forward(const float* features_ct, int frames, const float* w);
   const float* output() const;

@@ -117,6 +117,19 @@ TEST_CASE("generator: portable and eigen backends match the trainer's golden vec
   }
 }
 
+TEST_CASE("generator: a plan too big for memory is refused with a message, before allocating", "[generator]") {
+  std::string keep;
+  mg::Model m = load_model("models/default.safetensors", &keep);
+  mg::Generator gen;
+  // The eigen baseline's im2col of dec1 alone is 16 x 15 x 27 x 65536 floats.
+  mg::Status st = gen.init(m, 65536, mg::Backend::Eigen);
+  REQUIRE_FALSE(st.ok());
+  CHECK_THAT(st.message(), Catch::Matchers::Contains("2 GiB"));
+  std::vector<float> feat(3 * 64, 0.5f), w(m.config.style_dim, 0.f);
+  CHECK_FALSE(gen.forward(feat.data(), 64, w.data()).ok());  // left uninitialised, not half planned
+  REQUIRE(gen.init(m, 512, mg::Backend::Eigen).ok());  // and the same generator still plans a normal window
+}
+
 TEST_CASE("generator: xnnpack backend matches the trainer's golden vectors", "[generator][golden][xnnpack]") {
   if (!mg::backend_available(mg::Backend::Xnnpack)) {
     WARN("xnnpack backend not built; skipped");
