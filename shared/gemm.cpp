@@ -46,6 +46,9 @@ static inline void kernel(int K, const float* __restrict a, const float* __restr
 }
 
 // The same over a packed B panel: row k at b + k * kNR.
+#ifndef MG_GEMM_KC
+#define MG_GEMM_KC 256  // K block
+#endif
 #ifndef MG_GEMM_PACK_PANELS
 #define MG_GEMM_PACK_PANELS 4
 #endif
@@ -70,7 +73,7 @@ void conv_tiles(const PackedA& A, const int* off, const float* x, size_t x_row, 
   // K is cut into blocks of kKC so that one tile's B rows (kKC x kNR floats)
   // stay in L1 while every A panel streams past them; C holds the partial
   // sums between blocks (GotoBLAS-style blocking, on the implicit B).
-  constexpr int kKC = 256;
+  constexpr int kKC = MG_GEMM_KC;
   alignas(64) float panel[kKC * kNR];
   const int M = A.M, K = A.K, mp = (M + kMR - 1) / kMR, tiles_per_row = (cols + kNR - 1) / kNR;
   for (int k0 = 0; k0 < K; k0 += kKC) {
