@@ -94,6 +94,34 @@ TEST_CASE("gemm: implicit conv form reads shifted rows in place", "[gemm]") {
       }
 }
 
+TEST_CASE("gemm: a GEMM split over threads gives the single-thread result", "[gemm]") {
+  // Big enough to take the threaded path (kGemmThreadFlops), several rows.
+  const int M = 40, K = 600, rows = 3, cols = 700;
+  REQUIRE(2.0 * M * K * rows * cols >= mg::kGemmThreadFlops);
+  std::vector<float> a(static_cast<size_t>(M) * K), x(static_cast<size_t>(K + rows) * cols + mg::kGemmSlack), bias(M);
+  for (size_t i = 0; i < a.size(); ++i) a[i] = std::sin(i * 0.013f);
+  for (size_t i = 0; i < x.size(); ++i) x[i] = std::cos(i * 0.007f);
+  for (int i = 0; i < M; ++i) bias[i] = 0.01f * i;
+  mg::PackedA pa;
+  mg::gemm_pack_a(M, K, a.data(), &pa);
+  std::vector<int> off(K);
+  for (int k = 0; k < K; ++k) off[k] = k * cols;
+  std::vector<float> c1(static_cast<size_t>(M) * rows * cols), c2(c1.size(), 1.f);
+  const mg::GemmOut o1{c1.data(), static_cast<size_t>(rows) * cols, static_cast<size_t>(cols)};
+  const mg::GemmOut o2{c2.data(), static_cast<size_t>(rows) * cols, static_cast<size_t>(cols)};
+  mg::gemm_conv(pa, off.data(), x.data(), cols, rows, cols, bias.data(), o1, 1);
+  mg::gemm_conv(pa, off.data(), x.data(), cols, rows, cols, bias.data(), o2, 2);
+  for (size_t i = 0; i < c1.size(); ++i) REQUIRE(c1[i] == c2[i]);  // same order of sums per element
+  // and it is the product: spot-check against a double sum
+  for (int m : {0, 17, M - 1})
+    for (int r = 0; r < rows; ++r)
+      for (int t : {0, 333, cols - 1}) {
+        double s = bias[m];
+        for (int k = 0; k < K; ++k) s += static_cast<double>(a[static_cast<size_t>(m) * K + k]) * x[static_cast<size_t>(r) * cols + t + off[k]];
+        REQUIRE(c1[(static_cast<size_t>(m) * rows + r) * cols + t] == Approx(s).margin(1e-3));
+      }
+}
+
 TEST_CASE("generator: portable and eigen backends match the trainer's golden vectors", "[generator][golden]") {
   std::string keep;
   mg::Model m = load_model("models/tiny.safetensors", &keep);
