@@ -173,7 +173,7 @@ int main(int argc, char** argv) {
 #ifdef MG_HAVE_TORCH
   mg::TrainOptions topt;
 #else
-  struct { std::string config_path, data_path, run_dir; long long iters = -1; bool resume = false; int batch = -1, world_size = 1, rank = 0, port = 29500; } topt;
+  struct { std::string config_path, data_path, run_dir, from; long long iters = -1; bool resume = false; int batch = -1, world_size = 1, rank = 0, port = 29500; } topt;
 #endif
   CLI::App* train = app.add_subcommand("train", "train a MotionGAN model (LibTorch, CPU)");
   train->add_option("--config", topt.config_path, "model + training config (configs/*.json)");
@@ -181,6 +181,7 @@ int main(int argc, char** argv) {
   train->add_option("--out", topt.run_dir, "run folder (checkpoint, log.csv, loss.svg)")->required();
   train->add_option("--iters", topt.iters, "total iterations (overrides the config)");
   train->add_flag("--resume", topt.resume, "continue the run in --out from its checkpoint");
+  train->add_option("--from", topt.from, "start --out from this run's checkpoint with --config's training settings (same model)");
   train->add_option("--batch", topt.batch, "batch size (overrides the config; with --world-size, the combined batch)");
   train->add_option("--world-size", topt.world_size, "data-parallel processes (c10d + Gloo, rendezvous on 127.0.0.1)")->check(CLI::Range(1, 64));
   train->add_option("--rank", topt.rank, "this process's rank (0 writes the run folder)")->check(CLI::Range(0, 63));
@@ -282,6 +283,8 @@ int main(int argc, char** argv) {
   if (train->parsed()) {
 #ifdef MG_HAVE_TORCH
     if (!topt.resume && topt.config_path.empty()) return fail(mg::Status::error("--config is required unless --resume"));
+    if (!topt.from.empty() && (topt.resume || topt.config_path.empty()))
+      return fail(mg::Status::error("--from needs --config and cannot go with --resume"));
     mg::Status st = mg::train_run(topt);
     return st ? 0 : fail(st);
 #else

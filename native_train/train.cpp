@@ -69,6 +69,9 @@ Status run_config_parse(const std::string& text, RunConfig* out) {
     MG_TRY(read_num(t, "w_style", &c.w_style));
     MG_TRY(read_num(t, "w_curve", &c.w_curve));
     MG_TRY(read_num(t, "w_bone", &c.w_bone));
+    MG_TRY(read_num(t, "w_div", &c.w_div));
+    MG_TRY(read_num(t, "div_cap", &c.div_cap));
+    if (c.w_div < 0 || c.div_cap <= 0) return Status::error("train 'w_div' must be >= 0 and 'div_cap' > 0");
     MG_TRY(read_num(t, "w_d_style", &c.w_d_style));
     MG_TRY(read_num(t, "real_target", &c.real_target));
     MG_TRY(read_num(t, "fake_target", &c.fake_target));
@@ -327,6 +330,13 @@ Losses train_step(RunState& st, torch::optim::Adam& opt_g, torch::optim::Adam& o
       auto lg_style = F::cross_entropy(f_cls, style_fake);
       auto [lg_curve, lg_bone] = shape_losses(fake, st.pos_mean, st.pos_std, st.skeleton, lengths, tc.curve_pool);
       auto lg = tc.w_adv * lg_adv + tc.w_style * lg_style + tc.w_curve * lg_curve + tc.w_bone * lg_bone;
+      if (tc.w_div > 0 && z.size(0) >= 2) {
+        const int64_t h = z.size(0) / 2;
+        auto z2 = torch::randn_like(z.slice(0, 0, h));
+        auto fake2 = st.g->forward(cond.feat.slice(0, 0, h), st.g->mapping->forward(style_fake.slice(0, 0, h), z2));
+        auto ratio = (fake.slice(0, 0, h) - fake2).abs().mean() / (z.slice(0, 0, h) - z2).abs().mean();
+        lg = lg - tc.w_div * torch::clamp_max(ratio, tc.div_cap);
+      }
       opt_g.zero_grad();
       lg.backward();
       dist.average_gradients(st.g->parameters());
@@ -516,7 +526,20 @@ Status train_run_impl(const TrainOptions& o) {
   Trainer t;
   std::string text;
   if (o.rank == 0) MG_TRY(mkdir_p(o.run_dir));
-  if (o.resume) {
+  const bool from = !o.from.empty();
+  if (from) {
+    // A second stage: the source run's state under the new training settings.
+    std::string src_text;
+    MG_TRY(file_read(o.from + "/config.json", &src_text));
+    MG_TRY(file_read(o.config_path, &text));
+    RunConfig src, dst;
+    MG_TRY(run_config_parse(src_text, &src));
+    MG_TRY(run_config_parse(text, &dst));
+    if (model_config_to_json(src.model) != model_config_to_json(dst.model))
+      return errorf("--from %s: its model section differs from %s's; a second stage keeps the model", o.from.c_str(), o.config_path.c_str());
+    if (dst.train.disc.widths != src.train.disc.widths)
+      return errorf("--from %s: its discriminator widths differ from %s's", o.from.c_str(), o.config_path.c_str());
+  } else if (o.resume) {
     MG_TRY(file_read(o.run_dir + "/config.json", &text));
   } else {
     MG_TRY(file_read(o.config_path, &text));
@@ -556,8 +579,16 @@ Status train_run_impl(const TrainOptions& o) {
   t.opt_d = &opt_d;
   t.rng.seed(tc.seed);
 
-  if (o.resume) {
-    MG_TRY(checkpoint_load(o.run_dir, &t, true));
+  if (o.resume || from) {
+    MG_TRY(checkpoint_load(from ? o.from : o.run_dir, &t, true));
+    if (from && writer) {  // the new run folder: the new config, the source's metadata and log so far
+      std::string meta, log;
+      MG_TRY(file_read(o.from + "/meta.json", &meta));
+      MG_TRY(file_read(o.from + "/log.csv", &log));
+      MG_TRY(file_write_atomic(o.run_dir + "/config.json", text));
+      MG_TRY(file_write_atomic(o.run_dir + "/meta.json", meta));
+      MG_TRY(file_write_atomic(o.run_dir + "/log.csv", log));
+    }
   } else {
     // Normalisation statistics of path-frame poses over training windows (speed factor 1 and others alike).
     std::vector<float> mean, stdv;
@@ -599,7 +630,7 @@ Status train_run_impl(const TrainOptions& o) {
     if (o.world_size > 1) std::fprintf(stderr, "train: data parallel over %d processes, %d windows each\n", o.world_size, local);
   }
 
-  // A fresh run has a checkpoint from the start (iteration 0), so even an
+  // A fresh run (or a new stage) has a checkpoint from its start, so even an
   // immediate interruption leaves something to resume and export.
   if (writer && !o.resume) MG_TRY(checkpoint_save(o.run_dir, t));
 

@@ -27,6 +27,12 @@ struct TrainConfig {
   long long iters = 12000;
   double lr_g = 2e-4, lr_d = 1e-4, beta1 = 0.5, beta2 = 0.999;
   double w_adv = 1.0, w_style = 5.0, w_curve = 0.1, w_bone = 0.1, w_d_style = 1.0;
+  // Diversity (Yang et al., "Diversity-Sensitive Conditional GANs", ICLR
+  // 2019; Mao et al., "Mode Seeking GANs", CVPR 2019): the G step also runs
+  // half the batch with fresh z and subtracts w_div * min(mean |G(z1) -
+  // G(z2)| / mean |z1 - z2|, div_cap), so different z give different walks
+  // (poses in normalised units). 0: off.
+  double w_div = 0, div_cap = 0.2;
   double real_target = 0.9, fake_target = 0.1;
   std::vector<double> speed_factors = {0.8, 1.0, 1.25};  // frame-rate augmentation
   // Random yaw needs no setting: poses and inputs are in the path's frame, so
@@ -54,6 +60,11 @@ struct TrainOptions {
   std::string config_path, data_path, run_dir;
   long long iters = -1;  // overrides the config when >= 0
   bool resume = false;
+  // Start --out from this run's checkpoint (weights, optimisers, RNGs,
+  // iteration, statistics, log) with the training settings of config_path,
+  // whose model section must equal the source run's: a second stage such as
+  // a fine-tune with another loss.
+  std::string from;
   bool quiet = false;
   int batch = -1;        // overrides the config when > 0 (the combined batch of all ranks)
   int world_size = 1;    // data-parallel processes (c10d + Gloo on 127.0.0.1)

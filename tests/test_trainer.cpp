@@ -158,6 +158,52 @@ TEST_CASE("trainer: resume after an interruption continues exactly", "[trainer]"
   CHECK(la.substr(la.rfind("\n20,")).substr(0, 6) == lb.substr(lb.rfind("\n20,")).substr(0, 6));
 }
 
+TEST_CASE("trainer: --from starts a second stage with new training settings, same model", "[trainer]") {
+  const std::string data = tiny_dataset();
+  mg::TrainOptions a;
+  a.config_path = src_path("configs/tiny.json");
+  a.data_path = data;
+  a.quiet = true;
+  a.run_dir = tmp_dir("stage_a");
+  a.iters = 10;
+  REQUIRE(mg::train_run(a).ok());
+  // Stage 2: the tiny config plus the diversity term, to 16 iterations.
+  std::string text;
+  REQUIRE(mg::file_read(a.config_path, &text).ok());
+  const std::string key = "\"train\": {";
+  REQUIRE(text.find(key) != std::string::npos);
+  text.replace(text.find(key), key.size(), key + "\"w_div\": 1.0, \"div_cap\": 0.2, ");
+  const std::string cdir = tmp_dir("stage_cfg");
+  REQUIRE(std::system(("mkdir -p '" + cdir + "'").c_str()) == 0);
+  const std::string cfg2 = cdir + "/tiny_div.json";
+  REQUIRE(mg::file_write_atomic(cfg2, text).ok());
+  mg::TrainOptions b = a;
+  b.config_path = cfg2;
+  b.from = a.run_dir;
+  b.run_dir = tmp_dir("stage_b");
+  b.iters = 16;
+  REQUIRE(mg::train_run(b).ok());
+  mg::RunState st;
+  REQUIRE(mg::run_load(b.run_dir, &st).ok());
+  CHECK(st.iter == 16);
+  CHECK(st.cfg.train.w_div == 1.0);
+  std::string log;
+  REQUIRE(mg::file_read(b.run_dir + "/log.csv", &log).ok());
+  CHECK(log.find("\n10,") != std::string::npos);  // stage 1's rows carried over
+  CHECK(log.find("\n16,") != std::string::npos);
+  // A different model section is refused with a message.
+  std::string other;
+  REQUIRE(mg::file_read(src_path("configs/default.json"), &other).ok());
+  const std::string cfg3 = cdir + "/default.json";
+  REQUIRE(mg::file_write_atomic(cfg3, other).ok());
+  mg::TrainOptions c = b;
+  c.config_path = cfg3;
+  c.run_dir = tmp_dir("stage_c");
+  mg::Status st3 = mg::train_run(c);
+  REQUIRE_FALSE(st3.ok());
+  CHECK_THAT(st3.message(), Catch::Matchers::Contains("model section differs"));
+}
+
 TEST_CASE("trainer: 2 processes on localhost match 1 process with the combined batch", "[trainer][distributed]") {
   const std::string data = tiny_dataset(), mg = MG_BIN, cfg = src_path("configs/tiny.json");
   const std::string one = tmp_dir("dist_one"), two = tmp_dir("dist_two");
