@@ -18,6 +18,7 @@
 #include "model_file.h"
 #include "style.h"
 #include "walk.h"
+#include "winograd.h"
 #ifdef MG_HAVE_TORCH
 #include "export.h"
 #include "train.h"
@@ -122,6 +123,7 @@ Status bench_run(const BenchOptions& o) {
     std::vector<double> ms;
     Backend backend = Backend::Auto;
     double nominal = 1;  // 1: the GFLOP/s of this row count the graph's nominal MACs
+    bool walk = true;    // also time a whole walk (the default settings of the backend)
   };
   std::vector<Row> rows;
   std::vector<std::unique_ptr<Generator>> gens;
@@ -133,6 +135,12 @@ Status bench_run(const BenchOptions& o) {
     std::string name = backend_name(b);
     if (b != Backend::Eigen) name += " (" + std::to_string(o.threads) + (o.threads > 1 ? " threads)" : " thread)");
     rows.push_back({name, [g, &feat, &w, frames] { return g->forward(feat.data(), frames, w.data()); }, {}, b, 0});
+    if (b == Backend::Portable && kWinogradM > 0) {  // the same without Winograd, to show what it gives
+      gens.emplace_back(new Generator);
+      Generator* d = gens.back().get();
+      MG_TRY(d->init(m, frames, b, o.threads, 0));
+      rows.push_back({name + ", direct convs", [d, &feat, &w, frames] { return d->forward(feat.data(), frames, w.data()); }, {}, b, 0, false});
+    }
   }
 #ifdef MG_HAVE_TORCH
   // LibTorch forward of the same weights.
@@ -175,6 +183,14 @@ Status bench_run(const BenchOptions& o) {
       continue;
     }
     Generator& g = *gens[k];
+    if (!r.walk) {
+      g.profile(true);
+      for (int i = 0; i < o.reps; ++i) MG_TRY(g.forward(feat.data(), frames, w.data()));
+      const double cgf = gflop / (g.conv_seconds() * 1e3 / o.reps / 1e3);
+      std::printf(" - | %.2f ms, %.1f GFLOP/s, %.0f%% / %.0f%% |\n", g.conv_seconds() * 1e3 / o.reps, cgf, 100 * cgf / peak1, 100 * cgf / (peak1 * cores));
+      g.profile(false);
+      continue;
+    }
     g.profile(true);  // the conv layers alone, over as many passes
     for (int i = 0; i < o.reps; ++i) MG_TRY(g.forward(feat.data(), frames, w.data()));
     const double conv_ms = g.conv_seconds() * 1e3 / o.reps;
@@ -200,6 +216,10 @@ Status bench_run(const BenchOptions& o) {
   }
   std::printf("\nGFLOP/s count the MACs each one executes: the core's backends %.1f MMAC, LibTorch the graph's %.1f MMAC.\n",
               model_macs_executed(c, frames) / 1e6, model_macs(c, frames) / 1e6);
+  if (kWinogradM > 0)
+    std::printf("portable runs its stride-1 convs as Winograd F(%d, %d) (winograd.h), %.0f%% of their multiplications; its GFLOP/s count them as direct MACs.\n",
+                std::min(kWinogradM, kWinogradMaxAlpha + 1 - c.kernel), c.kernel,
+                100.0 * (std::min(kWinogradM, kWinogradMaxAlpha + 1 - c.kernel) + c.kernel - 1) / (std::min(kWinogradM, kWinogradMaxAlpha + 1 - c.kernel) * c.kernel));
   if (torch_ms > 0)
     std::printf("ratio to LibTorch forward (same weights, same run, interleaved, ours and LibTorch on %d thread%s): portable %.2fx, fastest backend %.2fx\n", o.threads, o.threads > 1 ? "s" : "", torch_ms / portable_ms,
                 torch_ms / best_ms);

@@ -8,6 +8,7 @@
 #include <thread>
 
 #include "gemm.h"
+#include "winograd.h"
 
 #if MG_HAVE_XNNPACK
 #include <pthreadpool.h>
@@ -59,6 +60,10 @@ struct Layer {
   std::vector<float> bias;   // [cout]; empty: none
   std::vector<float> aff_w, aff_b;  // AdaIN affine [2*cout][W], [2*cout]; empty: no AdaIN
   std::vector<float> gamma_beta;    // [2*cout] for the current w
+  // Portable, stride-1 convs in Winograd form (see conv_winograd): one
+  // packed A per tap position; the most tiles per row it was planned for.
+  std::vector<PackedA> wa;
+  int wtiles = 0;
 };
 
 // AdaIN folded into one affine per channel: y = x * scale + shift, from the
@@ -131,6 +136,7 @@ struct Generator::Impl {
   ModelConfig cfg;
   Backend backend = Backend::Portable;
   int threads = 1;  // portable GEMM threads (big layers only)
+  int wino_m = 0;   // requested Winograd tile (portable backend)
   int max_frames = 0;
   std::vector<Layer> enc, up, dec, skip;  // up/dec/skip indexed by level 1..n (0 unused); skip: dec's skip half
   Layer out;
@@ -139,6 +145,8 @@ struct Generator::Impl {
   std::vector<std::vector<float>> enc_buf, up_buf, skip_buf, dec_buf;
   std::vector<float> input, result, scratch, cols, skip_sum;
   std::vector<int> off;
+  Winograd wg;  // wg.m == 0: direct convs
+  std::vector<float> wino_v, wino_u, wino_phase;
   bool profiling = false;
   double conv_s = 0;
   // Adds the time of f() to conv_s when profiling.
@@ -180,6 +188,8 @@ struct Generator::Impl {
   Act act(std::vector<float>& buf, int C, int H, int T) const { return Act{buf.data(), C, H, T, cfg.kernel / 2}; }
   void im2col(const Layer& L, const Act& x, int To, float* col);
   void conv(const Layer& L, const Act& x, GemmOut y);
+  void winograd_layer(Layer& L, int max_t) const;
+  void conv_winograd(const Layer& L, const Act& x, GemmOut y);
   void conv_t(const Layer& L, const Act& x, const Act& y);
   void adain(const Layer& L, const Act& y) const;
   void run(int T);
@@ -187,7 +197,7 @@ struct Generator::Impl {
 
 Layer Generator::Impl::make_layer(const std::string& prefix, Kind kind, int cin, int cout, int kh, int kw, int stride_t, int up, int h_in,
                                   int h_out, std::vector<float> w, std::vector<float> bias, bool with_adain) const {
-  Layer L{kind, cin, cout, kh, kw, stride_t, up, h_in, h_out, std::move(w), {}, {}, std::move(bias), {}, {}, {}};
+  Layer L{kind, cin, cout, kh, kw, stride_t, up, h_in, h_out, std::move(w), {}, {}, std::move(bias), {}, {}, {}, {}, 0};
   if (backend == Backend::Portable || backend == Backend::Eigen) {
     std::vector<float> a;
     int rows = cout, depth = cin * kh * kw;
@@ -239,6 +249,15 @@ Status Generator::Impl::build(const Model& m, int frames) {
     dec[i] = make_layer(pd, Kind::Conv, c, c, 3, K, 1, 1, hout, hout, slice_in(wd, c, 2 * c, 3 * K, 0, c), conv_b(pd), true);
     skip[i] = make_layer(pd, Kind::Conv, c, c, 3, K, 1, 1, skip_rows(hout), skip_rows(hout), slice_in(wd, c, 2 * c, 3 * K, c, c), {}, false);
   }
+  // Winograd F(m, K) for the portable backend's stride-1 convs, with m cut
+  // so that the tile fits (m + K - 1 <= kWinogradMaxAlpha).
+  wg = Winograd();
+  const int wm = std::min(wino_m, kWinogradMaxAlpha + 1 - K);
+  if (backend == Backend::Portable && wm >= 1 && wm + K - 1 >= 4) MG_TRY(winograd_make(wm, K, &wg));
+  for (int i = 1; i <= n; ++i) {
+    winograd_layer(dec[i], frames >> (i - 1));
+    winograd_layer(skip[i], frames >> (i - 1));
+  }
   const int h0 = cfg.joint_axis(0);
   out = make_layer("out", Kind::Out, cfg.widths[0], cfg.out_channels(), h0, 1, 1, 1, h0, 1, m.tensor("out.weight"), m.tensor("out.bias"), false);
 
@@ -276,6 +295,17 @@ Status Generator::Impl::build(const Model& m, int frames) {
     off_max = std::max(off_max, std::max(static_cast<size_t>(c) * 3 * K, static_cast<size_t>(cfg.widths[i])));
   }
   if (eigen) cols_max = std::max(cols_max, static_cast<size_t>(out.cin) * h0 * frames);
+  size_t wv_max = 0, wu_max = 0, wp_max = 0;
+  for (int i = 1; i <= n; ++i)
+    for (const Layer* L : {&dec[i], &skip[i]}) {
+      if (L->wa.empty()) continue;
+      wv_max = std::max(wv_max, static_cast<size_t>(wg.alpha) * L->cin * (L->h_out + 2) * L->wtiles + kGemmSlack);
+      wu_max = std::max(wu_max, static_cast<size_t>(wg.alpha) * L->cout * L->h_out * L->wtiles + 16);
+      wp_max = std::max(wp_max, winograd_phase_floats(L->wtiles, wg.m));
+    }
+  alloc(wino_v, wv_max);
+  alloc(wino_u, wu_max);
+  alloc(wino_phase, wp_max);
   alloc(cols, cols_max + kGemmSlack);
   for (int w : cfg.widths) scratch_max = std::max(scratch_max, static_cast<size_t>(4 * w));
   alloc(scratch, std::max(scratch_max, static_cast<size_t>(2 * cfg.out_channels())));
@@ -326,6 +356,7 @@ void Generator::Impl::conv(const Layer& L, const Act& x, GemmOut y) {
           std::memcpy(y.c + co * y.ld_m + ho * y.ld_row, dense + (static_cast<size_t>(co) * L.h_out + ho) * To, sizeof(float) * To);
     return;
   }
+  if (!L.wa.empty()) return conv_winograd(L, x, y);
   const float* bias = L.bias.empty() ? nullptr : L.bias.data();
   if (L.stride_t == 1) {
     const int ph = L.kind == Kind::Out ? 0 : L.kh / 2, pw = L.kw / 2;
@@ -341,6 +372,59 @@ void Generator::Impl::conv(const Layer& L, const Act& x, GemmOut y) {
   im2col(L, x, To, cols.data());
   for (int k = 0; k < Kd; ++k) off[k] = static_cast<int>(k * N);
   gemm_conv(L.a, off.data(), cols.data(), To, L.h_out, To, bias, y, threads);
+}
+
+// Below this many input channels the transforms cost more than they save
+// (enc0 has one).
+constexpr int kWinogradMinCin = 4;
+
+// Puts a stride-1 conv (kernel 3 x K) in Winograd form, for inputs of up
+// to max_t frames: A_xi[co][(ci, dh)] = sum_k G[xi][k] w[co][ci][dh][k].
+void Generator::Impl::winograd_layer(Layer& L, int max_t) const {
+  if (wg.m == 0 || L.kind != Kind::Conv || L.stride_t != 1 || L.kw != wg.r || L.kh != 3 || L.cin < kWinogradMinCin) return;
+  const int A = wg.alpha, r = wg.r, kd = L.cin * L.kh;
+  std::vector<float> a(static_cast<size_t>(L.cout) * kd);
+  L.wa.assign(A, PackedA{});
+  for (int xi = 0; xi < A; ++xi) {
+    for (int co = 0; co < L.cout; ++co)
+      for (int k = 0; k < kd; ++k) {
+        const float* w = &L.w[(static_cast<size_t>(co) * kd + k) * r];
+        double s = 0;
+        for (int t = 0; t < r; ++t) s += wg.G[static_cast<size_t>(xi) * r + t] * w[t];
+        a[static_cast<size_t>(co) * kd + k] = static_cast<float>(s);
+      }
+    gemm_pack_a(L.cout, kd, a.data(), &L.wa[xi]);
+  }
+  L.a = PackedA{};  // the direct form is not used
+  L.wtiles = (max_t + wg.m - 1) / wg.m;
+}
+
+// The conv in Winograd form: transform every input row into alpha planes
+// (each [cin][H + 2 zero-padded rows][tiles], rows packed back to back), and
+// run one implicit GEMM per plane over all rows at once (N = H x tiles: row
+// h + dh of channel ci lies (ci (H + 2) + dh) x tiles floats from row h of
+// the plane's start, as in a direct conv of kernel width 1), then transform
+// the products back into y. Exact up to float rounding (golden tests).
+void Generator::Impl::conv_winograd(const Layer& L, const Act& x, GemmOut y) {
+  const int A = wg.alpha, H = L.h_out, T = x.T, tiles = (T + wg.m - 1) / wg.m;
+  const size_t S = static_cast<size_t>(tiles), pv = static_cast<size_t>(L.cin) * (H + 2) * S, pu = static_cast<size_t>(L.cout) * H * S;
+  float* v = wino_v.data();
+  for (int ci = 0; ci < L.cin; ++ci)
+    for (int h = 0; h < H; ++h)
+      winograd_input_row(wg, x.row(ci, h), T - 1 + x.p, tiles, wino_phase.data(), v + (static_cast<size_t>(ci) * (H + 2) + h + 1) * S, pv);
+  for (int xi = 0; xi < A; ++xi)
+    for (int ci = 0; ci < L.cin; ++ci) {  // the zero rows (the buffer is shared by layers of other shapes)
+      std::fill_n(v + xi * pv + static_cast<size_t>(ci) * (H + 2) * S, S, 0.f);
+      std::fill_n(v + xi * pv + (static_cast<size_t>(ci) * (H + 2) + H + 1) * S, S, 0.f);
+    }
+  for (int ci = 0; ci < L.cin; ++ci)
+    for (int dh = 0; dh < 3; ++dh) off[ci * 3 + dh] = static_cast<int>((static_cast<size_t>(ci) * (H + 2) + dh) * S);
+  for (int xi = 0; xi < A; ++xi)
+    gemm_conv(L.wa[xi], off.data(), v + xi * pv, 0, 1, H * tiles, nullptr, GemmOut{wino_u.data() + xi * pu, H * S, 0}, threads);
+  for (int co = 0; co < L.cout; ++co)
+    for (int h = 0; h < H; ++h)
+      winograd_output_row(wg, wino_u.data() + (static_cast<size_t>(co) * H + h) * S, pu, T, L.bias.empty() ? 0.f : L.bias[co],
+                          y.c + co * y.ld_m + h * y.ld_row);
 }
 
 // ConvTranspose2d, kernel (u, 4), stride (u, 2), padding (0, 1): a GEMM to
@@ -653,7 +737,7 @@ Status Generator::Impl::xnn_run(int T) {
 Generator::Generator() : impl_(new Impl) {}
 Generator::~Generator() = default;
 
-Status Generator::init(const Model& model, int max_frames, Backend backend, int threads) {
+Status Generator::init(const Model& model, int max_frames, Backend backend, int threads, int winograd_m) {
   if (threads < 0 || threads > 256) return errorf("%d threads: use 0 (one per core) to 256", threads);
   if (backend == Backend::Auto) backend = backend_available(Backend::Xnnpack) ? Backend::Xnnpack : Backend::Portable;
   if (!backend_available(backend)) return errorf("backend '%s' is not built into this binary", backend_name(backend));
@@ -662,6 +746,7 @@ Status Generator::init(const Model& model, int max_frames, Backend backend, int 
   std::unique_ptr<Impl> next(new Impl);
   next->backend = backend;
   next->threads = threads > 0 ? threads : std::max(1u, std::thread::hardware_concurrency());
+  next->wino_m = winograd_m < 0 ? kWinogradM : winograd_m;
   impl_.reset(new Impl);
   MG_TRY(next->build(model, max_frames));
 #if MG_HAVE_XNNPACK

@@ -21,6 +21,11 @@
 
 namespace mg {
 
+#ifndef MG_WINOGRAD_M
+#define MG_WINOGRAD_M 4
+#endif
+constexpr int kWinogradM = MG_WINOGRAD_M;  // outputs per Winograd tile (0: direct convs)
+
 enum class Backend { Auto, Portable, Xnnpack, Eigen };  // Eigen: a baseline for benchmarks
 const char* backend_name(Backend b);
 bool backend_available(Backend b);
@@ -36,7 +41,10 @@ class Generator {
   // threads: worker threads (0: one per core) of the xnnpack backend, and of
   // the portable backend's GEMMs big enough to repay them (see gemm.h); the
   // eigen baseline runs on the calling thread.
-  Status init(const Model& model, int max_frames, Backend backend = Backend::Auto, int threads = 0);
+  // winograd_m: the portable backend runs its stride-1 convs with 1-D
+  // Winograd F(m, kernel) in time (winograd.h); 0 runs them directly, -1
+  // takes kWinogradM.
+  Status init(const Model& model, int max_frames, Backend backend = Backend::Auto, int threads = 0, int winograd_m = -1);
   // The style MLP: w[style_dim] = mapping(style, z[z_dim]); w is left as it
   // is when the generator is not initialised or style is out of range.
   void style_w(int style, const float* z, float* w) const;

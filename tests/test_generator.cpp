@@ -5,6 +5,7 @@
 #include "generator.h"
 #include "model_file.h"
 #include "safetensors.h"
+#include "winograd.h"
 #include "test_util.h"
 
 namespace {
@@ -122,14 +123,76 @@ TEST_CASE("gemm: a GEMM split over threads gives the single-thread result", "[ge
       }
 }
 
+TEST_CASE("winograd: F(m, r) transforms of a row equal the direct correlation", "[winograd]") {
+  for (int r : {3, 5, 7})
+    for (int m = 1; m + r - 1 <= mg::kWinogradMaxAlpha; ++m) {
+      if (m + r - 1 < 4) continue;
+      mg::Winograd wg;
+      REQUIRE(mg::winograd_make(m, r, &wg).ok());
+      const int p = r / 2;
+      for (int T : {1, 2, m, 17, 64, 101}) {
+        INFO("F(" << m << ", " << r << ") T=" << T);
+        // A padded row: valid at [-p, T - 1 + p]; what lies beyond must not matter.
+        std::vector<float> row(T + 2 * p + 64, 1e30f), g(r);
+        for (int t = 0; t < T + 2 * p; ++t) row[t] = std::sin(0.7f * t) + 0.1f * t;
+        for (int k = 0; k < r; ++k) g[k] = std::cos(1.3f * k) - 0.2f;
+        const float* x = row.data() + p;
+        const int tiles = (T + m - 1) / m;
+        const size_t plane = (tiles + 15) / 16 * 16;
+        std::vector<float> v(wg.alpha * plane + 64), phase(mg::winograd_phase_floats(tiles, m)), y(T + 1, -7.f);
+        mg::winograd_input_row(wg, x, T - 1 + p, tiles, phase.data(), v.data(), plane);
+        for (int xi = 0; xi < wg.alpha; ++xi) {
+          double u = 0;  // (G g)[xi]
+          for (int k = 0; k < r; ++k) u += wg.G[xi * r + k] * g[k];
+          for (size_t j = 0; j < plane; ++j) v[xi * plane + j] *= static_cast<float>(u);
+        }
+        mg::winograd_output_row(wg, v.data(), plane, T, 0.25f, y.data());
+        for (int t = 0; t < T; ++t) {
+          double ref = 0.25;
+          for (int k = 0; k < r; ++k) ref += g[k] * x[t + k - p];
+          REQUIRE(y[t] == Approx(ref).margin(2e-4 * (1 + std::fabs(ref))));
+        }
+        CHECK(y[T] == -7.f);  // nothing written past the row
+      }
+    }
+  mg::Winograd wg;
+  CHECK_FALSE(mg::winograd_make(4, 7, &wg).ok());  // 10 taps: over the limit
+  CHECK_FALSE(mg::winograd_make(0, 5, &wg).ok());
+}
+
+TEST_CASE("generator: Winograd convs equal direct convs on the shipped model (F32 arithmetic)", "[generator][winograd]") {
+  std::string keep;
+  mg::Model m = load_model("models/default.safetensors", &keep);
+  const int T = 192;
+  std::vector<float> feat(3 * T), w(m.config.style_dim);
+  for (int i = 0; i < 3 * T; ++i) feat[i] = std::sin(i * 0.1f) * (i < T ? 1.5f : 0.3f);
+  for (int k = 0; k < m.config.style_dim; ++k) w[k] = std::cos(k * 0.7f);
+  mg::Generator ref;
+  REQUIRE(ref.init(m, 256, mg::Backend::Eigen).ok());
+  REQUIRE(ref.forward(feat.data(), T, w.data()).ok());
+  std::vector<float> r(ref.output(), ref.output() + m.config.out_channels() * T);
+  for (int wm : {0, 2, 3, 4}) {
+    INFO("winograd_m " << wm);
+    mg::Generator g;
+    REQUIRE(g.init(m, 256, mg::Backend::Portable, 1, wm).ok());
+    for (int t : {T, 64}) {  // a shorter pass after a longer one reuses the shared planes
+      REQUIRE(g.forward(feat.data(), t, w.data()).ok());
+      if (t == T) CHECK(max_rel_err(g.output(), r) <= 1e-5);
+    }
+    REQUIRE(g.forward(feat.data(), T, w.data()).ok());
+    CHECK(max_rel_err(g.output(), r) <= 1e-5);
+  }
+}
+
 TEST_CASE("generator: portable and eigen backends match the trainer's golden vectors", "[generator][golden]") {
   std::string keep;
   mg::Model m = load_model("models/tiny.safetensors", &keep);
   Golden g = load_golden("models/tiny.golden.safetensors");
-  for (mg::Backend b : {mg::Backend::Portable, mg::Backend::Eigen}) {
-  INFO(mg::backend_name(b));
+  for (int wm : {0, 2, 4, -1}) {  // portable with direct convs, Winograd F(2, 3), F(4, 3); then eigen
+  const mg::Backend b = wm < 0 ? mg::Backend::Eigen : mg::Backend::Portable;
+  INFO(mg::backend_name(b) << " winograd_m " << wm);
   mg::Generator gen;
-  REQUIRE(gen.init(m, 256, b).ok());
+  REQUIRE(gen.init(m, 256, b, 1, wm).ok());
   std::vector<float> z = g.get("case0.z"), w(m.config.style_dim);
   gen.style_w(0, z.data(), w.data());
   std::vector<float> w_ref = g.get("case0.w");
