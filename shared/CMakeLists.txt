@@ -9,6 +9,7 @@ add_library(mg_core STATIC
   model_config.cpp
   model_file.cpp
   gemm.cpp
+  parallel.cpp
   winograd.cpp
   generator.cpp
   walk.cpp

@@ -3,10 +3,8 @@
 #include <Eigen/Core>
 #include <algorithm>
 #include <cstring>
-#include <functional>
-#if MG_GEMM_THREADS
-#include <thread>
-#endif
+
+#include "parallel.h"
 
 namespace mg {
 
@@ -67,15 +65,16 @@ static inline void kernel_packed(int K, const float* __restrict a, const float* 
 
 namespace {
 
-// Tiles [tile_begin, tile_end) of the (row, kNR-column) tiles of gemm_conv.
+// Tiles [tile_begin, tile_end) of the (row, kNR-column) tiles of gemm_conv,
+// A panels [p_begin, p_end) of each.
 void conv_tiles(const PackedA& A, const int* off, const float* x, size_t x_row, int cols, const float* bias, GemmOut out, int tile_begin,
-                int tile_end) {
+                int tile_end, int p_begin, int p_end) {
   // K is cut into blocks of kKC so that one tile's B rows (kKC x kNR floats)
   // stay in L1 while every A panel streams past them; C holds the partial
   // sums between blocks (GotoBLAS-style blocking, on the implicit B).
   constexpr int kKC = MG_GEMM_KC;
   alignas(64) float panel[kKC * kNR];
-  const int M = A.M, K = A.K, mp = (M + kMR - 1) / kMR, tiles_per_row = (cols + kNR - 1) / kNR;
+  const int M = A.M, K = A.K, tiles_per_row = (cols + kNR - 1) / kNR;
   for (int k0 = 0; k0 < K; k0 += kKC) {
     const int kc = std::min(kKC, K - k0);
     const bool first = k0 == 0;
@@ -86,10 +85,10 @@ void conv_tiles(const PackedA& A, const int* off, const float* x, size_t x_row, 
       // With many A panels per tile, gather the tile's B rows into one
       // contiguous panel first: the rows of a conv input lie far apart (one
       // page or more each), the panel is read once per A panel.
-      const bool pack = mp >= kPackPanels;
+      const bool pack = p_end - p_begin >= kPackPanels;
       if (pack)
         for (int k = 0; k < kc; ++k) std::memcpy(panel + static_cast<size_t>(k) * kNR, xb + off[k0 + k], sizeof(float) * kNR);
-      for (int p = 0; p < mp; ++p) {
+      for (int p = p_begin; p < p_end; ++p) {
         vf acc[kMR][kNV];
         for (int i = 0; i < kMR; ++i) {
           const int m = p * kMR + i;
@@ -126,25 +125,23 @@ void conv_tiles(const PackedA& A, const int* off, const float* x, size_t x_row, 
 }  // namespace
 
 void gemm_conv(const PackedA& A, const int* off, const float* x, size_t x_row, int rows, int cols, const float* bias, GemmOut out,
-               int threads) {
+               ThreadPool* pool) {
   const int tiles = rows * ((cols + kNR - 1) / kNR);
   const double flops = 2.0 * A.M * A.K * rows * cols;
-#if MG_GEMM_THREADS
-  // Threads only where a GEMM is big enough to repay starting them (about
-  // 50 us each): the paper-size layers, not the default model's.
-  if (threads > 1 && flops >= kGemmThreadFlops && tiles >= 2 * threads) {
-    std::vector<std::thread> pool;
-    for (int t = 1; t < threads; ++t)
-      pool.emplace_back(conv_tiles, std::cref(A), off, x, x_row, cols, bias, out, static_cast<int>(static_cast<long>(tiles) * t / threads),
-                        static_cast<int>(static_cast<long>(tiles) * (t + 1) / threads));
-    conv_tiles(A, off, x, x_row, cols, bias, out, 0, tiles / threads);
-    for (std::thread& th : pool) th.join();
-    return;
+  const int panels = (A.M + kMR - 1) / kMR;
+  if (pool && pool->threads() > 1 && flops >= kGemmThreadFlops) {
+    // Split the output tiles; a GEMM with few of them (a stride-2 conv on a
+    // short input, a ConvT) splits its A panels instead.
+    if (tiles >= 2 * pool->threads()) {
+      pool->parallel_for(tiles, [&](int begin, int end) { conv_tiles(A, off, x, x_row, cols, bias, out, begin, end, 0, panels); });
+      return;
+    }
+    if (panels >= 2) {
+      pool->parallel_for(panels, [&](int begin, int end) { conv_tiles(A, off, x, x_row, cols, bias, out, 0, tiles, begin, end); });
+      return;
+    }
   }
-#endif
-  (void)threads;
-  (void)flops;
-  conv_tiles(A, off, x, x_row, cols, bias, out, 0, tiles);
+  conv_tiles(A, off, x, x_row, cols, bias, out, 0, tiles, 0, panels);
 }
 
 void gemm_eigen(int M, int N, int K, const float* a, const float* b, const float* bias, float* c) {

@@ -55,13 +55,17 @@ struct GemmOut {
   size_t ld_m;
   size_t ld_row;
 };
+class ThreadPool;
+
 // For r < rows and t < cols: C(m, r, t) = bias[m] (0 when bias is null) +
 // sum_k A(m, k) * x[r * x_row + t + off[k]], where off has A.K entries.
-// threads > 1 splits the tiles over that many threads when the GEMM has at
-// least kGemmThreadFlops (native builds; WebAssembly runs one thread).
+// With a pool of more than one thread, the tiles are split over it when the
+// GEMM has at least kGemmThreadFlops (native builds; WebAssembly runs one
+// thread); the result is the same either way (each element's sums run in
+// the same order).
 void gemm_conv(const PackedA& a, const int* off, const float* x, size_t x_row, int rows, int cols, const float* bias, GemmOut out,
-               int threads = 1);
-constexpr double kGemmThreadFlops = 50e6;
+               ThreadPool* pool = nullptr);
+constexpr double kGemmThreadFlops = 2e6;
 #if !defined(MG_GEMM_THREADS)
 #if defined(__EMSCRIPTEN__) && !defined(__EMSCRIPTEN_PTHREADS__)
 #define MG_GEMM_THREADS 0

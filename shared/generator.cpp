@@ -8,6 +8,7 @@
 #include <thread>
 
 #include "gemm.h"
+#include "parallel.h"
 #include "winograd.h"
 
 #if MG_HAVE_XNNPACK
@@ -115,8 +116,8 @@ struct Act {
 };
 
 // Zero rows and reflected ends of every row, after the interior is written.
-void fill_pads(const Act& a) {
-  for (int c = 0; c < a.C; ++c) {
+void fill_pads(const Act& a, int c_begin = 0, int c_end = -1) {
+  for (int c = c_begin; c < (c_end < 0 ? a.C : c_end); ++c) {
     std::fill(a.row(c, -1) - a.p, a.row(c, -1) - a.p + a.R(), 0.f);
     std::fill(a.row(c, a.H) - a.p, a.row(c, a.H) - a.p + a.R(), 0.f);
     for (int h = 0; h < a.H; ++h) {
@@ -135,8 +136,17 @@ struct Generator::Impl {
   const Model* model = nullptr;
   ModelConfig cfg;
   Backend backend = Backend::Portable;
-  int threads = 1;  // portable GEMM threads (big layers only)
+  int threads = 1;
+  std::unique_ptr<ThreadPool> pool;  // portable: more than one thread
+  // Runs f(begin, end) over [0, n) on the pool when the loop has at least
+  // this much work (floats touched) to repay a dispatch, else inline.
+  template <class F>
+  void par(int n, double work, F&& f) const {
+    if (pool && work >= 16384) pool->parallel_for(n, f);
+    else f(0, n);
+  }
   int wino_m = 0;   // requested Winograd tile (portable backend)
+  bool wino_forced = false;  // asked for explicitly: on every layer it can serve
   int max_frames = 0;
   std::vector<Layer> enc, up, dec, skip;  // up/dec/skip indexed by level 1..n (0 unused); skip: dec's skip half
   Layer out;
@@ -277,7 +287,7 @@ Status Generator::Impl::build(const Model& m, int frames) {
     const int T = frames >> i;
     alloc(enc_buf[i], Act::floats(cfg.widths[i], 3, T, p));
     cols_max = std::max(cols_max, static_cast<size_t>(enc[i].cin) * 3 * K * 3 * T);  // im2col (stride 2, eigen)
-    if (eigen) scratch_max = std::max(scratch_max, static_cast<size_t>(cfg.widths[i]) * 3 * T);  // eigen's dense output
+    scratch_max = std::max(scratch_max, static_cast<size_t>(cfg.widths[i]) * 3 * T);  // the dense output of a stride-2 conv
     off_max = std::max(off_max, static_cast<size_t>(enc[i].cin) * 3 * K);
   }
   for (int i = n; i >= 1; --i) {
@@ -290,8 +300,8 @@ Status Generator::Impl::build(const Model& m, int frames) {
     if (eigen) {  // im2col of the stride-1 convs, the gathered ConvT input, the dense outputs
       scratch_max = std::max(scratch_max, static_cast<size_t>(c) * H * T);
       cols_max = std::max(cols_max, static_cast<size_t>(c) * 3 * K * H * T);
-      cols_max = std::max(cols_max, static_cast<size_t>(cfg.widths[i]) * cfg.joint_axis(i) * (frames >> i));
     }
+    cols_max = std::max(cols_max, static_cast<size_t>(cfg.widths[i]) * cfg.joint_axis(i) * (frames >> i));  // a ConvT's gathered input
     off_max = std::max(off_max, std::max(static_cast<size_t>(c) * 3 * K, static_cast<size_t>(cfg.widths[i])));
   }
   if (eigen) cols_max = std::max(cols_max, static_cast<size_t>(out.cin) * h0 * frames);
@@ -305,7 +315,7 @@ Status Generator::Impl::build(const Model& m, int frames) {
     }
   alloc(wino_v, wv_max);
   alloc(wino_u, wu_max);
-  alloc(wino_phase, wp_max);
+  alloc(wino_phase, wp_max * threads);
   alloc(cols, cols_max + kGemmSlack);
   for (int w : cfg.widths) scratch_max = std::max(scratch_max, static_cast<size_t>(4 * w));
   alloc(scratch, std::max(scratch_max, static_cast<size_t>(2 * cfg.out_channels())));
@@ -365,23 +375,30 @@ void Generator::Impl::conv(const Layer& L, const Act& x, GemmOut y) {
     for (int ci = 0; ci < L.cin; ++ci)
       for (int dh = 0; dh < L.kh; ++dh)
         for (int dw = 0; dw < L.kw; ++dw) *o++ = static_cast<int>((static_cast<size_t>(ci) * (x.H + 2) + dh - ph + 1) * R + dw - pw + x.p);
-    gemm_conv(L.a, off.data(), x.d, R, L.h_out, To, bias, y, threads);
+    gemm_conv(L.a, off.data(), x.d, R, L.h_out, To, bias, y, pool.get());
     return;
   }
+  // Stride 2: im2col [Kd][h_out x To], one GEMM over all rows at once into a
+  // dense scratch (the rows are short: a tile per row would be mostly
+  // empty), then into y's rows.
   const size_t N = static_cast<size_t>(L.h_out) * To;
   im2col(L, x, To, cols.data());
   for (int k = 0; k < Kd; ++k) off[k] = static_cast<int>(k * N);
-  gemm_conv(L.a, off.data(), cols.data(), To, L.h_out, To, bias, y, threads);
+  gemm_conv(L.a, off.data(), cols.data(), 0, 1, static_cast<int>(N), bias, GemmOut{scratch.data(), N, 0}, pool.get());
+  for (int co = 0; co < L.cout; ++co)
+    for (int ho = 0; ho < L.h_out; ++ho)
+      std::memcpy(y.c + co * y.ld_m + ho * y.ld_row, &scratch[(static_cast<size_t>(co) * L.h_out + ho) * To], sizeof(float) * To);
 }
 
-// Below this many input channels the transforms cost more than they save
-// (enc0 has one).
-constexpr int kWinogradMinCin = 4;
+// Below this many input channels the transforms cost about what they save
+// (measured on the default model; enc0 has one). An explicit winograd_m
+// applies it from 4 channels on (the tests).
+constexpr int kWinogradMinCin = 24, kWinogradMinCinForced = 4;
 
 // Puts a stride-1 conv (kernel 3 x K) in Winograd form, for inputs of up
 // to max_t frames: A_xi[co][(ci, dh)] = sum_k G[xi][k] w[co][ci][dh][k].
 void Generator::Impl::winograd_layer(Layer& L, int max_t) const {
-  if (wg.m == 0 || L.kind != Kind::Conv || L.stride_t != 1 || L.kw != wg.r || L.kh != 3 || L.cin < kWinogradMinCin) return;
+  if (wg.m == 0 || L.kind != Kind::Conv || L.stride_t != 1 || L.kw != wg.r || L.kh != 3 || L.cin < (wino_forced ? kWinogradMinCinForced : kWinogradMinCin)) return;
   const int A = wg.alpha, r = wg.r, kd = L.cin * L.kh;
   std::vector<float> a(static_cast<size_t>(L.cout) * kd);
   L.wa.assign(A, PackedA{});
@@ -409,9 +426,14 @@ void Generator::Impl::conv_winograd(const Layer& L, const Act& x, GemmOut y) {
   const int A = wg.alpha, H = L.h_out, T = x.T, tiles = (T + wg.m - 1) / wg.m;
   const size_t S = static_cast<size_t>(tiles), pv = static_cast<size_t>(L.cin) * (H + 2) * S, pu = static_cast<size_t>(L.cout) * H * S;
   float* v = wino_v.data();
-  for (int ci = 0; ci < L.cin; ++ci)
-    for (int h = 0; h < H; ++h)
-      winograd_input_row(wg, x.row(ci, h), T - 1 + x.p, tiles, wino_phase.data(), v + (static_cast<size_t>(ci) * (H + 2) + h + 1) * S, pv);
+  const size_t phase = winograd_phase_floats(L.wtiles, wg.m);
+  par(L.cin * H, static_cast<double>(L.cin) * H * T * A, [&](int begin, int end) {
+    float* ph = wino_phase.data() + phase * ThreadPool::current();  // one scratch per thread
+    for (int i = begin; i < end; ++i) {
+      const int ci = i / H, h = i % H;
+      winograd_input_row(wg, x.row(ci, h), T - 1 + x.p, tiles, ph, v + (static_cast<size_t>(ci) * (H + 2) + h + 1) * S, pv);
+    }
+  });
   for (int xi = 0; xi < A; ++xi)
     for (int ci = 0; ci < L.cin; ++ci) {  // the zero rows (the buffer is shared by layers of other shapes)
       std::fill_n(v + xi * pv + static_cast<size_t>(ci) * (H + 2) * S, S, 0.f);
@@ -420,11 +442,14 @@ void Generator::Impl::conv_winograd(const Layer& L, const Act& x, GemmOut y) {
   for (int ci = 0; ci < L.cin; ++ci)
     for (int dh = 0; dh < 3; ++dh) off[ci * 3 + dh] = static_cast<int>((static_cast<size_t>(ci) * (H + 2) + dh) * S);
   for (int xi = 0; xi < A; ++xi)
-    gemm_conv(L.wa[xi], off.data(), v + xi * pv, 0, 1, H * tiles, nullptr, GemmOut{wino_u.data() + xi * pu, H * S, 0}, threads);
-  for (int co = 0; co < L.cout; ++co)
-    for (int h = 0; h < H; ++h)
+    gemm_conv(L.wa[xi], off.data(), v + xi * pv, 0, 1, H * tiles, nullptr, GemmOut{wino_u.data() + xi * pu, H * S, 0}, pool.get());
+  par(L.cout * H, static_cast<double>(L.cout) * H * T * A / wg.m, [&](int begin, int end) {
+    for (int i = begin; i < end; ++i) {
+      const int co = i / H, h = i % H;
       winograd_output_row(wg, wino_u.data() + (static_cast<size_t>(co) * H + h) * S, pu, T, L.bias.empty() ? 0.f : L.bias[co],
                           y.c + co * y.ld_m + h * y.ld_row);
+    }
+  });
 }
 
 // ConvTranspose2d, kernel (u, 4), stride (u, 2), padding (0, 1): a GEMM to
@@ -436,11 +461,20 @@ void Generator::Impl::conv_t(const Layer& L, const Act& x, const Act& y) {
       for (int h = 0; h < Hin; ++h) std::memcpy(&cols[(static_cast<size_t>(ci) * Hin + h) * Tin], x.row(ci, h), sizeof(float) * Tin);
     gemm_eigen(L.cout * L.kh * L.kw, Nin, L.cin, L.a_plain.data(), cols.data(), nullptr, scratch.data());
   } else {
-    for (int ci = 0; ci < L.cin; ++ci) off[ci] = static_cast<int>(static_cast<size_t>(ci) * (Hin + 2) * x.R());
-    gemm_conv(L.a, off.data(), x.row(0, 0), x.R(), Hin, Tin, nullptr, GemmOut{scratch.data(), static_cast<size_t>(Nin), static_cast<size_t>(Tin)},
-              threads);
+    if (Tin % kNR == 0) {  // the GEMM reads x in place, a row of tiles per input row
+      for (int ci = 0; ci < L.cin; ++ci) off[ci] = static_cast<int>(static_cast<size_t>(ci) * (Hin + 2) * x.R());
+      gemm_conv(L.a, off.data(), x.row(0, 0), x.R(), Hin, Tin, nullptr,
+                GemmOut{scratch.data(), static_cast<size_t>(Nin), static_cast<size_t>(Tin)}, pool.get());
+    } else {  // short rows: gather them densely and run one GEMM over all (no half-empty tiles)
+      for (int ci = 0; ci < L.cin; ++ci) {
+        off[ci] = ci * Nin;
+        for (int h = 0; h < Hin; ++h) std::memcpy(&cols[(static_cast<size_t>(ci) * Hin + h) * Tin], x.row(ci, h), sizeof(float) * Tin);
+      }
+      gemm_conv(L.a, off.data(), cols.data(), 0, 1, Nin, nullptr, GemmOut{scratch.data(), static_cast<size_t>(Nin), 0}, pool.get());
+    }
   }
-  for (int co = 0; co < L.cout; ++co) {
+  par(L.cout, static_cast<double>(L.cout) * y.H * y.T * 2, [&](int co_begin, int co_end) {
+  for (int co = co_begin; co < co_end; ++co) {
     for (int h = 0; h < y.H; ++h) std::fill(y.row(co, h), y.row(co, h) + y.T, L.bias[co]);
     for (int kh = 0; kh < u; ++kh)
       for (int kw = 0; kw < 4; ++kw) {
@@ -454,6 +488,7 @@ void Generator::Impl::conv_t(const Layer& L, const Act& x, const Act& y) {
         }
       }
   }
+  });
 }
 
 // AdaIN then LeakyReLU, in place over the interior of y, then its padding.
@@ -465,7 +500,8 @@ void Generator::Impl::adain(const Layer& L, const Act& y) const {
   const float slope = cfg.leaky_slope, eps = cfg.norm_eps;
   const int T = y.T, tv = T / kVL * kVL;
   const double n = static_cast<double>(y.H) * T;
-  for (int c = 0; c < L.cout; ++c) {
+  par(L.cout, static_cast<double>(L.cout) * n * 2, [&](int c_begin, int c_end) {
+  for (int c = c_begin; c < c_end; ++c) {
     const float x0 = y.row(c, 0)[0];
     vf s = {}, q = {};
     float ss = 0, qs = 0;
@@ -504,7 +540,8 @@ void Generator::Impl::adain(const Layer& L, const Act& y) const {
       for (int t = tv; t < T; ++t) v[t] = leaky(v[t] * g + b, slope);
     }
   }
-  fill_pads(y);
+  fill_pads(y, c_begin, c_end);
+  });
 }
 
 void Generator::Impl::run(int T) {
@@ -747,6 +784,8 @@ Status Generator::init(const Model& model, int max_frames, Backend backend, int 
   next->backend = backend;
   next->threads = threads > 0 ? threads : std::max(1u, std::thread::hardware_concurrency());
   next->wino_m = winograd_m < 0 ? kWinogradM : winograd_m;
+  next->wino_forced = winograd_m > 0;
+  if (backend == Backend::Portable && next->threads > 1) next->pool.reset(new ThreadPool(next->threads));
   impl_.reset(new Impl);
   MG_TRY(next->build(model, max_frames));
 #if MG_HAVE_XNNPACK

@@ -6,11 +6,12 @@
 //   st = g.forward(features_ct, T, w);                          // features [3][T], T % time_multiple == 0
 //   const float* y = g.output();                                // [3J][T], normalised as trained
 //
-// The graph is the one of shared/model_config.h. Backends: `portable` (im2col
-// into packed panels + the vector-extension GEMM of gemm.h; the wasm backend)
-// and `xnnpack` (Debian's libxnnpack, native builds only); `eigen` runs the
-// same im2col through Eigen's GEMM, as a baseline for benchmarks. Every buffer is
-// planned in init() for the largest T; forward() allocates nothing.
+// The graph is the one of shared/model_config.h. Backends: `portable` (the
+// vector-extension implicit GEMM of gemm.h, stride-1 convs in Winograd form,
+// a thread pool natively; the wasm backend) and `xnnpack` (Debian's
+// libxnnpack, native builds only); `eigen` runs im2col through Eigen's GEMM,
+// as a baseline for benchmarks. Every buffer is planned in init() for the
+// largest T; forward() allocates nothing.
 #pragma once
 
 #include <memory>
@@ -38,12 +39,13 @@ class Generator {
   Generator(const Generator&) = delete;
   Generator& operator=(const Generator&) = delete;
 
-  // threads: worker threads (0: one per core) of the xnnpack backend, and of
-  // the portable backend's GEMMs big enough to repay them (see gemm.h); the
-  // eigen baseline runs on the calling thread.
+  // threads: worker threads (0: one per core) of the xnnpack backend, and
+  // the portable backend's pool (its GEMMs, transforms and AdaIN where big
+  // enough to repay a dispatch); the eigen baseline runs on the calling thread.
   // winograd_m: the portable backend runs its stride-1 convs with 1-D
-  // Winograd F(m, kernel) in time (winograd.h); 0 runs them directly, -1
-  // takes kWinogradM.
+  // Winograd F(m, kernel) in time (winograd.h). -1: kWinogradM, on the
+  // layers with enough input channels to repay the transforms (24); m > 0:
+  // F(m, kernel) on every one with 4 or more (for tests); 0: direct convs.
   Status init(const Model& model, int max_frames, Backend backend = Backend::Auto, int threads = 0, int winograd_m = -1);
   // The style MLP: w[style_dim] = mapping(style, z[z_dim]); w is left as it
   // is when the generator is not initialised or style is out of range.

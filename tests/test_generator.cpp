@@ -2,6 +2,7 @@
 #include <cmath>
 
 #include "gemm.h"
+#include "parallel.h"
 #include "generator.h"
 #include "model_file.h"
 #include "safetensors.h"
@@ -110,8 +111,9 @@ TEST_CASE("gemm: a GEMM split over threads gives the single-thread result", "[ge
   std::vector<float> c1(static_cast<size_t>(M) * rows * cols), c2(c1.size(), 1.f);
   const mg::GemmOut o1{c1.data(), static_cast<size_t>(rows) * cols, static_cast<size_t>(cols)};
   const mg::GemmOut o2{c2.data(), static_cast<size_t>(rows) * cols, static_cast<size_t>(cols)};
-  mg::gemm_conv(pa, off.data(), x.data(), cols, rows, cols, bias.data(), o1, 1);
-  mg::gemm_conv(pa, off.data(), x.data(), cols, rows, cols, bias.data(), o2, 2);
+  mg::ThreadPool pool(2);
+  mg::gemm_conv(pa, off.data(), x.data(), cols, rows, cols, bias.data(), o1);
+  mg::gemm_conv(pa, off.data(), x.data(), cols, rows, cols, bias.data(), o2, &pool);
   for (size_t i = 0; i < c1.size(); ++i) REQUIRE(c1[i] == c2[i]);  // same order of sums per element
   // and it is the product: spot-check against a double sum
   for (int m : {0, 17, M - 1})
@@ -242,4 +244,23 @@ TEST_CASE("generator: xnnpack backend matches the trainer's golden vectors", "[g
       INFO(p << " T=" << T);
       CHECK(max_rel_err(gen.output(), ref) <= 1e-4);
     }
+}
+
+TEST_CASE("thread pool: every index runs exactly once, job after job", "[parallel]") {
+  for (int threads : {1, 2, 3}) {
+    INFO(threads << " threads");
+    mg::ThreadPool pool(threads);
+    std::vector<int> hits(64);
+    long wrong = 0;
+    for (int job = 0; job < 20000; ++job) {  // back-to-back jobs of many sizes: a late worker must not run a stale chunk
+      const int n = job % 41;
+      std::fill(hits.begin(), hits.end(), 0);
+      pool.parallel_for(n, [&](int begin, int end) {
+        for (int i = begin; i < end; ++i) hits[i]++;
+        if (mg::ThreadPool::current() < 0 || mg::ThreadPool::current() >= threads) hits[63] += 1000;
+      });
+      for (int i = 0; i < 64; ++i) wrong += hits[i] != (i < n ? 1 : 0);
+    }
+    CHECK(wrong == 0);
+  }
 }
