@@ -161,6 +161,10 @@ Status bench_run(const BenchOptions& o) {
   for (Row& r : rows) MG_TRY(r.pass());  // warm
   for (int i = 0; i < o.reps; ++i)
     for (Row& r : rows) {
+      // Let the previous contestant's idle threads (LibTorch's OpenMP team,
+      // the pools) stop spinning first: on 2 cores they would take a core
+      // from this one for up to a millisecond after their own pass.
+      std::this_thread::sleep_for(std::chrono::milliseconds(3));
       auto t0 = Clock::now();
       MG_TRY(r.pass());
       r.ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());

@@ -31,19 +31,20 @@ void gemm_pack_a(int M, int K, const float* a, PackedA* out) {
 }
 
 // One kMR x kNR block: acc += A_panel * B over K, B row k at x + off[k].
-static inline void kernel(int K, const float* __restrict a, const float* __restrict x, const int* __restrict off, vf acc[kMR][kNV]) {
+template <int NV>
+static inline void kernel(int K, const float* __restrict a, const float* __restrict x, const int* __restrict off, vf acc[kMR][NV]) {
   for (int k = 0; k < K; ++k, a += kMR) {
     const float* b = x + off[k];
-    vf bv[kNV];
-    for (int v = 0; v < kNV; ++v) bv[v] = load(b + v * kVL);
+    vf bv[NV];
+    for (int v = 0; v < NV; ++v) bv[v] = load(b + v * kVL);
     for (int r = 0; r < kMR; ++r) {
       vf av = a[r] - (vf){};  // broadcast
-      for (int v = 0; v < kNV; ++v) acc[r][v] += av * bv[v];
+      for (int v = 0; v < NV; ++v) acc[r][v] += av * bv[v];
     }
   }
 }
 
-// The same over a packed B panel: row k at b + k * kNR.
+// The same over a packed B panel: row k at b + k * NV * kVL.
 #ifndef MG_GEMM_KC
 #define MG_GEMM_KC 256  // K block
 #endif
@@ -52,68 +53,72 @@ static inline void kernel(int K, const float* __restrict a, const float* __restr
 #endif
 constexpr int kPackPanels = MG_GEMM_PACK_PANELS;  // pack B when M has at least this many kMR-row panels
 
-static inline void kernel_packed(int K, const float* __restrict a, const float* __restrict b, vf acc[kMR][kNV]) {
-  for (int k = 0; k < K; ++k, a += kMR, b += kNR) {
-    vf bv[kNV];
-    for (int v = 0; v < kNV; ++v) bv[v] = load(b + v * kVL);
+template <int NV>
+static inline void kernel_packed(int K, const float* __restrict a, const float* __restrict b, vf acc[kMR][NV]) {
+  for (int k = 0; k < K; ++k, a += kMR, b += NV * kVL) {
+    vf bv[NV];
+    for (int v = 0; v < NV; ++v) bv[v] = load(b + v * kVL);
     for (int r = 0; r < kMR; ++r) {
       vf av = a[r] - (vf){};  // broadcast
-      for (int v = 0; v < kNV; ++v) acc[r][v] += av * bv[v];
+      for (int v = 0; v < NV; ++v) acc[r][v] += av * bv[v];
     }
   }
 }
 
 namespace {
 
-// Tiles [tile_begin, tile_end) of the (row, kNR-column) tiles of gemm_conv,
-// A panels [p_begin, p_end) of each.
+// Tiles [tile_begin, tile_end) of the (row, NV x kVL-column) tiles of
+// gemm_conv, A panels [p_begin, p_end) of each. NV = kNV normally; a GEMM
+// narrower than that runs with NV = 1 (half-empty tiles cost as much as
+// full ones).
+template <int NV>
 void conv_tiles(const PackedA& A, const int* off, const float* x, size_t x_row, int cols, const float* bias, GemmOut out, int tile_begin,
                 int tile_end, int p_begin, int p_end) {
-  // K is cut into blocks of kKC so that one tile's B rows (kKC x kNR floats)
+  // K is cut into blocks of kKC so that one tile's B rows (kKC x NR floats)
   // stay in L1 while every A panel streams past them; C holds the partial
   // sums between blocks (GotoBLAS-style blocking, on the implicit B).
-  constexpr int kKC = MG_GEMM_KC;
-  alignas(64) float panel[kKC * kNR];
-  const int M = A.M, K = A.K, tiles_per_row = (cols + kNR - 1) / kNR;
+  constexpr int kKC = MG_GEMM_KC, NR = NV * kVL;
+  alignas(64) float panel[kKC * NR];
+  const int M = A.M, K = A.K, tiles_per_row = (cols + NR - 1) / NR;
   for (int k0 = 0; k0 < K; k0 += kKC) {
     const int kc = std::min(kKC, K - k0);
     const bool first = k0 == 0;
     for (int tile = tile_begin; tile < tile_end; ++tile) {
-      const int r = tile / tiles_per_row, t0 = tile % tiles_per_row * kNR;
+      const int r = tile / tiles_per_row, t0 = tile % tiles_per_row * NR;
       const float* xb = x + r * x_row + t0;
-      const int w = std::min(kNR, cols - t0);
+      const int w = std::min(NR, cols - t0);
       // With many A panels per tile, gather the tile's B rows into one
       // contiguous panel first: the rows of a conv input lie far apart (one
       // page or more each), the panel is read once per A panel.
       const bool pack = p_end - p_begin >= kPackPanels;
       if (pack)
-        for (int k = 0; k < kc; ++k) std::memcpy(panel + static_cast<size_t>(k) * kNR, xb + off[k0 + k], sizeof(float) * kNR);
+        for (int k = 0; k < kc; ++k) std::memcpy(panel + static_cast<size_t>(k) * NR, xb + off[k0 + k], sizeof(float) * NR);
       for (int p = p_begin; p < p_end; ++p) {
-        vf acc[kMR][kNV];
+        vf acc[kMR][NV];
         for (int i = 0; i < kMR; ++i) {
           const int m = p * kMR + i;
           const float* src = out.c + static_cast<size_t>(m) * out.ld_m + r * out.ld_row + t0;
           if (first || m >= M) {
             const vf b = ((first && bias && m < M) ? bias[m] : 0.f) - (vf){};
-            for (int v = 0; v < kNV; ++v) acc[i][v] = b;
-          } else if (w == kNR) {
-            for (int v = 0; v < kNV; ++v) acc[i][v] = load(src + v * kVL);
+            for (int v = 0; v < NV; ++v) acc[i][v] = b;
+          } else if (w == NR) {
+            for (int v = 0; v < NV; ++v) acc[i][v] = load(src + v * kVL);
           } else {
-            float tmp[kNR] = {};
+            float tmp[NR] = {};
             std::memcpy(tmp, src, sizeof(float) * w);
-            for (int v = 0; v < kNV; ++v) acc[i][v] = load(tmp + v * kVL);
+            for (int v = 0; v < NV; ++v) acc[i][v] = load(tmp + v * kVL);
           }
         }
         const float* ap = A.data.data() + (static_cast<size_t>(p) * K + k0) * kMR;
-        if (pack) kernel_packed(kc, ap, panel, acc);
-        else kernel(kc, ap, xb, off + k0, acc);
+        if (pack) kernel_packed<NV>(kc, ap, panel, acc);
+        else kernel<NV>(kc, ap, xb, off + k0, acc);
         for (int i = 0; i < kMR && p * kMR + i < M; ++i) {
           float* dst = out.c + static_cast<size_t>(p * kMR + i) * out.ld_m + r * out.ld_row + t0;
-          if (w == kNR) {
-            for (int v = 0; v < kNV; ++v) store(dst + v * kVL, acc[i][v]);
+          if (w == NR) {
+            for (int v = 0; v < NV; ++v) store(dst + v * kVL, acc[i][v]);
           } else {
-            float tmp[kNR];
-            for (int v = 0; v < kNV; ++v) store(tmp + v * kVL, acc[i][v]);
+            float tmp[NR];
+            for (int v = 0; v < NV; ++v) store(tmp + v * kVL, acc[i][v]);
             std::memcpy(dst, tmp, sizeof(float) * w);
           }
         }
@@ -124,24 +129,36 @@ void conv_tiles(const PackedA& A, const int* off, const float* x, size_t x_row, 
 
 }  // namespace
 
-void gemm_conv(const PackedA& A, const int* off, const float* x, size_t x_row, int rows, int cols, const float* bias, GemmOut out,
-               ThreadPool* pool) {
-  const int tiles = rows * ((cols + kNR - 1) / kNR);
+namespace {
+
+template <int NV>
+void gemm_run(const PackedA& A, const int* off, const float* x, size_t x_row, int rows, int cols, const float* bias, GemmOut out,
+              ThreadPool* pool) {
+  constexpr int NR = NV * kVL;
+  const int tiles = rows * ((cols + NR - 1) / NR);
   const double flops = 2.0 * A.M * A.K * rows * cols;
   const int panels = (A.M + kMR - 1) / kMR;
   if (pool && pool->threads() > 1 && flops >= kGemmThreadFlops) {
     // Split the output tiles; a GEMM with few of them (a stride-2 conv on a
     // short input, a ConvT) splits its A panels instead.
     if (tiles >= 2 * pool->threads()) {
-      pool->parallel_for(tiles, [&](int begin, int end) { conv_tiles(A, off, x, x_row, cols, bias, out, begin, end, 0, panels); });
+      pool->parallel_for(tiles, [&](int begin, int end) { conv_tiles<NV>(A, off, x, x_row, cols, bias, out, begin, end, 0, panels); });
       return;
     }
     if (panels >= 2) {
-      pool->parallel_for(panels, [&](int begin, int end) { conv_tiles(A, off, x, x_row, cols, bias, out, 0, tiles, begin, end); });
+      pool->parallel_for(panels, [&](int begin, int end) { conv_tiles<NV>(A, off, x, x_row, cols, bias, out, 0, tiles, begin, end); });
       return;
     }
   }
-  conv_tiles(A, off, x, x_row, cols, bias, out, 0, tiles, 0, panels);
+  conv_tiles<NV>(A, off, x, x_row, cols, bias, out, 0, tiles, 0, panels);
+}
+
+}  // namespace
+
+void gemm_conv(const PackedA& A, const int* off, const float* x, size_t x_row, int rows, int cols, const float* bias, GemmOut out,
+               ThreadPool* pool) {
+  if (kNV > 1 && cols <= kVL) return gemm_run<1>(A, off, x, x_row, rows, cols, bias, out, pool);
+  gemm_run<kNV>(A, off, x, x_row, rows, cols, bias, out, pool);
 }
 
 void gemm_eigen(int M, int N, int K, const float* a, const float* b, const float* bias, float* c) {

@@ -132,6 +132,11 @@ void fill_pads(const Act& a, int c_begin = 0, int c_end = -1) {
 
 }  // namespace
 
+// Below this many input channels the transforms cost about what they save
+// (measured on the default model; enc0 has one). An explicit winograd_m
+// applies it from 4 channels on (the tests).
+constexpr int kWinogradMinCin = 24, kWinogradMinCinForced = 4;
+
 struct Generator::Impl {
   const Model* model = nullptr;
   ModelConfig cfg;
@@ -390,11 +395,6 @@ void Generator::Impl::conv(const Layer& L, const Act& x, GemmOut y) {
       std::memcpy(y.c + co * y.ld_m + ho * y.ld_row, &scratch[(static_cast<size_t>(co) * L.h_out + ho) * To], sizeof(float) * To);
 }
 
-// Below this many input channels the transforms cost about what they save
-// (measured on the default model; enc0 has one). An explicit winograd_m
-// applies it from 4 channels on (the tests).
-constexpr int kWinogradMinCin = 24, kWinogradMinCinForced = 4;
-
 // Puts a stride-1 conv (kernel 3 x K) in Winograd form, for inputs of up
 // to max_t frames: A_xi[co][(ci, dh)] = sum_k G[xi][k] w[co][ci][dh][k].
 void Generator::Impl::winograd_layer(Layer& L, int max_t) const {
@@ -412,7 +412,7 @@ void Generator::Impl::winograd_layer(Layer& L, int max_t) const {
       }
     gemm_pack_a(L.cout, kd, a.data(), &L.wa[xi]);
   }
-  L.a = PackedA{};  // the direct form is not used
+  L.a = PackedA{};  // the direct form is not used (running short inputs directly measured no faster)
   L.wtiles = (max_t + wg.m - 1) / wg.m;
 }
 

@@ -161,6 +161,8 @@ void winograd_input_row(const Winograd& wg, const float* x, int last, int tiles,
     case 6: return input_row<6>(wg, x, last, tiles, phase, v, plane);
     case 7: return input_row<7>(wg, x, last, tiles, phase, v, plane);
     case 8: return input_row<8>(wg, x, last, tiles, phase, v, plane);
+    case 9: return input_row<9>(wg, x, last, tiles, phase, v, plane);
+    case 10: return input_row<10>(wg, x, last, tiles, phase, v, plane);
     default: break;
   }
 }
@@ -172,6 +174,8 @@ void winograd_output_row(const Winograd& wg, const float* u, size_t plane, int f
     case 6: return output_row<6>(wg, u, plane, frames, bias, y);
     case 7: return output_row<7>(wg, u, plane, frames, bias, y);
     case 8: return output_row<8>(wg, u, plane, frames, bias, y);
+    case 9: return output_row<9>(wg, u, plane, frames, bias, y);
+    case 10: return output_row<10>(wg, u, plane, frames, bias, y);
     default: break;
   }
 }

@@ -27,7 +27,7 @@
 
 namespace mg {
 
-constexpr int kWinogradMaxAlpha = 8;
+constexpr int kWinogradMaxAlpha = 10;
 
 struct Winograd {
   int m = 0, r = 0, alpha = 0;

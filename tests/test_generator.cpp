@@ -158,7 +158,7 @@ TEST_CASE("winograd: F(m, r) transforms of a row equal the direct correlation", 
       }
     }
   mg::Winograd wg;
-  CHECK_FALSE(mg::winograd_make(4, 7, &wg).ok());  // 10 taps: over the limit
+  CHECK_FALSE(mg::winograd_make(6, 7, &wg).ok());  // 12 taps: over the limit
   CHECK_FALSE(mg::winograd_make(0, 5, &wg).ok());
 }
 
