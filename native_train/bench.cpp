@@ -97,9 +97,9 @@ Status bench_run(const BenchOptions& o) {
   const ModelConfig& c = m.config;
   // One generator pass of a walk this long (the path plus the walker's lead-in and lead-out).
   const int frames = walk_pass_frames(c, static_cast<int>(std::ceil(o.seconds * c.fps)));
-  // Speeds count the MACs the core executes (the skip halves of the decoder
-  // over 6 rows, see model_macs_executed), not the graph's nominal MACs.
-  const double gflop = 2.0 * model_macs_executed(c, frames) / 1e9;
+  // Speeds count the MACs each backend executes (the skip halves of the
+  // decoder over 6 rows, see model_macs_executed; Winograd layers their
+  // GEMMs' products, see Generator::macs_executed), not the graph's nominal MACs.
   std::printf("model %s: %lld parameters, %.1f MMAC per %d-frame pass (%.1f s at %g fps); the core executes %.1f MMAC of them\n",
               c.name.c_str(), static_cast<long long>(model_parameters(c)), model_macs(c, frames) / 1e6, frames, o.seconds, c.fps,
               model_macs_executed(c, frames) / 1e6);
@@ -115,7 +115,7 @@ Status bench_run(const BenchOptions& o) {
   }
   std::vector<float> w = m.style_mean_w[0];
 
-  // Every contestant runs once per round, rounds interleaved, so a load
+  // Every contestant runs (twice, see below) once per round, rounds interleaved, so a load
   // change on this shared machine hits all of them alike; medians per row.
   struct Row {
     std::string name;
@@ -163,8 +163,11 @@ Status bench_run(const BenchOptions& o) {
     for (Row& r : rows) {
       // Let the previous contestant's idle threads (LibTorch's OpenMP team,
       // the pools) stop spinning first: on 2 cores they would take a core
-      // from this one for up to a millisecond after their own pass.
+      // from this one for up to a millisecond after their own pass. Then one
+      // untimed pass, so that every contestant is timed with its weights and
+      // buffers in cache, as when a walk is regenerated while dragging.
       std::this_thread::sleep_for(std::chrono::milliseconds(3));
+      MG_TRY(r.pass());
       auto t0 = Clock::now();
       MG_TRY(r.pass());
       r.ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
@@ -179,7 +182,10 @@ Status bench_run(const BenchOptions& o) {
   double portable_ms = 0, best_ms = 1e30, torch_ms = 0;
   for (size_t k = 0; k < rows.size(); ++k) {
     const Row& r = rows[k];
-    const double ms = median(r.ms), gf = (r.nominal ? gflop_nominal : gflop) / (ms / 1e3);
+    // Each of the core's backends counts the multiply-adds it executes
+    // (portable's Winograd layers: their GEMMs' products).
+    const double row_gflop = r.nominal ? gflop_nominal : 2.0 * gens[k]->macs_executed(frames) / 1e9;
+    const double ms = median(r.ms), gf = row_gflop / (ms / 1e3);
     std::printf("| %s | %.2f | %.1f | %.0f%% | %.0f%% |", r.name.c_str(), ms, gf, 100 * gf / peak1, 100 * gf / (peak1 * cores));
     if (r.nominal) {
       torch_ms = ms;
@@ -190,7 +196,7 @@ Status bench_run(const BenchOptions& o) {
     if (!r.walk) {
       g.profile(true);
       for (int i = 0; i < o.reps; ++i) MG_TRY(g.forward(feat.data(), frames, w.data()));
-      const double cgf = gflop / (g.conv_seconds() * 1e3 / o.reps / 1e3);
+      const double cgf = row_gflop / (g.conv_seconds() * 1e3 / o.reps / 1e3);
       std::printf(" - | %.2f ms, %.1f GFLOP/s, %.0f%% / %.0f%% |\n", g.conv_seconds() * 1e3 / o.reps, cgf, 100 * cgf / peak1, 100 * cgf / (peak1 * cores));
       g.profile(false);
       continue;
@@ -213,17 +219,18 @@ Status bench_run(const BenchOptions& o) {
       if (!s) err = s;
     });
     MG_TRY(err);
-    const double cgf = gflop / (conv_ms / 1e3);
+    const double cgf = row_gflop / (conv_ms / 1e3);
     std::printf(" %.2f | %.2f ms, %.1f GFLOP/s, %.0f%% / %.0f%% |\n", walk_ms, conv_ms, cgf, 100 * cgf / peak1, 100 * cgf / (peak1 * cores));
     if (r.backend == Backend::Portable) portable_ms = ms;
     if (r.backend != Backend::Eigen) best_ms = std::min(best_ms, ms);
   }
-  std::printf("\nGFLOP/s count the MACs each one executes: the core's backends %.1f MMAC, LibTorch the graph's %.1f MMAC.\n",
+  std::printf("\nGFLOP/s count the MACs each one executes: the core's backends %.1f MMAC unless said below, LibTorch the graph's %.1f MMAC.\n",
               model_macs_executed(c, frames) / 1e6, model_macs(c, frames) / 1e6);
-  if (kWinogradM > 0)
-    std::printf("portable runs its stride-1 convs as Winograd F(%d, %d) (winograd.h), %.0f%% of their multiplications; its GFLOP/s count them as direct MACs.\n",
-                std::min(kWinogradM, kWinogradMaxAlpha + 1 - c.kernel), c.kernel,
-                100.0 * (std::min(kWinogradM, kWinogradMaxAlpha + 1 - c.kernel) + c.kernel - 1) / (std::min(kWinogradM, kWinogradMaxAlpha + 1 - c.kernel) * c.kernel));
+  for (size_t k = 0; k < rows.size(); ++k)
+    if (!rows[k].nominal && gens[k]->macs_executed(frames) != model_macs_executed(c, frames))
+      std::printf("%s runs its stride-1 convs of 24 or more input channels as Winograd F(%d, %d) (shared/winograd.h): %.1f MMAC executed, the same outputs as %.1f MMAC of direct convs.\n",
+                  rows[k].name.c_str(), std::min(kWinogradM, kWinogradMaxAlpha + 1 - c.kernel), c.kernel, gens[k]->macs_executed(frames) / 1e6,
+                  model_macs_executed(c, frames) / 1e6);
   if (torch_ms > 0)
     std::printf("ratio to LibTorch forward (same weights, same run, interleaved, ours and LibTorch on %d thread%s): portable %.2fx, fastest backend %.2fx\n", o.threads, o.threads > 1 ? "s" : "", torch_ms / portable_ms,
                 torch_ms / best_ms);

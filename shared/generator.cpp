@@ -855,6 +855,25 @@ void Generator::profile(bool on) {
   impl_->conv_s = 0;
 }
 double Generator::conv_seconds() const { return impl_->conv_s; }
+int64_t Generator::macs_executed(int T) const {
+  const Impl& I = *impl_;
+  if (!I.model) return 0;
+  const ModelConfig& c = I.cfg;
+  const int n = c.levels();
+  auto conv = [&](const Layer& L, int To) -> int64_t {
+    if (!L.wa.empty()) return static_cast<int64_t>(I.wg.alpha) * L.cout * L.cin * L.kh * L.h_out * ((To + I.wg.m - 1) / I.wg.m);
+    return static_cast<int64_t>(L.cout) * L.cin * L.kh * L.kw * L.h_out * To;
+  };
+  int64_t s = 0;
+  for (int i = 0; i <= n; ++i) s += conv(I.enc[i], T >> i);
+  for (int i = n; i >= 1; --i) {
+    const Layer& u = I.up[i];
+    s += static_cast<int64_t>(u.cout) * u.kh * u.kw * u.cin * c.joint_axis(i) * (T >> i);
+    s += conv(I.dec[i], T >> (i - 1)) + conv(I.skip[i], T >> (i - 1));
+  }
+  return s + static_cast<int64_t>(I.out.cout) * I.out.cin * I.out.kh * T;
+}
+
 int Generator::max_frames() const { return impl_->max_frames; }
 Backend Generator::backend() const { return impl_->backend; }
 const Model* Generator::model() const { return impl_->model; }

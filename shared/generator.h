@@ -14,6 +14,7 @@
 // largest T; forward() allocates nothing.
 #pragma once
 
+#include <cstdint>
 #include <memory>
 #include <string>
 
@@ -57,6 +58,11 @@ class Generator {
   // (im2col + GEMM + col2im, or the XNNPACK operators) since the last reset.
   void profile(bool on);
   double conv_seconds() const;
+
+  // Multiply-adds one forward() of this many frames executes in its conv
+  // layers on this backend (Winograd layers count their GEMMs' products,
+  // not the transforms), for GFLOP/s figures.
+  int64_t macs_executed(int frames) const;
 
   int max_frames() const;
   Backend backend() const;

@@ -264,3 +264,14 @@ TEST_CASE("thread pool: every index runs exactly once, job after job", "[paralle
     CHECK(wrong == 0);
   }
 }
+
+TEST_CASE("generator: the executed MAC count matches the model's for direct convs and shrinks with Winograd", "[generator][winograd]") {
+  std::string keep;
+  mg::Model m = load_model("models/default.safetensors", &keep);
+  mg::Generator direct, wino;
+  REQUIRE(direct.init(m, 256, mg::Backend::Portable, 1, 0).ok());
+  REQUIRE(wino.init(m, 256, mg::Backend::Portable, 1, -1).ok());
+  CHECK(direct.macs_executed(192) == mg::model_macs_executed(m.config, 192));
+  CHECK(wino.macs_executed(192) < direct.macs_executed(192));
+  CHECK(wino.macs_executed(192) > direct.macs_executed(192) / 2);
+}
