@@ -776,7 +776,15 @@ Generator::~Generator() = default;
 
 Status Generator::init(const Model& model, int max_frames, Backend backend, int threads, int winograd_m) {
   if (threads < 0 || threads > 256) return errorf("%d threads: use 0 (one per core) to 256", threads);
-  if (backend == Backend::Auto) backend = backend_available(Backend::Xnnpack) ? Backend::Xnnpack : Backend::Portable;
+  // Auto: the faster of the two as measured by mg bench on this kind of
+  // machine: XNNPACK for small models (the default model: 0.5 MMAC per
+  // frame, where it is as fast on one thread and faster on two), portable
+  // with Winograd for large ones (the paper config: 51 MMAC per frame,
+  // where portable takes about 0.6 of XNNPACK's time).
+  if (backend == Backend::Auto) {
+    const bool large = model_macs(model.config, 256) / 256 >= 5000000;
+    backend = backend_available(Backend::Xnnpack) && !large ? Backend::Xnnpack : Backend::Portable;
+  }
   if (!backend_available(backend)) return errorf("backend '%s' is not built into this binary", backend_name(backend));
   // A fresh plan each time; on failure the generator is left uninitialised
   // (forward() then says so) rather than half re-planned.
