@@ -135,7 +135,7 @@ Status bench_run(const BenchOptions& o) {
     std::string name = backend_name(b);
     if (b != Backend::Eigen) name += " (" + std::to_string(o.threads) + (o.threads > 1 ? " threads)" : " thread)");
     rows.push_back({name, [g, &feat, &w, frames] { return g->forward(feat.data(), frames, w.data()); }, {}, b, 0});
-    if (b == Backend::Portable && kWinogradM > 0) {  // the same without Winograd, to show what it gives
+    if (b == Backend::Portable && g->macs_executed(frames) != model_macs_executed(c, frames)) {  // Winograd: the same without it
       gens.emplace_back(new Generator);
       Generator* d = gens.back().get();
       MG_TRY(d->init(m, frames, b, o.threads, 0));
@@ -228,7 +228,7 @@ Status bench_run(const BenchOptions& o) {
               model_macs_executed(c, frames) / 1e6, model_macs(c, frames) / 1e6);
   for (size_t k = 0; k < rows.size(); ++k)
     if (!rows[k].nominal && gens[k]->macs_executed(frames) != model_macs_executed(c, frames))
-      std::printf("%s runs its stride-1 convs of 24 or more input channels as Winograd F(%d, %d) (shared/winograd.h): %.1f MMAC executed, the same outputs as %.1f MMAC of direct convs.\n",
+      std::printf("%s runs its stride-1 convs of 64 or more input channels as Winograd F(%d, %d) (shared/winograd.h): %.1f MMAC executed, the same outputs as %.1f MMAC of direct convs.\n",
                   rows[k].name.c_str(), std::min(kWinogradM, kWinogradMaxAlpha + 1 - c.kernel), c.kernel, gens[k]->macs_executed(frames) / 1e6,
                   model_macs_executed(c, frames) / 1e6);
   if (torch_ms > 0)

@@ -132,10 +132,12 @@ void fill_pads(const Act& a, int c_begin = 0, int c_end = -1) {
 
 }  // namespace
 
-// Below this many input channels the transforms cost about what they save
-// (measured on the default model; enc0 has one). An explicit winograd_m
-// applies it from 4 channels on (the tests).
-constexpr int kWinogradMinCin = 24, kWinogradMinCinForced = 4;
+// Below this many input channels the transforms and the smaller GEMMs cost
+// what the saved multiplications give: the default model's decoder (16 to
+// 48 channels) measured no faster on one thread and slower on two, the
+// paper config's (96 to 384) 1.3 to 1.4 times faster. An explicit
+// winograd_m applies it from 4 channels on (the tests).
+constexpr int kWinogradMinCin = 64, kWinogradMinCinForced = 4;
 
 struct Generator::Impl {
   const Model* model = nullptr;
@@ -441,8 +443,17 @@ void Generator::Impl::conv_winograd(const Layer& L, const Act& x, GemmOut y) {
     }
   for (int ci = 0; ci < L.cin; ++ci)
     for (int dh = 0; dh < 3; ++dh) off[ci * 3 + dh] = static_cast<int>((static_cast<size_t>(ci) * (H + 2) + dh) * S);
-  for (int xi = 0; xi < A; ++xi)
-    gemm_conv(L.wa[xi], off.data(), v + xi * pv, 0, 1, H * tiles, nullptr, GemmOut{wino_u.data() + xi * pu, H * S, 0}, pool.get());
+  // One GEMM per tap position: each on the pool when big enough, else the
+  // alpha GEMMs side by side (the default model's, about 1 MFLOP each).
+  const double gemm_flops = 2.0 * L.cout * L.cin * 3 * H * tiles;
+  auto gemms = [&](int begin, int end, ThreadPool* inner) {
+    for (int xi = begin; xi < end; ++xi)
+      gemm_conv(L.wa[xi], off.data(), v + xi * pv, 0, 1, H * tiles, nullptr, GemmOut{wino_u.data() + xi * pu, H * S, 0}, inner);
+  };
+  if (pool && gemm_flops < kGemmThreadFlops && gemm_flops * A >= kGemmThreadFlops)
+    pool->parallel_for(A, [&](int begin, int end) { gemms(begin, end, nullptr); });
+  else
+    gemms(0, A, pool.get());
   par(L.cout * H, static_cast<double>(L.cout) * H * T * A / wg.m, [&](int begin, int end) {
     for (int i = begin; i < end; ++i) {
       const int co = i / H, h = i % H;
@@ -683,27 +694,27 @@ void Generator::Impl::adain_nhwc(const Layer& L, float* y, int pixels) {
   // the inner loops run over contiguous channels and vectorise.
   const int C = L.cout;
   const float slope = cfg.leaky_slope, eps = cfg.norm_eps;
-  float* sum = scratch.data();  // 4C floats of planned scratch
-  float* sq = sum + C;
-  float* x0 = sq + C;
+  float* __restrict sum = scratch.data();  // 4C floats of planned scratch, apart from y
+  float* __restrict sq = sum + C;
+  float* __restrict x0 = sq + C;
   std::memcpy(x0, y, sizeof(float) * C);
   std::fill(sum, sum + 2 * C, 0.f);
   for (int i = 0; i < pixels; ++i) {
-    const float* v = y + static_cast<size_t>(i) * C;
+    const float* __restrict v = y + static_cast<size_t>(i) * C;
     for (int c = 0; c < C; ++c) {
       const float d = v[c] - x0[c];
       sum[c] += d;
       sq[c] += d * d;
     }
   }
-  float* scale = sum;
-  float* shift = sq;
+  float* __restrict scale = sum;
+  float* __restrict shift = sq;
   for (int c = 0; c < C; ++c) {
     const double m1 = static_cast<double>(sum[c]) / pixels;
     adain_affine(L, c, x0[c] + m1, std::max(0.0, static_cast<double>(sq[c]) / pixels - m1 * m1), eps, &scale[c], &shift[c]);
   }
   for (int i = 0; i < pixels; ++i) {
-    float* v = y + static_cast<size_t>(i) * C;
+    float* __restrict v = y + static_cast<size_t>(i) * C;
     for (int c = 0; c < C; ++c) {
       const float t = v[c] * scale[c] + shift[c];
       v[c] = t > t * slope ? t : t * slope;  // LeakyReLU, 0 <= slope <= 1

@@ -46,7 +46,7 @@ class Generator {
   // enough to repay a dispatch); the eigen baseline runs on the calling thread.
   // winograd_m: the portable backend runs its stride-1 convs with 1-D
   // Winograd F(m, kernel) in time (winograd.h). -1: kWinogradM, on the
-  // layers with enough input channels to repay the transforms (24); m > 0:
+  // layers with enough input channels to repay the transforms (64); m > 0:
   // F(m, kernel) on every one with 4 or more (for tests); 0: direct convs.
   Status init(const Model& model, int max_frames, Backend backend = Backend::Auto, int threads = 0, int winograd_m = -1);
   // The style MLP: w[style_dim] = mapping(style, z[z_dim]); w is left as it

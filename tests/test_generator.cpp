@@ -270,7 +270,7 @@ TEST_CASE("generator: the executed MAC count matches the model's for direct conv
   mg::Model m = load_model("models/default.safetensors", &keep);
   mg::Generator direct, wino;
   REQUIRE(direct.init(m, 256, mg::Backend::Portable, 1, 0).ok());
-  REQUIRE(wino.init(m, 256, mg::Backend::Portable, 1, -1).ok());
+  REQUIRE(wino.init(m, 256, mg::Backend::Portable, 1, 4).ok());
   CHECK(direct.macs_executed(192) == mg::model_macs_executed(m.config, 192));
   CHECK(wino.macs_executed(192) < direct.macs_executed(192));
   CHECK(wino.macs_executed(192) > direct.macs_executed(192) / 2);
