@@ -92,7 +92,8 @@ void conv_tiles(const PackedA& A, const int* off, const float* x, size_t x_row, 
       // page or more each), the panel is read once per A panel.
       const bool pack = p_end - p_begin >= kPackPanels;
       if (pack)
-        for (int k = 0; k < kc; ++k) std::memcpy(panel + static_cast<size_t>(k) * NR, xb + off[k0 + k], sizeof(float) * NR);
+        for (int k = 0; k < kc; ++k)
+          for (int v = 0; v < NV; ++v) store(panel + static_cast<size_t>(k) * NR + v * kVL, load(xb + off[k0 + k] + v * kVL));
       for (int p = p_begin; p < p_end; ++p) {
         vf acc[kMR][NV];
         for (int i = 0; i < kMR; ++i) {

@@ -472,7 +472,7 @@ void Generator::Impl::conv_t(const Layer& L, const Act& x, const Act& y) {
       for (int h = 0; h < Hin; ++h) std::memcpy(&cols[(static_cast<size_t>(ci) * Hin + h) * Tin], x.row(ci, h), sizeof(float) * Tin);
     gemm_eigen(L.cout * L.kh * L.kw, Nin, L.cin, L.a_plain.data(), cols.data(), nullptr, scratch.data());
   } else {
-    if (Tin % kNR == 0) {  // the GEMM reads x in place, a row of tiles per input row
+    if (Tin % kNR == 0 || Tin >= 3 * kNR) {  // the GEMM reads x in place, a row of tiles per input row (at most a quarter empty)
       for (int ci = 0; ci < L.cin; ++ci) off[ci] = static_cast<int>(static_cast<size_t>(ci) * (Hin + 2) * x.R());
       gemm_conv(L.a, off.data(), x.row(0, 0), x.R(), Hin, Tin, nullptr,
                 GemmOut{scratch.data(), static_cast<size_t>(Nin), static_cast<size_t>(Tin)}, pool.get());
@@ -485,17 +485,28 @@ void Generator::Impl::conv_t(const Layer& L, const Act& x, const Act& y) {
     }
   }
   par(L.cout, static_cast<double>(L.cout) * y.H * y.T * 2, [&](int co_begin, int co_end) {
+  // Output row hi u + kh comes from input row hi alone (stride u = kernel
+  // height u), and frame to from taps kw with to = 2 ti + kw - 1: even
+  // frames 2t from kw = 1 (ti = t) and kw = 3 (ti = t - 1), odd frames
+  // 2t + 1 from kw = 2 (ti = t) and kw = 0 (ti = t + 1). One pass per row.
   for (int co = co_begin; co < co_end; ++co) {
-    for (int h = 0; h < y.H; ++h) std::fill(y.row(co, h), y.row(co, h) + y.T, L.bias[co]);
+    const float b = L.bias[co];
     for (int kh = 0; kh < u; ++kh)
-      for (int kw = 0; kw < 4; ++kw) {
-        const float* col = &scratch[((static_cast<size_t>(co) * u + kh) * 4 + kw) * Nin];
-        for (int hi = 0; hi < Hin; ++hi) {
-          float* row = y.row(co, hi * u + kh);
-          const float* src = col + static_cast<size_t>(hi) * Tin;
-          // to = 2 ti + kw - 1 must lie in [0, 2 Tin).
-          const int t_lo = kw == 0 ? 1 : 0, t_hi = kw == 3 ? Tin - 1 : Tin;
-          for (int ti = t_lo; ti < t_hi; ++ti) row[2 * ti + kw - 1] += src[ti];
+      for (int hi = 0; hi < Hin; ++hi) {
+        const float* s0 = &scratch[(((static_cast<size_t>(co) * u + kh) * 4 + 0) * Hin + hi) * Tin];
+        const float* s1 = s0 + static_cast<size_t>(Nin);
+        const float* s2 = s1 + static_cast<size_t>(Nin);
+        const float* s3 = s2 + static_cast<size_t>(Nin);
+        float* row = y.row(co, hi * u + kh);
+        row[0] = b + s1[0];
+        row[1] = b + s2[0] + (Tin > 1 ? s0[1] : 0.f);
+        for (int t = 1; t + 1 < Tin; ++t) {
+          row[2 * t] = b + s1[t] + s3[t - 1];
+          row[2 * t + 1] = b + s2[t] + s0[t + 1];
+        }
+        if (Tin > 1) {
+          row[2 * Tin - 2] = b + s1[Tin - 1] + s3[Tin - 2];
+          row[2 * Tin - 1] = b + s2[Tin - 1];
         }
       }
   }
