@@ -166,7 +166,10 @@ Status bench_run(const BenchOptions& o) {
       // from this one for up to a millisecond after their own pass. Then one
       // untimed pass, so that every contestant is timed with its weights and
       // buffers in cache, as when a walk is regenerated while dragging.
-      std::this_thread::sleep_for(std::chrono::milliseconds(3));
+      // (A busy wait: sleeping lets this core idle down, which the next
+      // pass would pay for.)
+      for (auto until = Clock::now() + std::chrono::milliseconds(3); Clock::now() < until;) {
+      }
       MG_TRY(r.pass());
       auto t0 = Clock::now();
       MG_TRY(r.pass());
