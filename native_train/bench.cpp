@@ -168,7 +168,7 @@ Status bench_run(const BenchOptions& o) {
       // buffers in cache, as when a walk is regenerated while dragging.
       // (A busy wait: sleeping lets this core idle down, which the next
       // pass would pay for.)
-      for (auto until = Clock::now() + std::chrono::milliseconds(3); Clock::now() < until;) {
+      for (auto until = Clock::now() + std::chrono::milliseconds(o.threads > 1 ? 10 : 3); Clock::now() < until;) {
       }
       MG_TRY(r.pass());
       auto t0 = Clock::now();
