@@ -133,11 +133,20 @@ void fill_pads(const Act& a, int c_begin = 0, int c_end = -1) {
 }  // namespace
 
 // Below this many input channels the transforms and the smaller GEMMs cost
-// what the saved multiplications give: the default model's decoder (16 to
-// 48 channels) measured no faster on one thread and slower on two, the
-// paper config's (96 to 384) 1.3 to 1.4 times faster. An explicit
-// winograd_m applies it from 4 channels on (the tests).
-constexpr int kWinogradMinCin = 64, kWinogradMinCinForced = 4;
+// what the saved multiplications give. Natively (AVX-512 tiles of 8 x 32)
+// the default model's decoder (16 to 48 channels) measured no faster on one
+// thread and slower on two, the paper config's (96 to 384) 1.3 to 1.4 times
+// faster; in WebAssembly (4 x 8 tiles) the default model's network pass
+// takes 4.3 to 5.1 ms with it from 16 channels, 5.5 to 5.7 ms without. An
+// explicit winograd_m applies it from 4 channels on (the tests).
+#ifndef MG_WINOGRAD_MIN_CIN
+#if defined(__EMSCRIPTEN__)
+#define MG_WINOGRAD_MIN_CIN 16
+#else
+#define MG_WINOGRAD_MIN_CIN 64
+#endif
+#endif
+constexpr int kWinogradMinCin = MG_WINOGRAD_MIN_CIN, kWinogradMinCinForced = 4;
 
 struct Generator::Impl {
   const Model* model = nullptr;

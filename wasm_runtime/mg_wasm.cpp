@@ -123,9 +123,10 @@ val forward(val features, int frames, val w) {
   return val::array(y, y + static_cast<size_t>(g.model.config.out_channels()) * frames);
 }
 
-// benchBackends(frames, reps) -> {portable, eigen}: median ms of one network
-// pass on a fixed input per backend, the two interleaved pass by pass so a
-// load change hits both alike; null on failure.
+// benchBackends(frames, reps) -> {portable, eigen, macs: {portable, eigen}}:
+// median ms of one network pass on a fixed input per backend, the two
+// interleaved pass by pass so a load change hits both alike, and the MACs
+// each executes (portable's Winograd layers fewer); null on failure.
 val bench_backends(int frames, int reps) {
   if (!g.walker || reps < 1 || reps > 1000) return val::null();
   const mg::Backend bs[2] = {mg::Backend::Portable, mg::Backend::Eigen};
@@ -140,11 +141,13 @@ val bench_backends(int frames, int reps) {
       if (!gen[k].forward(f.data(), frames, w.data()).ok()) return val::null();
       if (i) t[k].push_back(emscripten_get_now() - a);  // pass 0 warms up
     }
-  val o = val::object();
+  val o = val::object(), macs = val::object();
   for (int k = 0; k < 2; ++k) {
     std::sort(t[k].begin(), t[k].end());
     o.set(mg::backend_name(bs[k]), t[k][t[k].size() / 2]);
+    macs.set(mg::backend_name(bs[k]), static_cast<double>(gen[k].macs_executed(frames)));
   }
+  o.set("macs", macs);
   return o;
 }
 // benchGemm(M, N, K, reps) -> {portable, eigen}: median ms of one plain

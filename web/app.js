@@ -376,13 +376,13 @@ async function main() {
 }
 // Network pass of a 10 s walk in this browser: portable SIMD128 kernel vs the
 // same layers through Eigen (the baseline), interleaved pass by pass;
-// GFLOP/s from the MACs the core executes.
+// GFLOP/s from the MACs each executes (portable's Winograd layers fewer).
 hook.benchBackends = (reps = 20) => {
-  const frames = mg.passFrames(Math.ceil(10 * fps)), gflop = 2 * mg.macs(frames) / 1e9;
+  const frames = mg.passFrames(Math.ceil(10 * fps));
   const m = mg.benchBackends(frames, reps);
   if (!m) throw new Error('benchmark failed');
   const r = { frames };
-  for (const b of ['portable', 'eigen']) r[b] = { ms: m[b], gflops: gflop / (m[b] / 1e3) };
+  for (const b of ['portable', 'eigen']) r[b] = { ms: m[b], gflops: 2 * m.macs[b] / 1e9 / (m[b] / 1e3) };
   r.speedup = r.eigen.ms / r.portable.ms;
   // The kernels alone on plain GEMMs: the largest layer's shape (dec1's up
   // half, one row block per output channel) and a square 256^3.
