@@ -71,3 +71,19 @@ test('generates a walk along a path, exports BVH, round-trips URL state', () => 
   assert.equal(mg.urlDecode('#v=1&p=%%%'), null);
   assert.match(mg.lastError(), /escape/);
 });
+
+test('the shipped model matches its golden vectors in WebAssembly (Winograd layers included)', () => {
+  // F16 weights against the trainer's F32 outputs: the tolerance of the
+  // native shipped-model test, 1e-2 of the output range.
+  assert.equal(mg.load(bytes('models/default.safetensors')), true, mg.lastError());
+  const g = safetensors(bytes('models/default.golden.safetensors'));
+  for (const c of ['case0', 'case1']) {
+    const feat = g[`${c}.features`], w = g[`${c}.w`], ref = g[`${c}.output`];
+    const y = mg.forward(Array.from(feat), feat.length / 3, Array.from(w));
+    assert.ok(y, mg.lastError());
+    let scale = 0, worst = 0;
+    for (const r of ref) scale = Math.max(scale, Math.abs(r));
+    for (let i = 0; i < ref.length; i++) worst = Math.max(worst, Math.abs(y[i] - ref[i]) / scale);
+    assert.ok(worst <= 1e-2, `${c}: max relative error ${worst}`);
+  }
+});
