@@ -303,7 +303,8 @@ Status Generator::Impl::build(const Model& m, int frames) {
     const int T = frames >> i;
     alloc(enc_buf[i], Act::floats(cfg.widths[i], 3, T, p));
     cols_max = std::max(cols_max, static_cast<size_t>(enc[i].cin) * 3 * K * 3 * T);  // im2col (stride 2, eigen)
-    scratch_max = std::max(scratch_max, static_cast<size_t>(cfg.widths[i]) * 3 * T);  // the dense output of a stride-2 conv
+    scratch_max = std::max(scratch_max, static_cast<size_t>(cfg.widths[i]) * 3 * (T + p + 1));  // the dense output of a stride-2 conv
+    if (i > 0) cols_max = std::max(cols_max, static_cast<size_t>(enc[i].cin) * 2 * 5 * (T + p + 1));  // its phase-split input
     off_max = std::max(off_max, static_cast<size_t>(enc[i].cin) * 3 * K);
   }
   for (int i = n; i >= 1; --i) {
@@ -350,7 +351,7 @@ Status Generator::Impl::build(const Model& m, int frames) {
 }
 
 // Row-major im2col [cin * kh * kw][h_out * To] of a padded feature map, for
-// the stride-2 convs and the eigen baseline (zero padding kh / 2 on H unless
+// the eigen baseline (zero padding kh / 2 on H unless
 // kh spans all of H as in `out`; reflect padding kw / 2 in time).
 void Generator::Impl::im2col(const Layer& L, const Act& x, int To, float* col) {
   const int ph = L.kind == Kind::Out ? 0 : L.kh / 2, pw = L.kw / 2, st = L.stride_t;
@@ -391,19 +392,49 @@ void Generator::Impl::conv(const Layer& L, const Act& x, GemmOut y) {
     for (int ci = 0; ci < L.cin; ++ci)
       for (int dh = 0; dh < L.kh; ++dh)
         for (int dw = 0; dw < L.kw; ++dw) *o++ = static_cast<int>((static_cast<size_t>(ci) * (x.H + 2) + dh - ph + 1) * R + dw - pw + x.p);
+    if (L.h_out > 1 && y.ld_row == R) {
+      // y has x's row layout: run all rows as one GEMM over the padded rows
+      // (column r R + t), so no row ends in a part-empty tile. Columns past
+      // a row's end land in y's padding, which AdaIN's fill_pads rewrites.
+      gemm_conv(L.a, off.data(), x.d, 0, 1, static_cast<int>((L.h_out - 1) * R + To), bias, GemmOut{y.c, y.ld_m, 0}, pool.get());
+      return;
+    }
     gemm_conv(L.a, off.data(), x.d, R, L.h_out, To, bias, y, pool.get());
     return;
   }
-  // Stride 2: im2col [Kd][h_out x To], one GEMM over all rows at once into a
-  // dense scratch (the rows are short: a tile per row would be mostly
-  // empty), then into y's rows.
-  const size_t N = static_cast<size_t>(L.h_out) * To;
-  im2col(L, x, To, cols.data());
-  for (int k = 0; k < Kd; ++k) off[k] = static_cast<int>(k * N);
-  gemm_conv(L.a, off.data(), cols.data(), 0, 1, static_cast<int>(N), bias, GemmOut{scratch.data(), N, 0}, pool.get());
+  // Stride 2 (the encoder, kernel 3 x K, zero rows above and below): split
+  // every input row into its even and odd frames, P[ci][q][h][j] =
+  // x[ci][h - 1][2 j + q - p], so that tap dw of output frame t reads
+  // P[.][dw % 2][.][t + dw / 2], unit stride in t: an implicit GEMM again,
+  // over all output rows at once (column h Lp + t), into a dense scratch,
+  // then into y's rows. The split copies the input once, where an im2col
+  // would copy it K times.
+  const int H = x.H, Lp = To + L.kw / 2 + 1, pw = L.kw / 2;
+  const size_t rs = static_cast<size_t>(H + 2) * Lp;  // one (ci, q) block
+  float* P = cols.data();
+  for (int ci = 0; ci < L.cin; ++ci)
+    for (int q = 0; q < 2; ++q) {
+      float* blk = P + (static_cast<size_t>(ci) * 2 + q) * rs;
+      std::fill_n(blk, Lp, 0.f);
+      std::fill_n(blk + static_cast<size_t>(H + 1) * Lp, Lp, 0.f);
+      for (int h = 0; h < H; ++h) {
+        const float* src = x.row(ci, h);
+        float* dst = blk + static_cast<size_t>(h + 1) * Lp;
+        for (int j = 0; j < Lp; ++j) {
+          const int t = 2 * j + q - pw;
+          dst[j] = t <= x.T - 1 + x.p ? src[t] : 0.f;
+        }
+      }
+    }
+  int* o = off.data();
+  for (int ci = 0; ci < L.cin; ++ci)
+    for (int dh = 0; dh < L.kh; ++dh)
+      for (int dw = 0; dw < L.kw; ++dw) *o++ = static_cast<int>((static_cast<size_t>(ci) * 2 + dw % 2) * rs + static_cast<size_t>(dh) * Lp + dw / 2);
+  const size_t N = static_cast<size_t>(L.h_out) * Lp;
+  gemm_conv(L.a, off.data(), P, 0, 1, static_cast<int>((L.h_out - 1) * Lp + To), bias, GemmOut{scratch.data(), N, 0}, pool.get());
   for (int co = 0; co < L.cout; ++co)
     for (int ho = 0; ho < L.h_out; ++ho)
-      std::memcpy(y.c + co * y.ld_m + ho * y.ld_row, &scratch[(static_cast<size_t>(co) * L.h_out + ho) * To], sizeof(float) * To);
+      std::memcpy(y.c + co * y.ld_m + ho * y.ld_row, &scratch[(static_cast<size_t>(co) * L.h_out + ho) * Lp], sizeof(float) * To);
 }
 
 // Puts a stride-1 conv (kernel 3 x K) in Winograd form, for inputs of up
