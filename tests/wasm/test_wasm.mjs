@@ -35,11 +35,10 @@ test('bad model bytes give an error message', () => {
   assert.ok(mg.lastError().length > 0);
 });
 
-test('loads the tiny model and matches the golden vectors', () => {
-  // embind copies a Uint8Array into std::string byte for byte.
-  assert.equal(mg.load(bytes('models/tiny.safetensors')), true, mg.lastError());
-  assert.equal(mg.styles().length, 16);
-  const g = safetensors(bytes('models/tiny.golden.safetensors'));
+// The loaded model's forward pass on each golden case against the trainer's
+// output: max error over the output range.
+function checkGolden(file, tolerance) {
+  const g = safetensors(bytes(file));
   for (const c of ['case0', 'case1']) {
     const feat = g[`${c}.features`], w = g[`${c}.w`], ref = g[`${c}.output`];
     const y = mg.forward(Array.from(feat), feat.length / 3, Array.from(w));
@@ -47,8 +46,15 @@ test('loads the tiny model and matches the golden vectors', () => {
     let scale = 0, worst = 0;
     for (const r of ref) scale = Math.max(scale, Math.abs(r));
     for (let i = 0; i < ref.length; i++) worst = Math.max(worst, Math.abs(y[i] - ref[i]) / scale);
-    assert.ok(worst <= 1e-4, `${c}: max relative error ${worst}`);
+    assert.ok(worst <= tolerance, `${file} ${c}: max relative error ${worst}`);
   }
+}
+
+test('loads the tiny model and matches the golden vectors', () => {
+  // embind copies a Uint8Array into std::string byte for byte.
+  assert.equal(mg.load(bytes('models/tiny.safetensors')), true, mg.lastError());
+  assert.equal(mg.styles().length, 16);
+  checkGolden('models/tiny.golden.safetensors', 1e-4);
 });
 
 test('generates a walk along a path, exports BVH, round-trips URL state', () => {
@@ -76,14 +82,5 @@ test('the shipped model matches its golden vectors in WebAssembly (Winograd laye
   // F16 weights against the trainer's F32 outputs: the tolerance of the
   // native shipped-model test, 1e-2 of the output range.
   assert.equal(mg.load(bytes('models/default.safetensors')), true, mg.lastError());
-  const g = safetensors(bytes('models/default.golden.safetensors'));
-  for (const c of ['case0', 'case1']) {
-    const feat = g[`${c}.features`], w = g[`${c}.w`], ref = g[`${c}.output`];
-    const y = mg.forward(Array.from(feat), feat.length / 3, Array.from(w));
-    assert.ok(y, mg.lastError());
-    let scale = 0, worst = 0;
-    for (const r of ref) scale = Math.max(scale, Math.abs(r));
-    for (let i = 0; i < ref.length; i++) worst = Math.max(worst, Math.abs(y[i] - ref[i]) / scale);
-    assert.ok(worst <= 1e-2, `${c}: max relative error ${worst}`);
-  }
+  checkGolden('models/default.golden.safetensors', 1e-2);
 });
