@@ -304,7 +304,7 @@ Status Generator::Impl::build(const Model& m, int frames) {
     alloc(enc_buf[i], Act::floats(cfg.widths[i], 3, T, p));
     cols_max = std::max(cols_max, static_cast<size_t>(enc[i].cin) * 3 * K * 3 * T);  // im2col (stride 2, eigen)
     scratch_max = std::max(scratch_max, static_cast<size_t>(cfg.widths[i]) * 3 * (T + p + 1));  // the dense output of a stride-2 conv
-    if (i > 0) cols_max = std::max(cols_max, static_cast<size_t>(enc[i].cin) * 2 * 5 * (T + p + 1));  // its phase-split input
+    if (i > 0) cols_max = std::max(cols_max, static_cast<size_t>(enc[i].cin) * 2 * (3 + 2) * (T + p + 1));  // its phase-split input: 2 phases x 3 rows + 2 zero rows
     off_max = std::max(off_max, static_cast<size_t>(enc[i].cin) * 3 * K);
   }
   for (int i = n; i >= 1; --i) {
@@ -507,22 +507,22 @@ void Generator::Impl::conv_winograd(const Layer& L, const Act& x, GemmOut y) {
 // columns [(cout, kh, kw)][Hin][Tin], then col2im into y's interior.
 void Generator::Impl::conv_t(const Layer& L, const Act& x, const Act& y) {
   const int Hin = x.H, Tin = x.T, u = L.up, Nin = Hin * Tin;
-  if (backend == Backend::Eigen) {
+  // The portable GEMM reads x in place, a row of tiles per input row, when
+  // that leaves at most a quarter of them empty; otherwise (and for the
+  // eigen baseline) the rows are gathered densely and one GEMM covers all.
+  const bool in_place = backend != Backend::Eigen && (Tin % kNR == 0 || Tin >= 3 * kNR);
+  if (!in_place)
     for (int ci = 0; ci < L.cin; ++ci)
       for (int h = 0; h < Hin; ++h) std::memcpy(&cols[(static_cast<size_t>(ci) * Hin + h) * Tin], x.row(ci, h), sizeof(float) * Tin);
+  if (backend == Backend::Eigen) {
     gemm_eigen(L.cout * L.kh * L.kw, Nin, L.cin, L.a_plain.data(), cols.data(), nullptr, scratch.data());
+  } else if (in_place) {
+    for (int ci = 0; ci < L.cin; ++ci) off[ci] = static_cast<int>(static_cast<size_t>(ci) * (Hin + 2) * x.R());
+    gemm_conv(L.a, off.data(), x.row(0, 0), x.R(), Hin, Tin, nullptr, GemmOut{scratch.data(), static_cast<size_t>(Nin), static_cast<size_t>(Tin)},
+              pool.get());
   } else {
-    if (Tin % kNR == 0 || Tin >= 3 * kNR) {  // the GEMM reads x in place, a row of tiles per input row (at most a quarter empty)
-      for (int ci = 0; ci < L.cin; ++ci) off[ci] = static_cast<int>(static_cast<size_t>(ci) * (Hin + 2) * x.R());
-      gemm_conv(L.a, off.data(), x.row(0, 0), x.R(), Hin, Tin, nullptr,
-                GemmOut{scratch.data(), static_cast<size_t>(Nin), static_cast<size_t>(Tin)}, pool.get());
-    } else {  // short rows: gather them densely and run one GEMM over all (no half-empty tiles)
-      for (int ci = 0; ci < L.cin; ++ci) {
-        off[ci] = ci * Nin;
-        for (int h = 0; h < Hin; ++h) std::memcpy(&cols[(static_cast<size_t>(ci) * Hin + h) * Tin], x.row(ci, h), sizeof(float) * Tin);
-      }
-      gemm_conv(L.a, off.data(), cols.data(), 0, 1, Nin, nullptr, GemmOut{scratch.data(), static_cast<size_t>(Nin), 0}, pool.get());
-    }
+    for (int ci = 0; ci < L.cin; ++ci) off[ci] = ci * Nin;
+    gemm_conv(L.a, off.data(), cols.data(), 0, 1, Nin, nullptr, GemmOut{scratch.data(), static_cast<size_t>(Nin), 0}, pool.get());
   }
   par(L.cout, static_cast<double>(L.cout) * y.H * y.T * 2, [&](int co_begin, int co_end) {
   // Output row hi u + kh comes from input row hi alone (stride u = kernel
@@ -928,21 +928,19 @@ double Generator::conv_seconds() const { return impl_->conv_s; }
 int64_t Generator::macs_executed(int T) const {
   const Impl& I = *impl_;
   if (!I.model) return 0;
-  const ModelConfig& c = I.cfg;
-  const int n = c.levels();
-  auto conv = [&](const Layer& L, int To) -> int64_t {
-    if (!L.wa.empty()) return static_cast<int64_t>(I.wg.alpha) * L.cout * L.cin * L.kh * L.h_out * ((To + I.wg.m - 1) / I.wg.m);
-    return static_cast<int64_t>(L.cout) * L.cin * L.kh * L.kw * L.h_out * To;
-  };
-  int64_t s = 0;
-  for (int i = 0; i <= n; ++i) s += conv(I.enc[i], T >> i);
-  for (int i = n; i >= 1; --i) {
-    const Layer& u = I.up[i];
-    s += static_cast<int64_t>(u.cout) * u.kh * u.kw * u.cin * c.joint_axis(i) * (T >> i);
-    s += conv(I.dec[i], T >> (i - 1)) + conv(I.skip[i], T >> (i - 1));
-  }
-  return s + static_cast<int64_t>(I.out.cout) * I.out.cin * I.out.kh * T;
+  // The direct count (model_macs_executed), less what the Winograd layers save.
+  int64_t s = model_macs_executed(I.cfg, T);
+  for (int i = 1; i <= I.cfg.levels(); ++i)
+    for (const Layer* L : {&I.dec[i], &I.skip[i]}) {
+      if (L->wa.empty()) continue;
+      const int To = T >> (i - 1);
+      const int64_t per_out = static_cast<int64_t>(L->cout) * L->cin * L->kh * L->h_out;
+      s += per_out * (static_cast<int64_t>(I.wg.alpha) * ((To + I.wg.m - 1) / I.wg.m) - static_cast<int64_t>(L->kw) * To);
+    }
+  return s;
 }
+
+int Generator::winograd_m() const { return impl_->wg.m; }
 
 int Generator::max_frames() const { return impl_->max_frames; }
 Backend Generator::backend() const { return impl_->backend; }

@@ -46,7 +46,8 @@ class Generator {
   // enough to repay a dispatch); the eigen baseline runs on the calling thread.
   // winograd_m: the portable backend runs its stride-1 convs with 1-D
   // Winograd F(m, kernel) in time (winograd.h). -1: kWinogradM, on the
-  // layers with enough input channels to repay the transforms (64); m > 0:
+  // layers with enough input channels to repay the transforms (64 natively,
+  // 16 in WebAssembly); m > 0:
   // F(m, kernel) on every one with 4 or more (for tests); 0: direct convs.
   Status init(const Model& model, int max_frames, Backend backend = Backend::Auto, int threads = 0, int winograd_m = -1);
   // The style MLP: w[style_dim] = mapping(style, z[z_dim]); w is left as it
@@ -64,6 +65,9 @@ class Generator {
   // layers on this backend (Winograd layers count their GEMMs' products,
   // not the transforms), for GFLOP/s figures.
   int64_t macs_executed(int frames) const;
+  // The Winograd tile m the portable backend runs with (0: direct convs
+  // only; kWinogradM cut to fit the kernel).
+  int winograd_m() const;
 
   int max_frames() const;
   Backend backend() const;
