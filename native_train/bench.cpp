@@ -18,7 +18,6 @@
 #include "model_file.h"
 #include "style.h"
 #include "walk.h"
-#include "winograd.h"
 #ifdef MG_HAVE_TORCH
 #include "export.h"
 #include "train.h"
@@ -196,18 +195,14 @@ Status bench_run(const BenchOptions& o) {
       continue;
     }
     Generator& g = *gens[k];
-    if (!r.walk) {
-      g.profile(true);
-      for (int i = 0; i < o.reps; ++i) MG_TRY(g.forward(feat.data(), frames, w.data()));
-      const double cgf = row_gflop / (g.conv_seconds() * 1e3 / o.reps / 1e3);
-      std::printf(" - | %.2f ms, %.1f GFLOP/s, %.0f%% / %.0f%% |\n", g.conv_seconds() * 1e3 / o.reps, cgf, 100 * cgf / peak1, 100 * cgf / (peak1 * cores));
-      g.profile(false);
-      continue;
-    }
     g.profile(true);  // the conv layers alone, over as many passes
     for (int i = 0; i < o.reps; ++i) MG_TRY(g.forward(feat.data(), frames, w.data()));
-    const double conv_ms = g.conv_seconds() * 1e3 / o.reps;
+    const double conv_ms = g.conv_seconds() * 1e3 / o.reps, cgf = row_gflop / (conv_ms / 1e3);
     g.profile(false);
+    if (!r.walk) {
+      std::printf(" - | %.2f ms, %.1f GFLOP/s, %.0f%% / %.0f%% |\n", conv_ms, cgf, 100 * cgf / peak1, 100 * cgf / (peak1 * cores));
+      continue;
+    }
     std::vector<double> xz = {0, 0, o.seconds * 1.3 * 0.5, 1.0, o.seconds * 1.3, 0};
     CurveOptions co;
     co.fps = c.fps;
@@ -222,7 +217,6 @@ Status bench_run(const BenchOptions& o) {
       if (!s) err = s;
     });
     MG_TRY(err);
-    const double cgf = row_gflop / (conv_ms / 1e3);
     std::printf(" %.2f | %.2f ms, %.1f GFLOP/s, %.0f%% / %.0f%% |\n", walk_ms, conv_ms, cgf, 100 * cgf / peak1, 100 * cgf / (peak1 * cores));
     if (r.backend == Backend::Portable) portable_ms = ms;
     if (r.backend != Backend::Eigen) best_ms = std::min(best_ms, ms);
@@ -231,8 +225,8 @@ Status bench_run(const BenchOptions& o) {
               model_macs_executed(c, frames) / 1e6, model_macs(c, frames) / 1e6);
   for (size_t k = 0; k < rows.size(); ++k)
     if (!rows[k].nominal && gens[k]->macs_executed(frames) != model_macs_executed(c, frames))
-      std::printf("%s runs its stride-1 convs of 64 or more input channels as Winograd F(%d, %d) (shared/winograd.h): %.1f MMAC executed, the same outputs as %.1f MMAC of direct convs.\n",
-                  rows[k].name.c_str(), std::min(kWinogradM, kWinogradMaxAlpha + 1 - c.kernel), c.kernel, gens[k]->macs_executed(frames) / 1e6,
+      std::printf("%s runs its stride-1 convs with enough input channels as Winograd F(%d, %d) (shared/winograd.h): %.1f MMAC executed, the same outputs as %.1f MMAC of direct convs.\n",
+                  rows[k].name.c_str(), gens[k]->winograd_m(), c.kernel, gens[k]->macs_executed(frames) / 1e6,
                   model_macs_executed(c, frames) / 1e6);
   if (torch_ms > 0)
     std::printf("ratio to LibTorch forward (same weights, same run, interleaved, ours and LibTorch on %d thread%s): portable %.2fx, fastest backend %.2fx\n", o.threads, o.threads > 1 ? "s" : "", torch_ms / portable_ms,
