@@ -280,6 +280,10 @@ function regenerate() {
 }
 function writeUrl() {
   const hash = '#' + mg.urlEncode({ model: MODEL_ID, path: state.path, style: state.style, speed: state.speed, seed: state.seed, strength: state.strength });
+  // The page runs exactly what its link holds (path points to 1 cm, speed
+  // and strength to 3 digits), so that opening the link gives this motion.
+  const held = mg.urlDecode(hash);
+  if (held) Object.assign(state, { path: Array.from(held.path), speed: held.speed, strength: held.strength });
   history.replaceState(null, '', hash);
   hook.hash = hash;
 }

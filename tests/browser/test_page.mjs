@@ -80,6 +80,17 @@ test('the mix lives in the URL and a new page restores the same motion', async (
   await page.close(); await p2.close();
 });
 
+test('the default page (a preset path off the 1 cm grid) and its link give the same motion', async () => {
+  const { page } = await openPage(browser, srv.url);
+  const a = await page.evaluate(() => ({ hash: location.hash, pos: Array.from(window.__mg.positions) }));
+  const { page: p2, errors } = await openPage(browser, page.url());
+  const b = await p2.evaluate(() => ({ hash: location.hash, pos: Array.from(window.__mg.positions) }));
+  assert.equal(b.hash, a.hash);
+  assert.deepEqual(b.pos, a.pos);
+  assert.deepEqual(errors, []);
+  await page.close(); await p2.close();
+});
+
 test('hostile URLs show a message and a working default page', async () => {
   const bad = ['#v=9&p=AA', '#v=1&p=%%%', '#<script>alert(1)</script>', '#v=1&s=nonsense&p=AACIAagB', `#v=1&p=${'_'.repeat(70000)}`,
     '#v=1&sp=NaN&p=AACIAagB', '#v=1&seed=-5'];
