@@ -3,6 +3,9 @@
 #include <Eigen/Core>
 #include <algorithm>
 #include <cstring>
+#if defined(__AVX512F__)
+#include <immintrin.h>
+#endif
 
 #include "parallel.h"
 
@@ -67,10 +70,72 @@ static inline void kernel_packed(int K, const float* __restrict a, const float* 
 
 namespace {
 
+// The first n < kVL floats of a vector, to and from memory: masked moves
+// where the ISA has them (AVX-512), else through a stack copy.
+inline vf load_part(const float* p, int n) {
+#if defined(__AVX512F__)
+  return (vf)_mm512_maskz_loadu_ps(static_cast<__mmask16>((1u << n) - 1), p);
+#else
+  float t[kVL] = {};
+  std::memcpy(t, p, sizeof(float) * n);
+  return load(t);
+#endif
+}
+inline void store_part(float* p, vf v, int n) {
+#if defined(__AVX512F__)
+  _mm512_mask_storeu_ps(p, static_cast<__mmask16>((1u << n) - 1), (__m512)v);
+#else
+  float t[kVL];
+  store(t, v);
+  std::memcpy(p, t, sizeof(float) * n);
+#endif
+}
+
+// One tile (NV x kVL columns from xb, w <= NV kVL of them wanted) of one
+// K block [k0, k0 + kc), A panels [p_begin, p_end): C rows at c + m ld_m.
+template <int NV>
+void tile(const PackedA& A, const int* off, const float* xb, int k0, int kc, const float* bias, float* c, size_t ld_m, int w, int p_begin,
+          int p_end, float* panel) {
+  constexpr int NR = NV * kVL;
+  const int M = A.M, K = A.K;
+  const bool first = k0 == 0;
+  // With many A panels per tile, gather the tile's B rows into one
+  // contiguous panel first: the rows of a conv input lie far apart (one
+  // page or more each), the panel is read once per A panel.
+  const bool pack = p_end - p_begin >= kPackPanels;
+  if (pack)
+    for (int k = 0; k < kc; ++k)
+      for (int v = 0; v < NV; ++v) store(panel + static_cast<size_t>(k) * NR + v * kVL, load(xb + off[k0 + k] + v * kVL));
+  for (int p = p_begin; p < p_end; ++p) {
+    vf acc[kMR][NV];
+    for (int i = 0; i < kMR; ++i) {
+      const int m = p * kMR + i;
+      const float* src = c + static_cast<size_t>(m) * ld_m;
+      for (int v = 0; v < NV; ++v) {
+        const int n = std::min(kVL, w - v * kVL);
+        if (first || m >= M) acc[i][v] = ((first && bias && m < M) ? bias[m] : 0.f) - (vf){};
+        else if (n == kVL) acc[i][v] = load(src + v * kVL);
+        else acc[i][v] = n > 0 ? load_part(src + v * kVL, n) : (vf){};
+      }
+    }
+    const float* ap = A.data.data() + (static_cast<size_t>(p) * K + k0) * kMR;
+    if (pack) kernel_packed<NV>(kc, ap, panel, acc);
+    else kernel<NV>(kc, ap, xb, off + k0, acc);
+    for (int i = 0; i < kMR && p * kMR + i < M; ++i) {
+      float* dst = c + static_cast<size_t>(p * kMR + i) * ld_m;
+      for (int v = 0; v < NV; ++v) {
+        const int n = std::min(kVL, w - v * kVL);
+        if (n == kVL) store(dst + v * kVL, acc[i][v]);
+        else if (n > 0) store_part(dst + v * kVL, acc[i][v], n);
+      }
+    }
+  }
+}
+
 // Tiles [tile_begin, tile_end) of the (row, NV x kVL-column) tiles of
 // gemm_conv, A panels [p_begin, p_end) of each. NV = kNV normally; a GEMM
 // narrower than that runs with NV = 1 (half-empty tiles cost as much as
-// full ones).
+// full ones), and so does a row's last tile when it needs one vector only.
 template <int NV>
 void conv_tiles(const PackedA& A, const int* off, const float* x, size_t x_row, int cols, const float* bias, GemmOut out, int tile_begin,
                 int tile_end, int p_begin, int p_end) {
@@ -79,51 +144,15 @@ void conv_tiles(const PackedA& A, const int* off, const float* x, size_t x_row, 
   // sums between blocks (GotoBLAS-style blocking, on the implicit B).
   constexpr int kKC = MG_GEMM_KC, NR = NV * kVL;
   alignas(64) float panel[kKC * NR];
-  const int M = A.M, K = A.K, tiles_per_row = (cols + NR - 1) / NR;
+  const int K = A.K, tiles_per_row = (cols + NR - 1) / NR;
   for (int k0 = 0; k0 < K; k0 += kKC) {
     const int kc = std::min(kKC, K - k0);
-    const bool first = k0 == 0;
-    for (int tile = tile_begin; tile < tile_end; ++tile) {
-      const int r = tile / tiles_per_row, t0 = tile % tiles_per_row * NR;
+    for (int t = tile_begin; t < tile_end; ++t) {
+      const int r = t / tiles_per_row, t0 = t % tiles_per_row * NR, w = std::min(NR, cols - t0);
       const float* xb = x + r * x_row + t0;
-      const int w = std::min(NR, cols - t0);
-      // With many A panels per tile, gather the tile's B rows into one
-      // contiguous panel first: the rows of a conv input lie far apart (one
-      // page or more each), the panel is read once per A panel.
-      const bool pack = p_end - p_begin >= kPackPanels;
-      if (pack)
-        for (int k = 0; k < kc; ++k)
-          for (int v = 0; v < NV; ++v) store(panel + static_cast<size_t>(k) * NR + v * kVL, load(xb + off[k0 + k] + v * kVL));
-      for (int p = p_begin; p < p_end; ++p) {
-        vf acc[kMR][NV];
-        for (int i = 0; i < kMR; ++i) {
-          const int m = p * kMR + i;
-          const float* src = out.c + static_cast<size_t>(m) * out.ld_m + r * out.ld_row + t0;
-          if (first || m >= M) {
-            const vf b = ((first && bias && m < M) ? bias[m] : 0.f) - (vf){};
-            for (int v = 0; v < NV; ++v) acc[i][v] = b;
-          } else if (w == NR) {
-            for (int v = 0; v < NV; ++v) acc[i][v] = load(src + v * kVL);
-          } else {
-            float tmp[NR] = {};
-            std::memcpy(tmp, src, sizeof(float) * w);
-            for (int v = 0; v < NV; ++v) acc[i][v] = load(tmp + v * kVL);
-          }
-        }
-        const float* ap = A.data.data() + (static_cast<size_t>(p) * K + k0) * kMR;
-        if (pack) kernel_packed<NV>(kc, ap, panel, acc);
-        else kernel<NV>(kc, ap, xb, off + k0, acc);
-        for (int i = 0; i < kMR && p * kMR + i < M; ++i) {
-          float* dst = out.c + static_cast<size_t>(p * kMR + i) * out.ld_m + r * out.ld_row + t0;
-          if (w == NR) {
-            for (int v = 0; v < NV; ++v) store(dst + v * kVL, acc[i][v]);
-          } else {
-            float tmp[NR];
-            for (int v = 0; v < NV; ++v) store(tmp + v * kVL, acc[i][v]);
-            std::memcpy(dst, tmp, sizeof(float) * w);
-          }
-        }
-      }
+      float* c = out.c + r * out.ld_row + t0;
+      if (NV > 1 && w <= kVL) tile<1>(A, off, xb, k0, kc, bias, c, out.ld_m, w, p_begin, p_end, panel);
+      else tile<NV>(A, off, xb, k0, kc, bias, c, out.ld_m, w, p_begin, p_end, panel);
     }
   }
 }
