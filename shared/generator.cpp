@@ -65,6 +65,9 @@ struct Layer {
   // packed A per tap position; the most tiles per row it was planned for.
   std::vector<PackedA> wa;
   int wtiles = 0;
+  // Portable, a direct skip half (see skip_direct): A over kernel rows 1-2
+  // (the top output row, whose row above is zero) and 0-1 (the bottom one).
+  PackedA a_top, a_bot;
 };
 
 // AdaIN folded into one affine per channel: y = x * scale + shift, from the
@@ -94,6 +97,14 @@ inline int skip_row(int h, int H) {
   if (h == H - 1) return 5;
   return h % 3 == 0 ? 3 : h % 3;
 }
+
+// The portable backend's direct skip half reads the 3 encoder rows in
+// place instead (no tiling copy), one GEMM per distinct neighbourhood: the
+// top row (kernel rows 1-2 on encoder rows 0, 1), the interior phases (row
+// h, 1 <= h <= H - 2, as skip kind 1 + (h - 1) % 3) and the bottom row
+// (kernel rows 0-1): 4 1/3 rows of full-kernel work at H >= 5, not 6.
+inline int skip_kinds(int H) { return 2 + std::min(3, H - 2); }
+inline int skip_kind(int h, int H) { return h == 0 ? 0 : h == H - 1 ? skip_kinds(H) - 1 : 1 + (h - 1) % 3; }
 
 // Input channels [from, from + count) of a PyTorch Conv2d weight [cout][cin][kh][kw].
 std::vector<float> slice_in(const std::vector<float>& w, int cout, int cin, int khw, int from, int count) {
@@ -217,13 +228,15 @@ struct Generator::Impl {
   void winograd_layer(Layer& L, int max_t) const;
   void conv_winograd(const Layer& L, const Act& x, GemmOut y);
   void conv_t(const Layer& L, const Act& x, const Act& y);
+  bool skip_direct(const Layer& S) const { return backend == Backend::Portable && S.wa.empty(); }
+  void skip_conv(const Layer& S, const Act& e, int H, float* out);
   void adain(const Layer& L, const Act& y) const;
   void run(int T);
 };
 
 Layer Generator::Impl::make_layer(const std::string& prefix, Kind kind, int cin, int cout, int kh, int kw, int stride_t, int up, int h_in,
                                   int h_out, std::vector<float> w, std::vector<float> bias, bool with_adain) const {
-  Layer L{kind, cin, cout, kh, kw, stride_t, up, h_in, h_out, std::move(w), {}, {}, std::move(bias), {}, {}, {}, {}, 0};
+  Layer L{kind, cin, cout, kh, kw, stride_t, up, h_in, h_out, std::move(w), {}, {}, std::move(bias), {}, {}, {}, {}, 0, {}, {}};
   if (backend == Backend::Portable || backend == Backend::Eigen) {
     std::vector<float> a;
     int rows = cout, depth = cin * kh * kw;
@@ -283,6 +296,16 @@ Status Generator::Impl::build(const Model& m, int frames) {
   for (int i = 1; i <= n; ++i) {
     winograd_layer(dec[i], frames >> (i - 1));
     winograd_layer(skip[i], frames >> (i - 1));
+    Layer& S = skip[i];
+    if (!skip_direct(S)) continue;
+    for (int top = 0; top < 2; ++top) {  // kernel rows 1-2 (top), 0-1 (bottom)
+      std::vector<float> a(static_cast<size_t>(S.cout) * S.cin * 2 * K);
+      for (int co = 0; co < S.cout; ++co)
+        for (int ci = 0; ci < S.cin; ++ci)
+          std::memcpy(&a[(static_cast<size_t>(co) * S.cin + ci) * 2 * K], &S.w[((static_cast<size_t>(co) * S.cin + ci) * 3 + top) * K],
+                      sizeof(float) * 2 * K);
+      gemm_pack_a(S.cout, S.cin * 2 * K, a.data(), top ? &S.a_top : &S.a_bot);
+    }
   }
   const int h0 = cfg.joint_axis(0);
   out = make_layer("out", Kind::Out, cfg.widths[0], cfg.out_channels(), h0, 1, 1, 1, h0, 1, m.tensor("out.weight"), m.tensor("out.bias"), false);
@@ -310,10 +333,10 @@ Status Generator::Impl::build(const Model& m, int frames) {
   for (int i = n; i >= 1; --i) {
     const int T = frames >> (i - 1), H = cfg.joint_axis(i - 1), c = cfg.widths[i - 1], hs = skip_rows(H);
     alloc(up_buf[i], Act::floats(c, H, T, p));
-    alloc(skip_buf[i], Act::floats(c, hs, T, p));
+    if (!skip_direct(skip[i])) alloc(skip_buf[i], Act::floats(c, hs, T, p));
     alloc(dec_buf[i], Act::floats(c, H, T, p));
     scratch_max = std::max(scratch_max, static_cast<size_t>(c) * cfg.joint_up[i - 1] * 4 * cfg.joint_axis(i) * (frames >> i));
-    skip_max = std::max(skip_max, static_cast<size_t>(c) * hs * T);
+    skip_max = std::max(skip_max, static_cast<size_t>(c) * std::max(hs, skip_kinds(H)) * T);
     if (eigen) {  // im2col of the stride-1 convs, the gathered ConvT input, the dense outputs
       scratch_max = std::max(scratch_max, static_cast<size_t>(c) * H * T);
       cols_max = std::max(cols_max, static_cast<size_t>(c) * 3 * K * H * T);
@@ -553,6 +576,24 @@ void Generator::Impl::conv_t(const Layer& L, const Act& x, const Act& y) {
   });
 }
 
+// The skip half of a dec layer read in place from the encoder map e: one
+// GEMM per skip kind (see skip_kinds) into out [cout][kinds][T], each with
+// the offsets of the encoder rows its neighbourhood sees.
+void Generator::Impl::skip_conv(const Layer& S, const Act& e, int H, float* out) {
+  const int kinds = skip_kinds(H), K = S.kw, pw = K / 2, T = e.T;
+  const float* base = e.row(0, 0);
+  for (int kind = 0; kind < kinds; ++kind) {
+    const int h = kind == 0 ? 0 : kind == kinds - 1 ? H - 1 : kind;  // a row of this kind
+    const int dh0 = h == 0 ? 1 : 0, dh1 = h == H - 1 ? 1 : 2;      // the kernel rows on non-zero rows
+    int* o = off.data();
+    for (int ci = 0; ci < S.cin; ++ci)
+      for (int dh = dh0; dh <= dh1; ++dh)
+        for (int dw = 0; dw < K; ++dw) *o++ = static_cast<int>(e.row(ci, (h + dh - 1) % 3) - base) + dw - pw;
+    const PackedA& a = dh0 == 1 ? S.a_top : dh1 == 1 ? S.a_bot : S.a;
+    gemm_conv(a, off.data(), base, 0, 1, T, nullptr, GemmOut{out + static_cast<size_t>(kind) * T, static_cast<size_t>(kinds) * T, 0}, pool.get());
+  }
+}
+
 // AdaIN then LeakyReLU, in place over the interior of y, then its padding.
 // One pass gathers the channel's statistics around its first value (shifted
 // sums keep the variance exact to float rounding), one applies them; both in
@@ -624,21 +665,29 @@ void Generator::Impl::run(int T) {
     Act u = act(up_buf[i], c, H, To);
     timed([&] { conv_t(up[i], x, u); return 0; });
     adain(up[i], u);
-    // The skip half: encoder level i-1 ([c][3][To], padded) tiled to hs rows.
-    Act e = act(enc_buf[i - 1], c, 3, To), s = act(skip_buf[i], c, hs, To);
-    for (int ch = 0; ch < c; ++ch) {
-      std::fill(s.row(ch, -1) - s.p, s.row(ch, -1) - s.p + s.R(), 0.f);
-      std::fill(s.row(ch, hs) - s.p, s.row(ch, hs) - s.p + s.R(), 0.f);
-      for (int h = 0; h < hs; ++h) std::memcpy(s.row(ch, h) - s.p, e.row(ch, h % 3) - e.p, sizeof(float) * s.R());
+    // The skip half, from encoder level i-1 ([c][3][To], padded): in place
+    // (skip_conv), or tiled to hs rows for the Winograd and eigen paths.
+    Act e = act(enc_buf[i - 1], c, 3, To);
+    const bool direct = skip_direct(skip[i]);
+    const int ns = direct ? skip_kinds(H) : hs;
+    Act s;
+    if (!direct) {
+      s = act(skip_buf[i], c, hs, To);
+      for (int ch = 0; ch < c; ++ch) {
+        std::fill(s.row(ch, -1) - s.p, s.row(ch, -1) - s.p + s.R(), 0.f);
+        std::fill(s.row(ch, hs) - s.p, s.row(ch, hs) - s.p + s.R(), 0.f);
+        for (int h = 0; h < hs; ++h) std::memcpy(s.row(ch, h) - s.p, e.row(ch, h % 3) - e.p, sizeof(float) * s.R());
+      }
     }
     Act y = act(dec_buf[i], c, H, To);
     timed([&] {
       conv(dec[i], u, into(y));
-      conv(skip[i], s, GemmOut{skip_sum.data(), static_cast<size_t>(hs) * To, static_cast<size_t>(To)});
+      if (direct) skip_conv(skip[i], e, H, skip_sum.data());
+      else conv(skip[i], s, GemmOut{skip_sum.data(), static_cast<size_t>(hs) * To, static_cast<size_t>(To)});
       for (int ch = 0; ch < c; ++ch)
         for (int h = 0; h < H; ++h) {
           float* dst = y.row(ch, h);
-          const float* add = &skip_sum[(static_cast<size_t>(ch) * hs + skip_row(h, H)) * To];
+          const float* add = &skip_sum[(static_cast<size_t>(ch) * ns + (direct ? skip_kind(h, H) : skip_row(h, H))) * To];
           for (int t = 0; t < To; ++t) dst[t] += add[t];
         }
       return 0;
@@ -932,6 +981,11 @@ int64_t Generator::macs_executed(int T) const {
   int64_t s = model_macs_executed(I.cfg, T);
   for (int i = 1; i <= I.cfg.levels(); ++i)
     for (const Layer* L : {&I.dec[i], &I.skip[i]}) {
+      if (L == &I.skip[i] && I.skip_direct(*L)) {  // kind rows, less the top and bottom rows' zero kernel row
+        const int64_t H = I.cfg.joint_axis(i - 1), per_row = static_cast<int64_t>(L->cout) * L->cin * L->kw * (T >> (i - 1));
+        s -= per_row * (3 * model_skip_rows(static_cast<int>(H)) - (3 * skip_kinds(static_cast<int>(H)) - 2));
+        continue;
+      }
       if (L->wa.empty()) continue;
       const int To = T >> (i - 1);
       const int64_t per_out = static_cast<int64_t>(L->cout) * L->cin * L->kh * L->h_out;

@@ -68,8 +68,10 @@ int64_t model_macs(const ModelConfig& c, int frames);
 // 3 encoder rows, so a kernel-height-3 conv with zero padding sees only the
 // top row, 3 interior phases and the bottom row (see generator.cpp).
 inline int model_skip_rows(int H) { return H < 6 ? H : 6; }
-// The same forward as the core executes it: the skip half of each dec{i}
-// over model_skip_rows(H) rows instead of H. Speeds are reported on these.
+// The forward as the core's xnnpack and eigen backends execute it: the skip
+// half of each dec{i} over model_skip_rows(H) rows instead of H. The
+// portable backend executes fewer (Generator::macs_executed: Winograd
+// layers, skip halves by row kind); speeds are reported on what each runs.
 int64_t model_macs_executed(const ModelConfig& c, int frames);
 int64_t model_parameters(const ModelConfig& c);
 

@@ -268,10 +268,17 @@ TEST_CASE("thread pool: every index runs exactly once, job after job", "[paralle
 TEST_CASE("generator: the executed MAC count matches the model's for direct convs and shrinks with Winograd", "[generator][winograd]") {
   std::string keep;
   mg::Model m = load_model("models/default.safetensors", &keep);
-  mg::Generator direct, wino;
+  mg::Generator eigen, direct, wino;
+  REQUIRE(eigen.init(m, 256, mg::Backend::Eigen, 1).ok());
   REQUIRE(direct.init(m, 256, mg::Backend::Portable, 1, 0).ok());
   REQUIRE(wino.init(m, 256, mg::Backend::Portable, 1, 4).ok());
-  CHECK(direct.macs_executed(192) == mg::model_macs_executed(m.config, 192));
+  CHECK(eigen.macs_executed(192) == mg::model_macs_executed(m.config, 192));
+  // The portable skip halves run 5 row kinds (3 of them at H = 3), the top
+  // and bottom ones without their zero kernel row, where the others run 6
+  // (3) tiled rows: per level c * c * K * T * (3 * 6 - (3 * 5 - 2)), at
+  // (c, T) = (16, 192), (32, 96), and c * c * K * T * (9 - 7) at (48, 48).
+  const int64_t saved = 16 * 16 * 5 * 192 * 5 + 32 * 32 * 5 * 96 * 5 + 48 * 48 * 5 * 48 * 2;
+  CHECK(direct.macs_executed(192) == mg::model_macs_executed(m.config, 192) - saved);
   CHECK(wino.macs_executed(192) < direct.macs_executed(192));
   CHECK(wino.macs_executed(192) > direct.macs_executed(192) / 2);
 }
