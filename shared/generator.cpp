@@ -126,6 +126,56 @@ struct Act {
   static size_t floats(int C, int H, int T, int p) { return static_cast<size_t>(C) * (H + 2) * (T + 2 * p) + kGemmSlack + 2 * p; }
 };
 
+typedef float vf __attribute__((vector_size(kVL * 4)));
+inline vf vload(const float* p) {
+  vf v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+inline void vstore(float* p, vf v) { std::memcpy(p, &v, sizeof v); }
+
+// AdaIN's statistics of one channel, gathered row by row where its values
+// are written (the pass that writes them, not one more over the map): sums
+// shifted by a value near the mean (the channel's first), which keeps the
+// variance exact to float rounding.
+struct ChannelSums {
+  float x0;
+  vf s = {}, q = {};
+  float ss = 0, qs = 0;
+  explicit ChannelSums(float shift) : x0(shift) {}
+  void add(const float* v, int T) { sum_into(nullptr, v, nullptr, T); }
+  // dst[t] = a[t] + b[t] (b null: a[t]; dst null: not stored), added to the sums.
+  void sum_into(float* dst, const float* a, const float* b, int T) {
+    const int tv = T / kVL * kVL;
+    for (int t = 0; t < tv; t += kVL) {
+      vf v = vload(a + t);
+      if (b) v += vload(b + t);
+      if (dst) vstore(dst + t, v);
+      const vf d = v - x0;
+      s += d;
+      q += d * d;
+    }
+    for (int t = tv; t < T; ++t) {
+      const float v = b ? a[t] + b[t] : a[t];
+      if (dst) dst[t] = v;
+      const float d = v - x0;
+      ss += d;
+      qs += d * d;
+    }
+  }
+  // Mean and variance of the n values added, into mv[0], mv[1].
+  void finish(double n, double* mv) const {
+    double a = ss, b = qs;
+    for (int k = 0; k < kVL; ++k) {
+      a += s[k];
+      b += q[k];
+    }
+    const double m1 = a / n;
+    mv[0] = x0 + m1;
+    mv[1] = std::max(0.0, b / n - m1 * m1);
+  }
+};
+
 // Zero rows and reflected ends of every row, after the interior is written.
 void fill_pads(const Act& a, int c_begin = 0, int c_end = -1) {
   for (int c = c_begin; c < (c_end < 0 ? a.C : c_end); ++c) {
@@ -182,6 +232,7 @@ struct Generator::Impl {
   std::vector<std::vector<float>> enc_buf, up_buf, skip_buf, dec_buf;
   std::vector<float> input, result, scratch, cols, skip_sum;
   std::vector<int> off;
+  std::vector<double> stats;  // [cout][2]: AdaIN's mean and variance, from the pass that writes a map
   Winograd wg;  // wg.m == 0: direct convs
   std::vector<float> wino_v, wino_u, wino_phase;
   bool profiling = false;
@@ -224,13 +275,13 @@ struct Generator::Impl {
   Status build(const Model& m, int frames);
   Act act(std::vector<float>& buf, int C, int H, int T) const { return Act{buf.data(), C, H, T, cfg.kernel / 2}; }
   void im2col(const Layer& L, const Act& x, int To, float* col);
-  void conv(const Layer& L, const Act& x, GemmOut y);
+  void conv(const Layer& L, const Act& x, GemmOut y, double* stats = nullptr);
   void winograd_layer(Layer& L, int max_t) const;
   void conv_winograd(const Layer& L, const Act& x, GemmOut y);
-  void conv_t(const Layer& L, const Act& x, const Act& y);
+  void conv_t(const Layer& L, const Act& x, const Act& y, double* stats);
   bool skip_direct(const Layer& S) const { return backend == Backend::Portable && S.wa.empty(); }
   void skip_conv(const Layer& S, const Act& e, int H, float* out);
-  void adain(const Layer& L, const Act& y) const;
+  void adain(const Layer& L, const Act& y, const double* stats = nullptr) const;
   void run(int T);
 };
 
@@ -368,6 +419,7 @@ Status Generator::Impl::build(const Model& m, int frames) {
   }
   for (const auto& b : plan) b.first->assign(b.second, 0.f);
   off.assign(off_max, 0);
+  stats.assign(2 * static_cast<size_t>(*std::max_element(cfg.widths.begin(), cfg.widths.end())), 0.0);
   input.resize(static_cast<size_t>(3) * frames);
   result.resize(static_cast<size_t>(cfg.out_channels()) * frames);
   return Status();
@@ -392,7 +444,9 @@ void Generator::Impl::im2col(const Layer& L, const Act& x, int To, float* col) {
 // Conv2d (kernel kh x kw, stride (1, stride_t)) of a padded map into y
 // (element (co, ho, to) at y.c[co * ld_m + ho * ld_row + to]). Portable,
 // stride 1: the implicit GEMM reads x in place; otherwise im2col first.
-void Generator::Impl::conv(const Layer& L, const Act& x, GemmOut y) {
+// stats (portable, stride 2): AdaIN's statistics of the output, gathered
+// as it is copied into y.
+void Generator::Impl::conv(const Layer& L, const Act& x, GemmOut y, double* stats) {
   const int To = x.T / L.stride_t, Kd = L.cin * L.kh * L.kw;
   if (backend == Backend::Eigen) {
     im2col(L, x, To, cols.data());
@@ -455,9 +509,18 @@ void Generator::Impl::conv(const Layer& L, const Act& x, GemmOut y) {
       for (int dw = 0; dw < L.kw; ++dw) *o++ = static_cast<int>((static_cast<size_t>(ci) * 2 + dw % 2) * rs + static_cast<size_t>(dh) * Lp + dw / 2);
   const size_t N = static_cast<size_t>(L.h_out) * Lp;
   gemm_conv(L.a, off.data(), P, 0, 1, static_cast<int>((L.h_out - 1) * Lp + To), bias, GemmOut{scratch.data(), N, 0}, pool.get());
-  for (int co = 0; co < L.cout; ++co)
-    for (int ho = 0; ho < L.h_out; ++ho)
-      std::memcpy(y.c + co * y.ld_m + ho * y.ld_row, &scratch[(static_cast<size_t>(co) * L.h_out + ho) * Lp], sizeof(float) * To);
+  par(L.cout, static_cast<double>(L.cout) * L.h_out * To * 2, [&](int c_begin, int c_end) {
+    for (int co = c_begin; co < c_end; ++co) {
+      ChannelSums cs(scratch[static_cast<size_t>(co) * N]);
+      for (int ho = 0; ho < L.h_out; ++ho) {
+        float* dst = y.c + co * y.ld_m + ho * y.ld_row;
+        const float* src = &scratch[(static_cast<size_t>(co) * L.h_out + ho) * Lp];
+        if (stats) cs.sum_into(dst, src, nullptr, To);
+        else std::memcpy(dst, src, sizeof(float) * To);
+      }
+      if (stats) cs.finish(static_cast<double>(L.h_out) * To, stats + 2 * co);
+    }
+  });
 }
 
 // Puts a stride-1 conv (kernel 3 x K) in Winograd form, for inputs of up
@@ -527,8 +590,9 @@ void Generator::Impl::conv_winograd(const Layer& L, const Act& x, GemmOut y) {
 }
 
 // ConvTranspose2d, kernel (u, 4), stride (u, 2), padding (0, 1): a GEMM to
-// columns [(cout, kh, kw)][Hin][Tin], then col2im into y's interior.
-void Generator::Impl::conv_t(const Layer& L, const Act& x, const Act& y) {
+// columns [(cout, kh, kw)][Hin][Tin], then col2im into y's interior, which
+// gathers AdaIN's statistics of y into stats.
+void Generator::Impl::conv_t(const Layer& L, const Act& x, const Act& y, double* stats) {
   const int Hin = x.H, Tin = x.T, u = L.up, Nin = Hin * Tin;
   // The portable GEMM reads x in place, a row of tiles per input row, when
   // that leaves at most a quarter of them empty; otherwise (and for the
@@ -554,6 +618,7 @@ void Generator::Impl::conv_t(const Layer& L, const Act& x, const Act& y) {
   // 2t + 1 from kw = 2 (ti = t) and kw = 0 (ti = t + 1). One pass per row.
   for (int co = co_begin; co < co_end; ++co) {
     const float b = L.bias[co];
+    ChannelSums cs(b + scratch[static_cast<size_t>(co) * u * 4 * Nin + Nin]);  // y(co, 0, 0)
     for (int kh = 0; kh < u; ++kh)
       for (int hi = 0; hi < Hin; ++hi) {
         const float* s0 = &scratch[(((static_cast<size_t>(co) * u + kh) * 4 + 0) * Hin + hi) * Tin];
@@ -571,7 +636,9 @@ void Generator::Impl::conv_t(const Layer& L, const Act& x, const Act& y) {
           row[2 * Tin - 2] = b + s1[Tin - 1] + s3[Tin - 2];
           row[2 * Tin - 1] = b + s2[Tin - 1];
         }
+        cs.add(row, 2 * Tin);
       }
+    cs.finish(static_cast<double>(y.H) * y.T, stats + 2 * co);
   }
   });
 }
@@ -595,50 +662,33 @@ void Generator::Impl::skip_conv(const Layer& S, const Act& e, int H, float* out)
 }
 
 // AdaIN then LeakyReLU, in place over the interior of y, then its padding.
-// One pass gathers the channel's statistics around its first value (shifted
-// sums keep the variance exact to float rounding), one applies them; both in
-// kVL-wide vectors.
-void Generator::Impl::adain(const Layer& L, const Act& y) const {
-  typedef float vf __attribute__((vector_size(kVL * 4)));
+// stats: each channel's mean and variance ([cout][2]) as gathered by the
+// pass that wrote y; null: one pass gathers them here. Then one pass
+// applies them, in kVL-wide vectors.
+void Generator::Impl::adain(const Layer& L, const Act& y, const double* stats) const {
   const float slope = cfg.leaky_slope, eps = cfg.norm_eps;
   const int T = y.T, tv = T / kVL * kVL;
   const double n = static_cast<double>(y.H) * T;
-  par(L.cout, static_cast<double>(L.cout) * n * 2, [&](int c_begin, int c_end) {
+  par(L.cout, static_cast<double>(L.cout) * n * (stats ? 1 : 2), [&](int c_begin, int c_end) {
   for (int c = c_begin; c < c_end; ++c) {
-    const float x0 = y.row(c, 0)[0];
-    vf s = {}, q = {};
-    float ss = 0, qs = 0;
-    for (int h = 0; h < y.H; ++h) {
-      const float* v = y.row(c, h);
-      for (int t = 0; t < tv; t += kVL) {
-        vf d;
-        std::memcpy(&d, v + t, sizeof d);
-        d -= x0;
-        s += d;
-        q += d * d;
-      }
-      for (int t = tv; t < T; ++t) {
-        const float d = v[t] - x0;
-        ss += d;
-        qs += d * d;
-      }
+    double mv[2];
+    if (stats) {
+      mv[0] = stats[2 * c];
+      mv[1] = stats[2 * c + 1];
+    } else {
+      ChannelSums cs(y.row(c, 0)[0]);
+      for (int h = 0; h < y.H; ++h) cs.add(y.row(c, h), T);
+      cs.finish(n, mv);
     }
-    for (int k = 0; k < kVL; ++k) {
-      ss += s[k];
-      qs += q[k];
-    }
-    const double m1 = ss / n;
     float g, b;
-    adain_affine(L, c, x0 + m1, std::max(0.0, qs / n - m1 * m1), eps, &g, &b);
+    adain_affine(L, c, mv[0], mv[1], eps, &g, &b);
     for (int h = 0; h < y.H; ++h) {
       float* v = y.row(c, h);
       for (int t = 0; t < tv; t += kVL) {
-        vf d;
-        std::memcpy(&d, v + t, sizeof d);
-        d = d * g + b;
+        vf d = vload(v + t) * g + b;
         const vf e = d * slope;
         d = d > e ? d : e;  // LeakyReLU as max(x, slope x), 0 <= slope <= 1
-        std::memcpy(v + t, &d, sizeof d);
+        vstore(v + t, d);
       }
       for (int t = tv; t < T; ++t) v[t] = leaky(v[t] * g + b, slope);
     }
@@ -656,15 +706,16 @@ void Generator::Impl::run(int T) {
   for (int i = 0; i <= n; ++i) {
     const Layer& L = enc[i];
     Act y = act(enc_buf[i], L.cout, 3, x.T / L.stride_t);
-    timed([&] { conv(L, x, into(y)); return 0; });
-    adain(L, y);
+    double* st = L.stride_t == 2 && backend == Backend::Portable ? stats.data() : nullptr;
+    timed([&] { conv(L, x, into(y), st); return 0; });
+    adain(L, y, st);
     x = y;
   }
   for (int i = n; i >= 1; --i) {
     const int c = cfg.widths[i - 1], H = cfg.joint_axis(i - 1), To = x.T * 2, hs = skip_rows(H);
     Act u = act(up_buf[i], c, H, To);
-    timed([&] { conv_t(up[i], x, u); return 0; });
-    adain(up[i], u);
+    timed([&] { conv_t(up[i], x, u, stats.data()); return 0; });
+    adain(up[i], u, stats.data());
     // The skip half, from encoder level i-1 ([c][3][To], padded): in place
     // (skip_conv), or tiled to hs rows for the Winograd and eigen paths.
     Act e = act(enc_buf[i - 1], c, 3, To);
@@ -684,15 +735,22 @@ void Generator::Impl::run(int T) {
       conv(dec[i], u, into(y));
       if (direct) skip_conv(skip[i], e, H, skip_sum.data());
       else conv(skip[i], s, GemmOut{skip_sum.data(), static_cast<size_t>(hs) * To, static_cast<size_t>(To)});
-      for (int ch = 0; ch < c; ++ch)
-        for (int h = 0; h < H; ++h) {
-          float* dst = y.row(ch, h);
-          const float* add = &skip_sum[(static_cast<size_t>(ch) * ns + (direct ? skip_kind(h, H) : skip_row(h, H))) * To];
-          for (int t = 0; t < To; ++t) dst[t] += add[t];
+      // y += skip, gathering AdaIN's statistics of the sum.
+      par(c, static_cast<double>(c) * H * To * 3, [&](int c_begin, int c_end) {
+        for (int ch = c_begin; ch < c_end; ++ch) {
+          const float* sk = &skip_sum[static_cast<size_t>(ch) * ns * To];
+          ChannelSums cs(y.row(ch, 0)[0] + sk[0]);
+          for (int h = 0; h < H; ++h) {
+            float* dst = y.row(ch, h);
+            const float* add = sk + static_cast<size_t>(direct ? skip_kind(h, H) : skip_row(h, H)) * To;
+            cs.sum_into(dst, dst, add, To);
+          }
+          cs.finish(static_cast<double>(H) * To, stats.data() + 2 * ch);
         }
+      });
       return 0;
     });
-    adain(dec[i], y);
+    adain(dec[i], y, stats.data());
     x = y;
   }
   timed([&] { conv(out, x, GemmOut{result.data(), static_cast<size_t>(T), 0}); return 0; });
