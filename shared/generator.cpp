@@ -68,6 +68,10 @@ struct Layer {
   // Portable, a direct skip half (see skip_direct): A over kernel rows 1-2
   // (the top output row, whose row above is zero) and 0-1 (the bottom one).
   PackedA a_top, a_bot;
+  // Portable ConvT (see conv_t): A of the even and odd output frames,
+  // [(cout, kh)][(cin, 2 taps)], and the bias of each of its rows.
+  PackedA a_phase[2];
+  std::vector<float> bias_rows;
 };
 
 // AdaIN folded into one affine per channel: y = x * scale + shift, from the
@@ -121,6 +125,7 @@ std::vector<float> slice_in(const std::vector<float>& w, int cout, int cin, int 
 struct Act {
   float* d = nullptr;
   int C = 0, H = 0, T = 0, p = 0;
+  bool zero_t = false;  // time padding zeros, not reflected: the input of a ConvT
   size_t R() const { return static_cast<size_t>(T) + 2 * p; }
   float* row(int c, int h) const { return d + (static_cast<size_t>(c) * (H + 2) + h + 1) * R() + p; }  // h in [-1, H]
   static size_t floats(int C, int H, int T, int p) { return static_cast<size_t>(C) * (H + 2) * (T + 2 * p) + kGemmSlack + 2 * p; }
@@ -176,7 +181,8 @@ struct ChannelSums {
   }
 };
 
-// Zero rows and reflected ends of every row, after the interior is written.
+// Zero rows and reflected (zero_t: zero) ends of every row, after the
+// interior is written.
 void fill_pads(const Act& a, int c_begin = 0, int c_end = -1) {
   for (int c = c_begin; c < (c_end < 0 ? a.C : c_end); ++c) {
     std::fill(a.row(c, -1) - a.p, a.row(c, -1) - a.p + a.R(), 0.f);
@@ -184,8 +190,8 @@ void fill_pads(const Act& a, int c_begin = 0, int c_end = -1) {
     for (int h = 0; h < a.H; ++h) {
       float* r = a.row(c, h);
       for (int t = 1; t <= a.p; ++t) {
-        r[-t] = r[reflect(-t, a.T)];
-        r[a.T - 1 + t] = r[reflect(a.T - 1 + t, a.T)];
+        r[-t] = a.zero_t ? 0.f : r[reflect(-t, a.T)];
+        r[a.T - 1 + t] = a.zero_t ? 0.f : r[reflect(a.T - 1 + t, a.T)];
       }
     }
   }
@@ -287,8 +293,20 @@ struct Generator::Impl {
 
 Layer Generator::Impl::make_layer(const std::string& prefix, Kind kind, int cin, int cout, int kh, int kw, int stride_t, int up, int h_in,
                                   int h_out, std::vector<float> w, std::vector<float> bias, bool with_adain) const {
-  Layer L{kind, cin, cout, kh, kw, stride_t, up, h_in, h_out, std::move(w), {}, {}, std::move(bias), {}, {}, {}, {}, 0, {}, {}};
-  if (backend == Backend::Portable || backend == Backend::Eigen) {
+  Layer L{kind, cin, cout, kh, kw, stride_t, up, h_in, h_out, std::move(w), {}, {}, std::move(bias), {}, {}, {}, {}, 0, {}, {}, {}, {}};
+  if (backend == Backend::Portable && kind == Kind::ConvT) {
+    // Output frame 2t takes taps kw = 1 (input frame t) and 3 (t - 1), frame
+    // 2t + 1 taps 2 (t) and 0 (t + 1): A_q[(co, kh)][(ci, j)] = w[ci][co][kh][tap_q,j].
+    const int taps[2][2] = {{1, 3}, {2, 0}}, rows = cout * kh;
+    for (int q = 0; q < 2; ++q) {
+      std::vector<float> a(static_cast<size_t>(rows) * cin * 2);
+      for (int r = 0; r < rows; ++r)
+        for (int ci = 0; ci < cin; ++ci)
+          for (int j = 0; j < 2; ++j) a[(static_cast<size_t>(r) * cin + ci) * 2 + j] = L.w[(static_cast<size_t>(ci) * rows + r) * kw + taps[q][j]];
+      gemm_pack_a(rows, cin * 2, a.data(), &L.a_phase[q]);
+    }
+    for (int r = 0; r < rows; ++r) L.bias_rows.push_back(L.bias[r / kh]);
+  } else if (backend == Backend::Portable || backend == Backend::Eigen) {
     std::vector<float> a;
     int rows = cout, depth = cin * kh * kw;
     if (kind == Kind::ConvT) {  // PyTorch [cin][cout][kh][kw] -> A[(cout, kh, kw)][cin]
@@ -386,14 +404,16 @@ Status Generator::Impl::build(const Model& m, int frames) {
     alloc(up_buf[i], Act::floats(c, H, T, p));
     if (!skip_direct(skip[i])) alloc(skip_buf[i], Act::floats(c, hs, T, p));
     alloc(dec_buf[i], Act::floats(c, H, T, p));
-    scratch_max = std::max(scratch_max, static_cast<size_t>(c) * cfg.joint_up[i - 1] * 4 * cfg.joint_axis(i) * (frames >> i));
+    // a ConvT's GEMM output: eigen 4 planes [(c, u, 4)][Hin][Tin], portable 2 [(c, u)][Hin][Tin + 2p]
+    scratch_max = std::max(scratch_max, static_cast<size_t>(c) * cfg.joint_up[i - 1] * cfg.joint_axis(i) *
+                                            (eigen ? 4 * (frames >> i) : 2 * ((frames >> i) + 2 * p)));
     skip_max = std::max(skip_max, static_cast<size_t>(c) * std::max(hs, skip_kinds(H)) * T);
     if (eigen) {  // im2col of the stride-1 convs, the gathered ConvT input, the dense outputs
       scratch_max = std::max(scratch_max, static_cast<size_t>(c) * H * T);
       cols_max = std::max(cols_max, static_cast<size_t>(c) * 3 * K * H * T);
     }
-    cols_max = std::max(cols_max, static_cast<size_t>(cfg.widths[i]) * cfg.joint_axis(i) * (frames >> i));  // a ConvT's gathered input
-    off_max = std::max(off_max, std::max(static_cast<size_t>(c) * 3 * K, static_cast<size_t>(cfg.widths[i])));
+    if (eigen) cols_max = std::max(cols_max, static_cast<size_t>(cfg.widths[i]) * cfg.joint_axis(i) * (frames >> i));  // a ConvT's gathered input
+    off_max = std::max(off_max, std::max(static_cast<size_t>(c) * 3 * K, static_cast<size_t>(2 * cfg.widths[i])));
   }
   if (eigen) cols_max = std::max(cols_max, static_cast<size_t>(out.cin) * h0 * frames);
   size_t wv_max = 0, wu_max = 0, wp_max = 0;
@@ -589,57 +609,69 @@ void Generator::Impl::conv_winograd(const Layer& L, const Act& x, GemmOut y) {
   });
 }
 
-// ConvTranspose2d, kernel (u, 4), stride (u, 2), padding (0, 1): a GEMM to
-// columns [(cout, kh, kw)][Hin][Tin], then col2im into y's interior, which
-// gathers AdaIN's statistics of y into stats.
+// ConvTranspose2d, kernel (u, 4), stride (u, 2), padding (0, 1), into y's
+// interior, gathering AdaIN's statistics of y into stats. Output row
+// hi u + kh comes from input row hi alone (stride u = kernel height u), and
+// frame to from taps kw with to = 2 ti + kw - 1: even frames 2t from kw = 1
+// (ti = t) and kw = 3 (ti = t - 1), odd frames 2t + 1 from kw = 2 (ti = t)
+// and kw = 0 (ti = t + 1).
 void Generator::Impl::conv_t(const Layer& L, const Act& x, const Act& y, double* stats) {
-  const int Hin = x.H, Tin = x.T, u = L.up, Nin = Hin * Tin;
-  // The portable GEMM reads x in place, a row of tiles per input row, when
-  // that leaves at most a quarter of them empty; otherwise (and for the
-  // eigen baseline) the rows are gathered densely and one GEMM covers all.
-  const bool in_place = backend != Backend::Eigen && (Tin % kNR == 0 || Tin >= 3 * kNR);
-  if (!in_place)
+  const int Hin = x.H, Tin = x.T, u = L.up;
+  const double work = static_cast<double>(L.cout) * y.H * y.T * 2;
+  if (backend == Backend::Eigen) {  // one GEMM to columns [(cout, kh, kw)][Hin][Tin] of the dense input, then col2im
+    const int Nin = Hin * Tin;
     for (int ci = 0; ci < L.cin; ++ci)
       for (int h = 0; h < Hin; ++h) std::memcpy(&cols[(static_cast<size_t>(ci) * Hin + h) * Tin], x.row(ci, h), sizeof(float) * Tin);
-  if (backend == Backend::Eigen) {
     gemm_eigen(L.cout * L.kh * L.kw, Nin, L.cin, L.a_plain.data(), cols.data(), nullptr, scratch.data());
-  } else if (in_place) {
-    for (int ci = 0; ci < L.cin; ++ci) off[ci] = static_cast<int>(static_cast<size_t>(ci) * (Hin + 2) * x.R());
-    gemm_conv(L.a, off.data(), x.row(0, 0), x.R(), Hin, Tin, nullptr, GemmOut{scratch.data(), static_cast<size_t>(Nin), static_cast<size_t>(Tin)},
-              pool.get());
-  } else {
-    for (int ci = 0; ci < L.cin; ++ci) off[ci] = ci * Nin;
-    gemm_conv(L.a, off.data(), cols.data(), 0, 1, Nin, nullptr, GemmOut{scratch.data(), static_cast<size_t>(Nin), 0}, pool.get());
-  }
-  par(L.cout, static_cast<double>(L.cout) * y.H * y.T * 2, [&](int co_begin, int co_end) {
-  // Output row hi u + kh comes from input row hi alone (stride u = kernel
-  // height u), and frame to from taps kw with to = 2 ti + kw - 1: even
-  // frames 2t from kw = 1 (ti = t) and kw = 3 (ti = t - 1), odd frames
-  // 2t + 1 from kw = 2 (ti = t) and kw = 0 (ti = t + 1). One pass per row.
-  for (int co = co_begin; co < co_end; ++co) {
-    const float b = L.bias[co];
-    ChannelSums cs(b + scratch[static_cast<size_t>(co) * u * 4 * Nin + Nin]);  // y(co, 0, 0)
-    for (int kh = 0; kh < u; ++kh)
-      for (int hi = 0; hi < Hin; ++hi) {
-        const float* s0 = &scratch[(((static_cast<size_t>(co) * u + kh) * 4 + 0) * Hin + hi) * Tin];
-        const float* s1 = s0 + static_cast<size_t>(Nin);
-        const float* s2 = s1 + static_cast<size_t>(Nin);
-        const float* s3 = s2 + static_cast<size_t>(Nin);
-        float* row = y.row(co, hi * u + kh);
-        row[0] = b + s1[0];
-        row[1] = b + s2[0] + (Tin > 1 ? s0[1] : 0.f);
-        for (int t = 1; t + 1 < Tin; ++t) {
-          row[2 * t] = b + s1[t] + s3[t - 1];
-          row[2 * t + 1] = b + s2[t] + s0[t + 1];
+    for (int co = 0; co < L.cout; ++co) {
+      const float b = L.bias[co];
+      ChannelSums cs(b + scratch[static_cast<size_t>(co) * u * 4 * Nin + Nin]);  // y(co, 0, 0)
+      for (int kh = 0; kh < u; ++kh)
+        for (int hi = 0; hi < Hin; ++hi) {
+          const float* s0 = &scratch[(((static_cast<size_t>(co) * u + kh) * 4 + 0) * Hin + hi) * Tin];
+          const float *s1 = s0 + Nin, *s2 = s1 + Nin, *s3 = s2 + Nin;
+          float* row = y.row(co, hi * u + kh);
+          for (int t = 0; t < Tin; ++t) {
+            row[2 * t] = b + s1[t] + (t > 0 ? s3[t - 1] : 0.f);
+            row[2 * t + 1] = b + s2[t] + (t + 1 < Tin ? s0[t + 1] : 0.f);
+          }
+          cs.add(row, 2 * Tin);
         }
-        if (Tin > 1) {
-          row[2 * Tin - 2] = b + s1[Tin - 1] + s3[Tin - 2];
-          row[2 * Tin - 1] = b + s2[Tin - 1];
-        }
-        cs.add(row, 2 * Tin);
-      }
-    cs.finish(static_cast<double>(y.H) * y.T, stats + 2 * co);
+      cs.finish(static_cast<double>(y.H) * y.T, stats + 2 * co);
+    }
+    return;
   }
+  // Portable: one implicit GEMM per output phase, M = cout u, K = 2 cin,
+  // over all input rows at once (column hi R + t; x's time padding is zero,
+  // see Act::zero_t, so the taps at t - 1 and t + 1 read zeros past the
+  // ends), into planes E and O of scratch; then E and O interleave into y.
+  const size_t R = x.R(), N = static_cast<size_t>(Hin) * R, M = static_cast<size_t>(L.cout) * u;
+  float* planes = scratch.data();
+  for (int q = 0; q < 2; ++q) {
+    for (int ci = 0; ci < L.cin; ++ci) {
+      const int base = static_cast<int>(static_cast<size_t>(ci) * (Hin + 2) * R);
+      off[2 * ci] = base;
+      off[2 * ci + 1] = base + (q == 0 ? -1 : 1);
+    }
+    gemm_conv(L.a_phase[q], off.data(), x.row(0, 0), 0, 1, static_cast<int>((Hin - 1) * R + Tin), L.bias_rows.data(),
+              GemmOut{planes + q * M * N, N, 0}, pool.get());
+  }
+  par(L.cout, work, [&](int co_begin, int co_end) {
+    for (int co = co_begin; co < co_end; ++co) {
+      ChannelSums cs(planes[static_cast<size_t>(co) * u * N]);  // y(co, 0, 0)
+      for (int kh = 0; kh < u; ++kh)
+        for (int hi = 0; hi < Hin; ++hi) {
+          const float* e = planes + (static_cast<size_t>(co) * u + kh) * N + hi * R;
+          const float* o = e + M * N;
+          float* row = y.row(co, hi * u + kh);
+          for (int t = 0; t < Tin; ++t) {
+            row[2 * t] = e[t];
+            row[2 * t + 1] = o[t];
+          }
+          cs.add(row, 2 * Tin);
+        }
+      cs.finish(static_cast<double>(y.H) * y.T, stats + 2 * co);
+    }
   });
 }
 
@@ -706,6 +738,7 @@ void Generator::Impl::run(int T) {
   for (int i = 0; i <= n; ++i) {
     const Layer& L = enc[i];
     Act y = act(enc_buf[i], L.cout, 3, x.T / L.stride_t);
+    y.zero_t = i == n;  // read by up{n} alone
     double* st = L.stride_t == 2 && backend == Backend::Portable ? stats.data() : nullptr;
     timed([&] { conv(L, x, into(y), st); return 0; });
     adain(L, y, st);
@@ -731,6 +764,7 @@ void Generator::Impl::run(int T) {
       }
     }
     Act y = act(dec_buf[i], c, H, To);
+    y.zero_t = true;  // read by up{i-1} (or `out`, which reads no padding)
     timed([&] {
       conv(dec[i], u, into(y));
       if (direct) skip_conv(skip[i], e, H, skip_sum.data());
