@@ -134,7 +134,7 @@ Status bench_run(const BenchOptions& o) {
     std::string name = backend_name(b);
     if (b != Backend::Eigen) name += " (" + std::to_string(o.threads) + (o.threads > 1 ? " threads)" : " thread)");
     rows.push_back({name, [g, &feat, &w, frames] { return g->forward(feat.data(), frames, w.data()); }, {}, b, 0});
-    if (b == Backend::Portable && g->macs_executed(frames) != model_macs_executed(c, frames)) {  // Winograd: the same without it
+    if (b == Backend::Portable && g->winograd_m() > 0) {  // Winograd: the same without it
       gens.emplace_back(new Generator);
       Generator* d = gens.back().get();
       MG_TRY(d->init(m, frames, b, o.threads, 0));
@@ -223,11 +223,14 @@ Status bench_run(const BenchOptions& o) {
   }
   std::printf("\nGFLOP/s count the MACs each one executes: the core's backends %.1f MMAC unless said below, LibTorch the graph's %.1f MMAC.\n",
               model_macs_executed(c, frames) / 1e6, model_macs(c, frames) / 1e6);
-  for (size_t k = 0; k < rows.size(); ++k)
-    if (!rows[k].nominal && gens[k]->macs_executed(frames) != model_macs_executed(c, frames))
-      std::printf("%s runs its stride-1 convs with enough input channels as Winograd F(%d, %d) (shared/winograd.h): %.1f MMAC executed, the same outputs as %.1f MMAC of direct convs.\n",
-                  rows[k].name.c_str(), gens[k]->winograd_m(), c.kernel, gens[k]->macs_executed(frames) / 1e6,
-                  model_macs_executed(c, frames) / 1e6);
+  for (size_t k = 0; k < rows.size(); ++k) {
+    if (rows[k].nominal || gens[k]->macs_executed(frames) == model_macs_executed(c, frames)) continue;
+    std::printf("%s executes %.1f MMAC for the same outputs: its direct skip halves run by row kind, without the zero kernel row of the top and bottom rows",
+                rows[k].name.c_str(), gens[k]->macs_executed(frames) / 1e6);
+    if (gens[k]->winograd_m() > 0)
+      std::printf(", and its stride-1 convs with enough input channels as Winograd F(%d, %d) (shared/winograd.h)", gens[k]->winograd_m(), c.kernel);
+    std::printf(".\n");
+  }
   if (torch_ms > 0)
     std::printf("ratio to LibTorch forward (same weights, same run, interleaved, ours and LibTorch on %d thread%s): portable %.2fx, fastest backend %.2fx\n", o.threads, o.threads > 1 ? "s" : "", torch_ms / portable_ms,
                 torch_ms / best_ms);

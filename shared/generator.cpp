@@ -1086,7 +1086,12 @@ int64_t Generator::macs_executed(int T) const {
   return s;
 }
 
-int Generator::winograd_m() const { return impl_->wg.m; }
+int Generator::winograd_m() const {
+  const Impl& I = *impl_;
+  for (int i = 1; i <= I.cfg.levels(); ++i)
+    if (!I.dec[i].wa.empty() || !I.skip[i].wa.empty()) return I.wg.m;
+  return 0;
+}
 
 int Generator::max_frames() const { return impl_->max_frames; }
 Backend Generator::backend() const { return impl_->backend; }

@@ -65,8 +65,9 @@ class Generator {
   // layers on this backend (Winograd layers count their GEMMs' products,
   // not the transforms), for GFLOP/s figures.
   int64_t macs_executed(int frames) const;
-  // The Winograd tile m the portable backend runs with (0: direct convs
-  // only; kWinogradM cut to fit the kernel).
+  // The Winograd tile m the portable backend runs its layers in Winograd
+  // form with (kWinogradM cut to fit the kernel; 0: no layer is, as on
+  // models too thin to repay it).
   int winograd_m() const;
 
   int max_frames() const;
