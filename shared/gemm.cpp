@@ -34,9 +34,22 @@ void gemm_pack_a(int M, int K, const float* a, PackedA* out) {
 }
 
 // One kMR x kNR block: acc += A_panel * B over K, B row k at x + off[k].
-template <int NV>
+// A larger than this streams from beyond L2 on every pass (the paper-size
+// model's deep layers: 1 to 12 MB each), faster with a software prefetch
+// kPrefetchAhead floats ahead of the panel being read (measured: paper
+// config 10 % faster on one thread; no change on the default model, whose
+// A matrices stay in cache, hence the threshold).
+constexpr size_t kPrefetchBytes = 512 << 10;
+constexpr int kPrefetchAhead = 1024;
+template <bool PF>
+static inline void prefetch_a(const float* a, int k) {
+  if (PF && (k & 1) == 0) __builtin_prefetch(a + kPrefetchAhead, 0, 2);  // every other k: one per 64-byte line at kMR = 8
+}
+
+template <int NV, bool PF>
 static inline void kernel(int K, const float* __restrict a, const float* __restrict x, const int* __restrict off, vf acc[kMR][NV]) {
   for (int k = 0; k < K; ++k, a += kMR) {
+    prefetch_a<PF>(a, k);
     const float* b = x + off[k];
     vf bv[NV];
     for (int v = 0; v < NV; ++v) bv[v] = load(b + v * kVL);
@@ -56,9 +69,10 @@ static inline void kernel(int K, const float* __restrict a, const float* __restr
 #endif
 constexpr int kPackPanels = MG_GEMM_PACK_PANELS;  // pack B when M has at least this many kMR-row panels
 
-template <int NV>
+template <int NV, bool PF>
 static inline void kernel_packed(int K, const float* __restrict a, const float* __restrict b, vf acc[kMR][NV]) {
   for (int k = 0; k < K; ++k, a += kMR, b += NV * kVL) {
+    prefetch_a<PF>(a, k);
     vf bv[NV];
     for (int v = 0; v < NV; ++v) bv[v] = load(b + v * kVL);
     for (int r = 0; r < kMR; ++r) {
@@ -102,7 +116,7 @@ void tile(const PackedA& A, const int* off, const float* xb, int k0, int kc, con
   // With many A panels per tile, gather the tile's B rows into one
   // contiguous panel first: the rows of a conv input lie far apart (one
   // page or more each), the panel is read once per A panel.
-  const bool pack = p_end - p_begin >= kPackPanels;
+  const bool pack = p_end - p_begin >= kPackPanels, pf = A.data.size() * sizeof(float) > kPrefetchBytes;
   if (pack)
     for (int k = 0; k < kc; ++k)
       for (int v = 0; v < NV; ++v) store(panel + static_cast<size_t>(k) * NR + v * kVL, load(xb + off[k0 + k] + v * kVL));
@@ -119,8 +133,13 @@ void tile(const PackedA& A, const int* off, const float* xb, int k0, int kc, con
       }
     }
     const float* ap = A.data.data() + (static_cast<size_t>(p) * K + k0) * kMR;
-    if (pack) kernel_packed<NV>(kc, ap, panel, acc);
-    else kernel<NV>(kc, ap, xb, off + k0, acc);
+    if (pf) {
+      if (pack) kernel_packed<NV, true>(kc, ap, panel, acc);
+      else kernel<NV, true>(kc, ap, xb, off + k0, acc);
+    } else {
+      if (pack) kernel_packed<NV, false>(kc, ap, panel, acc);
+      else kernel<NV, false>(kc, ap, xb, off + k0, acc);
+    }
     for (int i = 0; i < kMR && p * kMR + i < M; ++i) {
       float* dst = c + static_cast<size_t>(p * kMR + i) * ld_m;
       for (int v = 0; v < NV; ++v) {
