@@ -67,6 +67,22 @@ TEST_CASE("gemm: packed micro-kernel matches the naive reference", "[gemm]") {
       }
 }
 
+TEST_CASE("gemm: an A too big for L2 (the prefetching path) matches the naive reference", "[gemm]") {
+  const int M = 300, K = 520, N = 37;  // 624 KB of A, past the 512 KB prefetch threshold; a one-vector tail tile
+  std::vector<float> a(static_cast<size_t>(M) * K), b(static_cast<size_t>(K) * N + mg::kGemmSlack), bias(M), c(M * N), ref(M * N);
+  for (size_t i = 0; i < a.size(); ++i) a[i] = std::sin(i * 0.0037f);
+  for (size_t i = 0; i < b.size(); ++i) b[i] = std::cos(i * 0.011f);
+  for (int i = 0; i < M; ++i) bias[i] = 0.01f * i;
+  mg::PackedA pa;
+  mg::gemm_pack_a(M, K, a.data(), &pa);
+  REQUIRE(pa.data.size() * sizeof(float) > (512u << 10));
+  std::vector<int> off(K);
+  for (int k = 0; k < K; ++k) off[k] = k * N;
+  mg::gemm_conv(pa, off.data(), b.data(), 0, 1, N, bias.data(), mg::GemmOut{c.data(), static_cast<size_t>(N), 0});
+  mg::gemm_naive(M, N, K, a.data(), b.data(), bias.data(), ref.data());
+  for (int i = 0; i < M * N; ++i) REQUIRE(c[i] == Approx(ref[i]).margin(1e-3));
+}
+
 TEST_CASE("gemm: implicit conv form reads shifted rows in place", "[gemm]") {
   // C(m, r, t) = sum_k A(m, k) x[r * x_row + t + off[k]] with scattered
   // offsets, several rows and a strided output, without bias.
@@ -173,10 +189,11 @@ TEST_CASE("generator: Winograd convs equal direct convs on the shipped model (F3
   REQUIRE(ref.init(m, 256, mg::Backend::Eigen).ok());
   REQUIRE(ref.forward(feat.data(), T, w.data()).ok());
   std::vector<float> r(ref.output(), ref.output() + m.config.out_channels() * T);
-  for (int wm : {0, 2, 3, 4}) {
-    INFO("winograd_m " << wm);
+  for (int wm : {0, 2, 3, 4, -1})
+  for (int threads : {1, 2}) {  // -1: the default choice; 2 threads: the pool's split GEMMs, transforms, AdaIN
+    INFO("winograd_m " << wm << ", threads " << threads);
     mg::Generator g;
-    REQUIRE(g.init(m, 256, mg::Backend::Portable, 1, wm).ok());
+    REQUIRE(g.init(m, 256, mg::Backend::Portable, threads, wm).ok());
     for (int t : {T, 64}) {  // a shorter pass after a longer one reuses the shared planes
       REQUIRE(g.forward(feat.data(), t, w.data()).ok());
       if (t == T) CHECK(max_rel_err(g.output(), r) <= 1e-5);
