@@ -91,9 +91,10 @@ inline int reflect(int t, int T) {
 // The decoder's skip input is the encoder feature map (3 rows) tiled along
 // the joint axis H, and a conv with kernel height 3 and zero padding sees
 // only 5 distinct row neighbourhoods in it: the top row, the three interior
-// phases and the bottom row. So the skip half of dec{i} is computed over a
-// 6-row tiling (rows s0 s1 s2 s0 s1 s2) and output row h takes row
-// skip_row(h, H) of that: exact, and 27 / 6 times less work at H = 27.
+// phases and the bottom row. So the skip half of dec{i} is computed (by the
+// Winograd, eigen and xnnpack paths) over a 6-row tiling (rows s0 s1 s2 s0
+// s1 s2) and output row h takes row skip_row(h, H) of that: exact, and
+// 27 / 6 times less work at H = 27.
 inline int skip_rows(int H) { return model_skip_rows(H); }
 inline int skip_row(int h, int H) {
   if (H <= 6) return h;
