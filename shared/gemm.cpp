@@ -11,14 +11,7 @@
 
 namespace mg {
 
-typedef float vf __attribute__((vector_size(kVL * 4)));
-
-static inline vf load(const float* p) {
-  vf v;
-  std::memcpy(&v, p, sizeof v);
-  return v;
-}
-static inline void store(float* p, vf v) { std::memcpy(p, &v, sizeof v); }
+typedef VecF vf;
 
 void gemm_pack_a(int M, int K, const float* a, PackedA* out) {
   out->M = M;
@@ -52,7 +45,7 @@ static inline void kernel(int K, const float* __restrict a, const float* __restr
     prefetch_a<PF>(a, k);
     const float* b = x + off[k];
     vf bv[NV];
-    for (int v = 0; v < NV; ++v) bv[v] = load(b + v * kVL);
+    for (int v = 0; v < NV; ++v) bv[v] = vec_load(b + v * kVL);
     for (int r = 0; r < kMR; ++r) {
       vf av = a[r] - (vf){};  // broadcast
       for (int v = 0; v < NV; ++v) acc[r][v] += av * bv[v];
@@ -74,7 +67,7 @@ static inline void kernel_packed(int K, const float* __restrict a, const float* 
   for (int k = 0; k < K; ++k, a += kMR, b += NV * kVL) {
     prefetch_a<PF>(a, k);
     vf bv[NV];
-    for (int v = 0; v < NV; ++v) bv[v] = load(b + v * kVL);
+    for (int v = 0; v < NV; ++v) bv[v] = vec_load(b + v * kVL);
     for (int r = 0; r < kMR; ++r) {
       vf av = a[r] - (vf){};  // broadcast
       for (int v = 0; v < NV; ++v) acc[r][v] += av * bv[v];
@@ -92,7 +85,7 @@ inline vf load_part(const float* p, int n) {
 #else
   float t[kVL] = {};
   std::memcpy(t, p, sizeof(float) * n);
-  return load(t);
+  return vec_load(t);
 #endif
 }
 inline void store_part(float* p, vf v, int n) {
@@ -100,7 +93,7 @@ inline void store_part(float* p, vf v, int n) {
   _mm512_mask_storeu_ps(p, static_cast<__mmask16>((1u << n) - 1), (__m512)v);
 #else
   float t[kVL];
-  store(t, v);
+  vec_store(t, v);
   std::memcpy(p, t, sizeof(float) * n);
 #endif
 }
@@ -119,7 +112,7 @@ void tile(const PackedA& A, const int* off, const float* xb, int k0, int kc, con
   const bool pack = p_end - p_begin >= kPackPanels, pf = A.data.size() * sizeof(float) > kPrefetchBytes;
   if (pack)
     for (int k = 0; k < kc; ++k)
-      for (int v = 0; v < NV; ++v) store(panel + static_cast<size_t>(k) * NR + v * kVL, load(xb + off[k0 + k] + v * kVL));
+      for (int v = 0; v < NV; ++v) vec_store(panel + static_cast<size_t>(k) * NR + v * kVL, vec_load(xb + off[k0 + k] + v * kVL));
   for (int p = p_begin; p < p_end; ++p) {
     vf acc[kMR][NV];
     for (int i = 0; i < kMR; ++i) {
@@ -128,7 +121,7 @@ void tile(const PackedA& A, const int* off, const float* xb, int k0, int kc, con
       for (int v = 0; v < NV; ++v) {
         const int n = std::min(kVL, w - v * kVL);
         if (first || m >= M) acc[i][v] = ((first && bias && m < M) ? bias[m] : 0.f) - (vf){};
-        else if (n == kVL) acc[i][v] = load(src + v * kVL);
+        else if (n == kVL) acc[i][v] = vec_load(src + v * kVL);
         else acc[i][v] = n > 0 ? load_part(src + v * kVL, n) : (vf){};
       }
     }
@@ -144,7 +137,7 @@ void tile(const PackedA& A, const int* off, const float* xb, int k0, int kc, con
       float* dst = c + static_cast<size_t>(p * kMR + i) * ld_m;
       for (int v = 0; v < NV; ++v) {
         const int n = std::min(kVL, w - v * kVL);
-        if (n == kVL) store(dst + v * kVL, acc[i][v]);
+        if (n == kVL) vec_store(dst + v * kVL, acc[i][v]);
         else if (n > 0) store_part(dst + v * kVL, acc[i][v], n);
       }
     }

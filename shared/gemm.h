@@ -17,6 +17,7 @@
 #pragma once
 
 #include <cstddef>
+#include <cstring>
 #include <vector>
 
 namespace mg {
@@ -36,6 +37,17 @@ constexpr int kVL = 4;  // SSE2, NEON, WebAssembly SIMD128
 #ifndef MG_GEMM_NV
 #define MG_GEMM_NV 2
 #endif
+// One kVL-float vector of the GCC/Clang vector extensions, and unaligned
+// moves of it: the building block of the core's kernels (GEMM, Winograd
+// transforms, AdaIN).
+typedef float VecF __attribute__((vector_size(kVL * 4)));
+inline VecF vec_load(const float* p) {
+  VecF v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+inline void vec_store(float* p, VecF v) { std::memcpy(p, &v, sizeof v); }
+
 constexpr int kMR = MG_GEMM_MR;
 constexpr int kNV = MG_GEMM_NV;  // vectors per tile row
 constexpr int kNR = kNV * kVL;

@@ -132,13 +132,7 @@ struct Act {
   static size_t floats(int C, int H, int T, int p) { return static_cast<size_t>(C) * (H + 2) * (T + 2 * p) + kGemmSlack + 2 * p; }
 };
 
-typedef float vf __attribute__((vector_size(kVL * 4)));
-inline vf vload(const float* p) {
-  vf v;
-  std::memcpy(&v, p, sizeof v);
-  return v;
-}
-inline void vstore(float* p, vf v) { std::memcpy(p, &v, sizeof v); }
+typedef VecF vf;
 
 // AdaIN's statistics of one channel, gathered row by row where its values
 // are written (the pass that writes them, not one more over the map): sums
@@ -154,9 +148,9 @@ struct ChannelSums {
   void sum_into(float* dst, const float* a, const float* b, int T) {
     const int tv = T / kVL * kVL;
     for (int t = 0; t < tv; t += kVL) {
-      vf v = vload(a + t);
-      if (b) v += vload(b + t);
-      if (dst) vstore(dst + t, v);
+      vf v = vec_load(a + t);
+      if (b) v += vec_load(b + t);
+      if (dst) vec_store(dst + t, v);
       const vf d = v - x0;
       s += d;
       q += d * d;
@@ -718,10 +712,10 @@ void Generator::Impl::adain(const Layer& L, const Act& y, const double* stats) c
     for (int h = 0; h < y.H; ++h) {
       float* v = y.row(c, h);
       for (int t = 0; t < tv; t += kVL) {
-        vf d = vload(v + t) * g + b;
+        vf d = vec_load(v + t) * g + b;
         const vf e = d * slope;
         d = d > e ? d : e;  // LeakyReLU as max(x, slope x), 0 <= slope <= 1
-        vstore(v + t, d);
+        vec_store(v + t, d);
       }
       for (int t = tv; t < T; ++t) v[t] = leaky(v[t] * g + b, slope);
     }

@@ -10,14 +10,7 @@ namespace mg {
 
 namespace {
 
-typedef float vf __attribute__((vector_size(kVL * 4)));
-
-inline vf load(const float* p) {
-  vf v;
-  std::memcpy(&v, p, sizeof v);
-  return v;
-}
-inline void store(float* p, vf v) { std::memcpy(p, &v, sizeof v); }
+typedef VecF vf;
 
 // Inverse of an n x n matrix by Gauss-Jordan elimination with partial pivoting.
 bool invert(std::vector<double> a, int n, std::vector<double>* inv) {
@@ -75,16 +68,16 @@ void input_row(const Winograd& wg, const float* x, int last, int tiles, float* p
   const float* bt = wg.bt.data();
   for (int j = 0; j < tv; j += kVL) {
     vf d[A];
-    for (int l = 0; l < A; ++l) d[l] = load(phase + static_cast<size_t>(l % m) * len + j + l / m);
+    for (int l = 0; l < A; ++l) d[l] = vec_load(phase + static_cast<size_t>(l % m) * len + j + l / m);
     const int lanes = std::min(kVL, tiles - j);
     for (int xi = 0; xi < A; ++xi) {
       vf s = {};
       for (int l = 0; l < A; ++l) s += bt[xi * A + l] * d[l];
       if (lanes == kVL) {
-        store(v + xi * plane + j, s);
+        vec_store(v + xi * plane + j, s);
       } else {  // the row's last tiles: nothing is written past them
         float tmp[kVL];
-        store(tmp, s);
+        vec_store(tmp, s);
         std::memcpy(v + xi * plane + j, tmp, sizeof(float) * lanes);
       }
     }
@@ -97,12 +90,12 @@ void output_row(const Winograd& wg, const float* u, size_t plane, int frames, fl
   const float* at = wg.at.data();
   for (int j = 0; j < tiles; j += kVL) {
     vf d[A];
-    for (int xi = 0; xi < A; ++xi) d[xi] = load(u + xi * plane + j);
+    for (int xi = 0; xi < A; ++xi) d[xi] = vec_load(u + xi * plane + j);
     alignas(64) float out[kWinogradMaxAlpha][kVL];
     for (int i = 0; i < m; ++i) {
       vf s = bias - (vf){};
       for (int xi = 0; xi < A; ++xi) s += at[i * A + xi] * d[xi];
-      store(out[i], s);
+      vec_store(out[i], s);
     }
     const int lanes = std::min(kVL, tiles - j);
     if (lanes == kVL && (j + kVL) * m <= frames) {
