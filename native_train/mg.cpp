@@ -208,7 +208,7 @@ int main(int argc, char** argv) {
   gen->add_option("--seed", ga.seed, "noise seed (0: each style's mean)")->capture_default_str();
   gen->add_option("--strength", ga.strength, "style strength (1 = as trained)")->capture_default_str()->check(CLI::Range(-3.0, 3.0));
   gen->add_option("--fps", ga.fps, "BVH frame rate (15 as generated, 30, 60)")->capture_default_str()->check(CLI::Range(1.0, 240.0));
-  gen->add_option("--backend", ga.backend, "auto, portable or xnnpack")->capture_default_str();
+  gen->add_option("--backend", ga.backend, "auto (portable), portable or xnnpack")->capture_default_str();
   gen->add_option("--out", ga.out, "output .bvh or .json")->capture_default_str();
   gen->add_flag("--no-cleanup", ga.no_cleanup, "skip the foot-contact cleanup");
   gen->add_flag("--list-styles", ga.list_styles, "print the model's styles and exit");

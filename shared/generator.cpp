@@ -974,15 +974,12 @@ Generator::~Generator() = default;
 
 Status Generator::init(const Model& model, int max_frames, Backend backend, int threads, int winograd_m) {
   if (threads < 0 || threads > 256) return errorf("%d threads: use 0 (one per core) to 256", threads);
-  // Auto: the faster of the two as measured by mg bench on this kind of
-  // machine: XNNPACK for small models (the default model: 0.5 MMAC per
-  // frame, where it is as fast on one thread and faster on two), portable
-  // with Winograd for large ones (the paper config: 51 MMAC per frame,
-  // where portable takes about 0.6 of XNNPACK's time).
-  if (backend == Backend::Auto) {
-    const bool large = model_macs(model.config, 256) / 256 >= 5000000;
-    backend = backend_available(Backend::Xnnpack) && !large ? Backend::Xnnpack : Backend::Portable;
-  }
+  // Auto: portable, the fastest as measured by mg bench on this kind of
+  // machine for every model we ship or benchmark: the tiny model 0.14 ms
+  // against XNNPACK's 0.56 (one thread), the default model 1.41 to 1.48 ms
+  // against 1.75 to 1.80 (one thread) and 1.28 to 1.35 against 1.31 to 1.47
+  // (two), the paper config about 0.55 of XNNPACK's time.
+  if (backend == Backend::Auto) backend = Backend::Portable;
   if (!backend_available(backend)) return errorf("backend '%s' is not built into this binary", backend_name(backend));
   // A fresh plan each time; on failure the generator is left uninitialised
   // (forward() then says so) rather than half re-planned.
