@@ -26,7 +26,6 @@ void gemm_pack_a(int M, int K, const float* a, PackedA* out) {
       }
 }
 
-// One kMR x kNR block: acc += A_panel * B over K, B row k at x + off[k].
 // A larger than this streams from beyond L2 on every pass (the paper-size
 // model's deep layers: 1 to 12 MB each), faster with a software prefetch
 // kPrefetchAhead floats ahead of the panel being read (measured: paper
@@ -39,6 +38,7 @@ static inline void prefetch_a(const float* a, int k) {
   if (PF && (k & 1) == 0) __builtin_prefetch(a + kPrefetchAhead, 0, 2);  // every other k: one per 64-byte line at kMR = 8
 }
 
+// One kMR x (NV kVL) block: acc += A_panel * B over K, B row k at x + off[k].
 template <int NV, bool PF>
 static inline void kernel(int K, const float* __restrict a, const float* __restrict x, const int* __restrict off, vf acc[kMR][NV]) {
   for (int k = 0; k < K; ++k, a += kMR) {
@@ -168,10 +168,6 @@ void conv_tiles(const PackedA& A, const int* off, const float* x, size_t x_row, 
     }
   }
 }
-
-}  // namespace
-
-namespace {
 
 template <int NV>
 void gemm_run(const PackedA& A, const int* off, const float* x, size_t x_row, int rows, int cols, const float* bias, GemmOut out,

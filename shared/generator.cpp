@@ -406,8 +406,8 @@ Status Generator::Impl::build(const Model& m, int frames) {
     if (eigen) {  // im2col of the stride-1 convs, the gathered ConvT input, the dense outputs
       scratch_max = std::max(scratch_max, static_cast<size_t>(c) * H * T);
       cols_max = std::max(cols_max, static_cast<size_t>(c) * 3 * K * H * T);
+      cols_max = std::max(cols_max, static_cast<size_t>(cfg.widths[i]) * cfg.joint_axis(i) * (frames >> i));
     }
-    if (eigen) cols_max = std::max(cols_max, static_cast<size_t>(cfg.widths[i]) * cfg.joint_axis(i) * (frames >> i));  // a ConvT's gathered input
     off_max = std::max(off_max, std::max(static_cast<size_t>(c) * 3 * K, static_cast<size_t>(2 * cfg.widths[i])));
   }
   if (eigen) cols_max = std::max(cols_max, static_cast<size_t>(out.cin) * h0 * frames);
@@ -612,7 +612,6 @@ void Generator::Impl::conv_winograd(const Layer& L, const Act& x, GemmOut y) {
 // and kw = 0 (ti = t + 1).
 void Generator::Impl::conv_t(const Layer& L, const Act& x, const Act& y, double* stats) {
   const int Hin = x.H, Tin = x.T, u = L.up;
-  const double work = static_cast<double>(L.cout) * y.H * y.T * 2;
   if (backend == Backend::Eigen) {  // one GEMM to columns [(cout, kh, kw)][Hin][Tin] of the dense input, then col2im
     const int Nin = Hin * Tin;
     for (int ci = 0; ci < L.cin; ++ci)
@@ -651,7 +650,7 @@ void Generator::Impl::conv_t(const Layer& L, const Act& x, const Act& y, double*
     gemm_conv(L.a_phase[q], off.data(), x.row(0, 0), 0, 1, static_cast<int>((Hin - 1) * R + Tin), L.bias_rows.data(),
               GemmOut{planes + q * M * N, N, 0}, pool.get());
   }
-  par(L.cout, work, [&](int co_begin, int co_end) {
+  par(L.cout, static_cast<double>(L.cout) * y.H * y.T * 2, [&](int co_begin, int co_end) {
     for (int co = co_begin; co < co_end; ++co) {
       ChannelSums cs(planes[static_cast<size_t>(co) * u * N]);  // y(co, 0, 0)
       for (int kh = 0; kh < u; ++kh)
