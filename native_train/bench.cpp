@@ -96,9 +96,10 @@ Status bench_run(const BenchOptions& o) {
   const ModelConfig& c = m.config;
   // One generator pass of a walk this long (the path plus the walker's lead-in and lead-out).
   const int frames = walk_pass_frames(c, static_cast<int>(std::ceil(o.seconds * c.fps)));
-  // Speeds count the MACs each backend executes (the skip halves of the
-  // decoder over 6 rows, see model_macs_executed; Winograd layers their
-  // GEMMs' products, see Generator::macs_executed), not the graph's nominal MACs.
+  // Speeds count the MACs each backend executes (Generator::macs_executed:
+  // the skip halves of the decoder over 6 tiled rows, see
+  // model_macs_executed, or by row kind on the portable direct path;
+  // Winograd layers their GEMMs' products), not the graph's nominal MACs.
   std::printf("model %s: %lld parameters, %.1f MMAC per %d-frame pass (%.1f s at %g fps); the core executes %.1f MMAC of them\n",
               c.name.c_str(), static_cast<long long>(model_parameters(c)), model_macs(c, frames) / 1e6, frames, o.seconds, c.fps,
               model_macs_executed(c, frames) / 1e6);
