@@ -4,6 +4,7 @@
 #include <nlohmann/json.hpp>
 
 #include "curve.h"
+#include "gait.h"
 #include "io.h"
 #include "safetensors.h"
 
@@ -19,8 +20,9 @@ std::vector<float> to_vec(const torch::Tensor& t) {
 }
 
 // Path features of a fixed test curve: a quarter circle then an S, sampled
-// as the core samples drawn paths.
-torch::Tensor golden_features(int frames, int variant) {
+// as the core samples drawn paths; with the phase rows (a steady 1.8 steps/s)
+// when the model has them.
+torch::Tensor golden_features(int frames, int variant, bool phase_rows) {
   std::vector<double> xz;
   if (variant == 0) {
     for (int i = 0; i <= 8; ++i) xz.insert(xz.end(), {3 * std::sin(i * kPi / 16), 3 - 3 * std::cos(i * kPi / 16)});
@@ -37,7 +39,14 @@ torch::Tensor golden_features(int frames, int variant) {
   path_headings(p.data(), frames, &h);
   std::vector<float> f(static_cast<size_t>(frames) * kPathFeatures);
   path_features(p.data(), h.data(), frames, f.data());
-  return torch::from_blob(f.data(), {1, frames, kPathFeatures}).transpose(1, 2).contiguous().clone();
+  auto path = torch::from_blob(f.data(), {1, frames, kPathFeatures}).transpose(1, 2).contiguous().clone();
+  if (!phase_rows) return path;
+  std::vector<double> speed(frames, co.speed), ph;
+  gait_plan_phase(GaitStyle{co.speed, 1.8, 0}, 0.5, speed.data(), frames, co.fps, 0.25 * variant, &ph);
+  std::vector<float> pf(static_cast<size_t>(frames) * kPhaseFeatures);
+  gait_phase_features(ph.data(), frames, pf.data());
+  auto rows = torch::from_blob(pf.data(), {1, frames, kPhaseFeatures}).transpose(1, 2).contiguous().clone();
+  return torch::cat({path, rows}, 1);
 }
 
 }  // namespace
@@ -80,6 +89,11 @@ Status model_export_bytes(RunState& st, bool f16, int samples, std::string* weig
   w.metadata["pos_std"] = json(to_vec(st.pos_std)).dump();
   w.metadata["license"] = st.cfg.train.license;
   w.metadata["iterations"] = std::to_string(st.iter);
+  if (!st.gait.empty()) {
+    json sp = json::array(), ca = json::array(), sd = json::array();
+    for (const GaitStyle& gs : st.gait) sp.push_back(gs.speed), ca.push_back(gs.cadence), sd.push_back(gs.spread);
+    w.metadata["gait"] = json{{"exponent", st.gait_exponent}, {"speed", sp}, {"cadence", ca}, {"spread", sd}}.dump();
+  }
   w.metadata["producer"] = "motiongan-cpp mg export";
   *weights = w.serialize();
 
@@ -90,10 +104,10 @@ Status model_export_bytes(RunState& st, bool f16, int samples, std::string* weig
   auto z0 = torch::randn({1, mc.z_dim});
   auto style0 = torch::zeros({1}, torch::kLong);
   auto w0 = st.g->mapping->forward(style0, z0);
-  auto f0 = golden_features(T0, 0);
+  auto f0 = golden_features(T0, 0, mc.phase);
   auto y0 = st.g->forward(f0, w0);
   auto w1 = torch::tensor(mean_w[std::min(1, mc.num_styles - 1)].get<std::vector<float>>()).view({1, -1});
-  auto f1 = golden_features(T1, 1);
+  auto f1 = golden_features(T1, 1, mc.phase);
   auto y1 = st.g->forward(f1, w1);
   auto add = [&](const std::string& n, const torch::Tensor& t) {
     std::vector<float> v = to_vec(t);

@@ -72,7 +72,7 @@ int cmd_data_info(const std::string& path) {
 
 struct GenerateArgs {
   std::string model = "models/default.safetensors", style = "normal", path = "0,0;4,0", path_file, out = "walk.bvh", backend = "auto";
-  double speed = 1.3, fps = 30, strength = 1.0;
+  double speed = 0, fps = 30, strength = 1.0;  // speed 0: the mix's natural speed
   uint32_t seed = 1;
   bool list_styles = false, no_cleanup = false;
 };
@@ -127,18 +127,19 @@ int cmd_generate(const GenerateArgs& a) {
   std::vector<double> xz;
   st = a.path_file.empty() ? parse_path(a.path, &xz) : read_path_file(a.path_file, &xz);
   if (!st) return fail(st);
+  std::vector<float> mix, w(model.config.style_dim);
+  if (!(st = mg::style_parse(model, a.style, &mix))) return fail(st);
+  mg::WalkOptions wo;
+  wo.foot_cleanup = !a.no_cleanup;
+  const bool natural = mg::style_gait(model, mix, a.seed, static_cast<float>(a.strength), &wo.gait);
   mg::CurveOptions co;
-  co.speed = a.speed;
+  co.speed = a.speed > 0 ? a.speed : natural ? wo.gait.gait.speed : 1.3;
   co.fps = model.config.fps;
   mg::CurveSamples curve;
   if (!(st = mg::curve_resample(xz.data(), xz.size() / 2, co, &curve))) return fail(st);
   mg::Walker walker;
   if (!(st = walker.init(model, backend))) return fail(st);
-  std::vector<float> mix, w(model.config.style_dim);
-  if (!(st = mg::style_parse(model, a.style, &mix))) return fail(st);
   mg::style_w(walker.generator(), model, mix, a.seed, static_cast<float>(a.strength), w.data());
-  mg::WalkOptions wo;
-  wo.foot_cleanup = !a.no_cleanup;
   mg::Walk walk;
   if (!(st = walker.generate(curve, w.data(), wo, &walk))) return fail(st);
   std::string out;
@@ -148,6 +149,9 @@ int cmd_generate(const GenerateArgs& a) {
   std::printf("wrote %s: %d frames (%.1f s along a %.1f m path), style %s, seed %u, backend %s\n", a.out.c_str(), walk.frames,
               (walk.frames - 1) / model.config.fps, curve.length, mg::style_format(model, mix).c_str(), a.seed,
               mg::backend_name(walker.generator().backend()));
+  std::printf("speed %.2f m/s (%s)", co.speed, a.speed > 0 ? "--speed" : natural ? "the mix's natural speed" : "default; the model stores no natural speed");
+  if (model.config.phase) std::printf(", cadence %.2f steps/s", mg::gait_cadence(wo.gait.gait, wo.gait.exponent, co.speed));
+  std::printf("\n");
   return 0;
 }
 
@@ -204,7 +208,7 @@ int main(int argc, char** argv) {
   gen->add_option("--style", ga.style, "style, weights or arithmetic: \"happy\", \"happy:0.8,sad:0.2\", \"old - normal + proud\"")->capture_default_str();
   gen->add_option("--path", ga.path, "control points in metres on the ground: \"x,z;x,z;...\"")->capture_default_str();
   gen->add_option("--path-file", ga.path_file, "JSON file of [[x, z], ...] control points (instead of --path)");
-  gen->add_option("--speed", ga.speed, "walking speed along the path, m/s")->capture_default_str()->check(CLI::Range(0.2, 5.0));
+  gen->add_option("--speed", ga.speed, "walking speed along the path, m/s (default: the style mix's natural speed)")->check(CLI::Range(0.2, 5.0));
   gen->add_option("--seed", ga.seed, "noise seed (0: each style's mean)")->capture_default_str();
   gen->add_option("--strength", ga.strength, "style strength (1 = as trained)")->capture_default_str()->check(CLI::Range(-3.0, 3.0));
   gen->add_option("--fps", ga.fps, "BVH frame rate (15 as generated, 30, 60)")->capture_default_str()->check(CLI::Range(1.0, 240.0));

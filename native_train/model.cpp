@@ -59,7 +59,7 @@ GenNetImpl::GenNetImpl(const ModelConfig& c) : cfg(c) {
   mapping = register_module("mapping", Mapping(c));
   const int n = c.levels(), K = c.kernel;
   for (int i = 0; i <= n; ++i) {
-    int in = i == 0 ? 1 : c.widths[i - 1];
+    int in = i == 0 ? c.input_channels() : c.widths[i - 1];
     enc.push_back(register_module("enc" + std::to_string(i),
                                   ConvAdaIN(in, c.widths[i], 3, K, i == 0 ? 1 : 2, false, 1, c.style_dim, c.leaky_slope, c.norm_eps)));
   }
@@ -76,9 +76,10 @@ GenNetImpl::GenNetImpl(const ModelConfig& c) : cfg(c) {
 
 torch::Tensor GenNetImpl::forward(const torch::Tensor& feat, const torch::Tensor& w) {
   const int n = cfg.levels();
-  TORCH_CHECK(feat.dim() == 3 && feat.size(1) == 3, "generator input must be [B, 3, T]");
+  const int cin = cfg.input_channels();
+  TORCH_CHECK(feat.dim() == 3 && feat.size(1) == 3 * cin, "generator input must be [B, ", 3 * cin, ", T]");
   TORCH_CHECK(feat.size(2) % cfg.time_multiple() == 0, "generator input length must be a multiple of ", cfg.time_multiple());
-  auto x = feat.unsqueeze(1);  // [B, 1, H=3, T]
+  auto x = feat.reshape({feat.size(0), cin, 3, feat.size(2)});  // [B, Cin, H=3, T]
   std::vector<torch::Tensor> skips;
   for (int i = 0; i <= n; ++i) {
     x = enc[i]->forward(x, w);

@@ -2,7 +2,7 @@
 //
 //   mg::GenNet g(cfg);                       // cfg: mg::ModelConfig (shared/model_config.h)
 //   torch::Tensor w = g->mapping(style, z);     // [B] int64, [B, z_dim] -> [B, style_dim]
-//   torch::Tensor y = g->forward(feat, w);      // [B, 3, T] path features -> [B, 3J, T] normalised poses
+//   torch::Tensor y = g->forward(feat, w);      // [B, 3 Cin, T] path (+ phase) features -> [B, 3J, T] normalised poses
 //   mg::Discriminator d(dcfg, in_channels, num_styles);
 //   auto [real_logit, style_logits] = d->forward(x);   // x: [B, 3J + 3, T]
 //
@@ -42,7 +42,7 @@ TORCH_MODULE(Mapping);
 
 struct GenNetImpl : torch::nn::Module {
   explicit GenNetImpl(const ModelConfig& c);
-  // feat: [B, 3, T] (T a multiple of cfg.time_multiple()); w: [B, style_dim].
+  // feat: [B, 3 Cin, T]: path rows, then phase rows when cfg.phase (T a multiple of cfg.time_multiple()); w: [B, style_dim].
   torch::Tensor forward(const torch::Tensor& feat, const torch::Tensor& w);
   ModelConfig cfg;
   Mapping mapping{nullptr};

@@ -76,6 +76,7 @@ Status run_config_parse(const std::string& text, RunConfig* out) {
     MG_TRY(read_num(t, "real_target", &c.real_target));
     MG_TRY(read_num(t, "fake_target", &c.fake_target));
     MG_TRY(read_num(t, "smooth_sigma", &c.smooth_sigma));
+    MG_TRY(read_num(t, "w_foot", &c.w_foot));
     MG_TRY(read_num(t, "curve_pool", &c.curve_pool));
     MG_TRY(read_num(t, "checkpoint_minutes", &c.checkpoint_minutes));
     MG_TRY(read_num(t, "checkpoint_every", &c.checkpoint_every));
@@ -135,6 +136,7 @@ void clip_to_path_frame(const Dataset& d, const Clip& c, double factor, double s
   e->pose.resize(static_cast<size_t>(T) * J * 3);
   e->path = path;
   e->world = rs.positions;
+  e->factor = factor;
   for (int f = 0; f < T; ++f)
     for (int j = 0; j < J; ++j) {
       Vec3 l = path_to_local(rs.at(f, j), path[f], heading[f]);
@@ -143,6 +145,89 @@ void clip_to_path_frame(const Dataset& d, const Clip& c, double factor, double s
       o[1] = static_cast<float>(l.y);
       o[2] = static_cast<float>(l.z);
     }
+  // Gait phase from the feet; its rate smoothed over about a step (sigma 4
+  // frames at 15 fps), as the phase inference integrates is smooth too.
+  std::vector<double> lead, phase, rate(T), smooth(T);
+  gait_lead(gait_joints(d.skeleton), rs.positions.data(), J, heading.data(), T, &lead);
+  e->steps = gait_phase(lead.data(), T, 0.9 / d.fps, &phase);
+  for (int f = 0; f + 1 < T; ++f) rate[f] = phase[f + 1] - phase[f];
+  if (T >= 2) rate[T - 1] = rate[T - 2];
+  const double sg = 4 * d.fps / 15;
+  const int r = static_cast<int>(std::ceil(3 * sg));
+  for (int f = 0; f < T; ++f) {
+    double s = 0, ws = 0;
+    for (int k = -r; k <= r; ++k) {
+      if (f + k < 0 || f + k >= T) continue;
+      double wk = std::exp(-0.5 * k * k / (sg * sg));
+      s += wk * rate[f + k];
+      ws += wk;
+    }
+    rate[f] = s / ws;
+  }
+  double off = 0;
+  smooth[0] = 0;
+  for (int f = 1; f < T; ++f) smooth[f] = smooth[f - 1] + rate[f - 1];
+  for (int f = 0; f < T; ++f) off += phase[f] - smooth[f];
+  for (int f = 0; f < T; ++f) smooth[f] += off / T;
+  e->phase.resize(static_cast<size_t>(T) * kPhaseFeatures);
+  gait_phase_features(smooth.data(), T, e->phase.data());
+}
+
+void train_gait_stats(const TrainData& td, int S, double fps, std::vector<GaitStyle>* out, double* exponent) {
+  struct Take { int style; double lv, lc; };
+  std::vector<Take> takes;
+  for (const TrainData::Entry& e : td.entries) {
+    if (e.factor != 1.0 || e.steps < 4 || e.frames < 2) continue;
+    // Over the frames where the take walks (path faster than 0.3 m/s), so
+    // standing at the start or end counts for neither speed nor cadence.
+    double vs = 0, rate = 0;
+    int n = 0;
+    for (int f = 0; f < e.frames; ++f) {
+      const double v = e.feat[static_cast<size_t>(f) * kPathFeatures] / 10 * fps;
+      if (v < 0.3) continue;
+      vs += v;
+      rate += e.phase[static_cast<size_t>(f) * kPhaseFeatures + 2] / 10;  // cycles per frame
+      ++n;
+    }
+    if (n < fps) continue;
+    const double v = vs / n, cad = rate / n * fps * 2;
+    if (v < 0.2 || cad < 0.3) continue;  // in-place cycles and takes without a gait
+    takes.push_back({e.style, std::log(v), std::log(cad)});
+  }
+  std::vector<double> mv(S, 0), mc(S, 0);
+  std::vector<int> n(S, 0);
+  for (const Take& t : takes) {
+    mv[t.style] += t.lv;
+    mc[t.style] += t.lc;
+    ++n[t.style];
+  }
+  double sxy = 0, sxx = 0;
+  for (int s = 0; s < S; ++s)
+    if (n[s]) mv[s] /= n[s], mc[s] /= n[s];
+  for (const Take& t : takes) {
+    sxy += (t.lv - mv[t.style]) * (t.lc - mc[t.style]);
+    sxx += (t.lv - mv[t.style]) * (t.lv - mv[t.style]);
+  }
+  // Within-style speed varies little in most data; without a clear slope the
+  // exponent stays at 0.5 (cadence ~ sqrt(speed)), clamped to [0.2, 1].
+  *exponent = sxx > 1e-3 ? std::clamp(sxy / sxx, 0.2, 1.0) : 0.5;
+  double all_v = 0, all_c = 0;
+  for (const Take& t : takes) all_v += t.lv, all_c += t.lc;
+  out->assign(S, GaitStyle());
+  if (!takes.empty()) {
+    for (GaitStyle& g : *out) g = {std::exp(all_v / takes.size()), std::exp(all_c / takes.size()), 0.05};
+  }
+  std::vector<double> ss(S, 0);
+  for (const Take& t : takes) {
+    double r = (t.lc - mc[t.style]) - *exponent * (t.lv - mv[t.style]);
+    ss[t.style] += r * r;
+  }
+  for (int s = 0; s < S; ++s) {
+    if (!n[s]) continue;
+    (*out)[s].speed = std::exp(mv[s]);
+    (*out)[s].cadence = std::exp(mc[s]);
+    (*out)[s].spread = n[s] >= 2 ? std::clamp(std::sqrt(ss[s] / (n[s] - 1)), 0.02, 0.15) : 0.05;
+  }
 }
 
 void train_pose_stats(const TrainData& td, std::vector<float>* mean, std::vector<float>* stdv) {
@@ -191,8 +276,9 @@ struct Batch {
 
 class Sampler {
  public:
-  Sampler(const TrainData& td, int window, torch::Tensor mean, torch::Tensor std)
-      : td_(td), window_(window), mean_(mean.view({1, -1, 1})), std_(std.view({1, -1, 1})) {
+  // rows: floats per frame of the generator's input (3, or 6 with the phase).
+  Sampler(const TrainData& td, int window, int rows, torch::Tensor mean, torch::Tensor std)
+      : td_(td), window_(window), rows_(rows), mean_(mean.view({1, -1, 1})), std_(std.view({1, -1, 1})) {
     for (size_t s = 0; s < td.by_style.size(); ++s)
       if (!td.by_style[s].empty()) styles_.push_back(static_cast<int>(s));
   }
@@ -222,30 +308,35 @@ class Sampler {
 
  private:
   Batch make(const std::vector<int>& idx, const std::vector<int>& off) {
-    const int B = static_cast<int>(idx.size()), T = window_, C = td_.num_joints * 3;
+    const int B = static_cast<int>(idx.size()), T = window_, C = td_.num_joints * 3, R = rows_;
     auto pose = torch::empty({B, T, C});
-    auto feat = torch::empty({B, T, kPathFeatures});
+    auto feat = torch::empty({B, T, R});
     auto style = torch::empty({B}, torch::kLong);
     for (int b = 0; b < B; ++b) {
       const TrainData::Entry& e = td_.entries[idx[b]];
       std::memcpy(pose[b].data_ptr<float>(), &e.pose[static_cast<size_t>(off[b]) * C], sizeof(float) * T * C);
-      std::memcpy(feat[b].data_ptr<float>(), &e.feat[static_cast<size_t>(off[b]) * kPathFeatures], sizeof(float) * T * kPathFeatures);
+      float* fo = feat[b].data_ptr<float>();
+      for (int t = 0; t < T; ++t) {
+        const size_t src = static_cast<size_t>(off[b] + t);
+        std::memcpy(fo + static_cast<size_t>(t) * R, &e.feat[src * kPathFeatures], sizeof(float) * kPathFeatures);
+        if (R > kPathFeatures) std::memcpy(fo + static_cast<size_t>(t) * R + kPathFeatures, &e.phase[src * kPhaseFeatures], sizeof(float) * kPhaseFeatures);
+      }
       style[b] = e.style;
     }
     return {(pose.transpose(1, 2) - mean_) / std_, feat.transpose(1, 2).contiguous(), style};
   }
   const TrainData& td_;
-  int window_;
+  int window_, rows_;
   torch::Tensor mean_, std_;
   std::vector<int> styles_;
 };
 
 struct Losses {
   double d_total = 0, d_real = 0, d_fake = 0, d_style = 0, d_acc = 0;
-  double g_total = 0, g_adv = 0, g_style = 0, g_curve = 0, g_bone = 0, g_acc = 0;
+  double g_total = 0, g_adv = 0, g_style = 0, g_curve = 0, g_bone = 0, g_acc = 0, g_foot = 0;
 };
 
-const char* kLogHeader = "iter,seconds,d_total,d_real,d_fake,d_style,d_style_acc,g_total,g_adv,g_style,g_curve_cm,g_bone_pct,g_style_acc";
+const char* kLogHeader = "iter,seconds,d_total,d_real,d_fake,d_style,d_style_acc,g_total,g_adv,g_style,g_curve_cm,g_bone_pct,g_style_acc,g_foot_cms";
 
 torch::Tensor bce(const torch::Tensor& logit, double target) {
   return F::binary_cross_entropy_with_logits(logit, torch::full_like(logit, target));
@@ -273,10 +364,38 @@ std::pair<torch::Tensor, torch::Tensor> shape_losses(const torch::Tensor& pose_n
   return {curve_cm, bone_pct};
 }
 
+// Ground speed (m/s) of the toes, weighted by closeness to the floor (1 below
+// 3 cm, 0 above 5; weights detached). Poses are in the path frame, so a toe's
+// world displacement over a frame, seen from frame t, is (0, v_t) + R(w_t)
+// l_{t+1} - l_t, with v, w the path's speed and yaw rate (feature rows 0, 1)
+// and R(a) the path frame's rotation (path_to_world).
+torch::Tensor foot_loss(const torch::Tensor& pose_norm, const torch::Tensor& feat, const torch::Tensor& mean, const torch::Tensor& std,
+                        const Skeleton& sk, double fps) {
+  auto p = pose_norm * std.view({1, -1, 1}) + mean.view({1, -1, 1});
+  const int64_t B = p.size(0), T = p.size(2), J = sk.size();
+  auto pj = p.view({B, J, 3, T});
+  auto v = feat.select(1, 0).slice(1, 0, T - 1) / 10, w = feat.select(1, 1).slice(1, 0, T - 1) / 10;  // [B, T-1]
+  GaitJoints gj = gait_joints(sk);
+  torch::Tensor total = torch::zeros({});
+  if (!gj.ok) return total;
+  for (int k = 0; k < 2; ++k) {
+    auto toe = pj.select(1, gj.toe[k]);  // [B, 3, T]
+    auto x0 = toe.select(1, 0).slice(1, 0, T - 1), z0 = toe.select(1, 2).slice(1, 0, T - 1);
+    auto x1 = toe.select(1, 0).slice(1, 1, T), z1 = toe.select(1, 2).slice(1, 1, T);
+    auto c = torch::cos(w), s = torch::sin(w);
+    auto dx = x1 * c + z1 * s - x0, dz = -x1 * s + z1 * c + v - z0;
+    auto sp = torch::sqrt(dx * dx + dz * dz + 1e-8) * fps;
+    auto y = (toe.select(1, 1).slice(1, 0, T - 1) + toe.select(1, 1).slice(1, 1, T)) / 2;
+    auto wt = torch::clamp((0.05 - y.detach()) / 0.02, 0.0, 1.0);
+    total = total + (wt * sp).sum() / (wt.sum() + 1e-6) / 2;
+  }
+  return total;
+}
+
 std::string losses_csv(long long it, double secs, const Losses& l) {
   char buf[512];
-  std::snprintf(buf, sizeof buf, "%lld,%.1f,%.5f,%.5f,%.5f,%.5f,%.4f,%.5f,%.5f,%.5f,%.5f,%.5f,%.4f\n", it, secs, l.d_total, l.d_real,
-                l.d_fake, l.d_style, l.d_acc, l.g_total, l.g_adv, l.g_style, l.g_curve, l.g_bone, l.g_acc);
+  std::snprintf(buf, sizeof buf, "%lld,%.1f,%.5f,%.5f,%.5f,%.5f,%.4f,%.5f,%.5f,%.5f,%.5f,%.5f,%.4f,%.3f\n", it, secs, l.d_total, l.d_real,
+                l.d_fake, l.d_style, l.d_acc, l.g_total, l.g_adv, l.g_style, l.g_curve, l.g_bone, l.g_acc, l.g_foot * 100);
   return buf;
 }
 
@@ -295,6 +414,27 @@ std::string rng_to_string(const std::mt19937_64& rng) {
   std::ostringstream s;
   s << rng;
   return s.str();
+}
+
+// The generator's phase rows for a batch of curves and target styles, as
+// inference makes them: the style's cadence at the curve's speed, times a
+// take-to-take factor exp(spread * n), from a random starting phase.
+void train_fake_phase(const RunState& st, const torch::Tensor& style, torch::Tensor* feat, std::mt19937_64& rng) {
+  const int64_t B = feat->size(0), T = feat->size(2);
+  std::normal_distribution<double> nd;
+  std::uniform_real_distribution<double> ud;
+  auto acc = feat->accessor<float, 3>();
+  std::vector<double> speed(T), phase;
+  std::vector<float> pf(static_cast<size_t>(T) * kPhaseFeatures);
+  for (int64_t b = 0; b < B; ++b) {
+    GaitStyle g = st.gait[style[b].item<int64_t>()];
+    g.cadence *= std::exp(g.spread * std::clamp(nd(rng), -2.0, 2.0));
+    for (int64_t t = 0; t < T; ++t) speed[t] = acc[b][0][t] / 10 * st.fps;
+    gait_plan_phase(g, st.gait_exponent, speed.data(), static_cast<int>(T), st.fps, ud(rng), &phase);
+    gait_phase_features(phase.data(), static_cast<int>(T), pf.data());
+    for (int64_t t = 0; t < T; ++t)
+      for (int q = 0; q < kPhaseFeatures; ++q) acc[b][kPathFeatures + q][t] = pf[static_cast<size_t>(t) * kPhaseFeatures + q];
+  }
 }
 
 // One GAN iteration: a discriminator step, then a generator step.
@@ -330,6 +470,11 @@ Losses train_step(RunState& st, torch::optim::Adam& opt_g, torch::optim::Adam& o
       auto lg_style = F::cross_entropy(f_cls, style_fake);
       auto [lg_curve, lg_bone] = shape_losses(fake, st.pos_mean, st.pos_std, st.skeleton, lengths, tc.curve_pool);
       auto lg = tc.w_adv * lg_adv + tc.w_style * lg_style + tc.w_curve * lg_curve + tc.w_bone * lg_bone;
+      if (tc.w_foot > 0) {
+        auto lf = foot_loss(fake, cond.feat, st.pos_mean, st.pos_std, st.skeleton, st.fps);
+        lg = lg + tc.w_foot * lf;
+        l.g_foot = lf.item<double>();
+      }
       if (tc.w_div > 0 && z.size(0) >= 2) {
         const int64_t h = z.size(0) / 2;
         auto z2 = torch::randn_like(z.slice(0, 0, h));
@@ -386,11 +531,16 @@ Status checkpoint_save(const std::string& run_dir, Trainer& t) {
   return Status();
 }
 
-Status meta_write(const std::string& run_dir, const Dataset& d) {
+Status meta_write(const std::string& run_dir, const Dataset& d, const RunState& st) {
   json dirs = json::array();
   for (const Vec3& v : d.skeleton.rest_dir) dirs.push_back({v.x, v.y, v.z});
   json m = {{"joints", d.skeleton.names}, {"parents", d.skeleton.parents}, {"bone_lengths", d.skeleton.bone_length},
             {"rest_dirs", dirs},          {"styles", d.styles},           {"fps", d.fps}};
+  if (!st.gait.empty()) {
+    json sp = json::array(), ca = json::array(), sd = json::array();
+    for (const GaitStyle& g : st.gait) sp.push_back(g.speed), ca.push_back(g.cadence), sd.push_back(g.spread);
+    m["gait"] = {{"exponent", st.gait_exponent}, {"speed", sp}, {"cadence", ca}, {"spread", sd}};
+  }
   return file_write_atomic(run_dir + "/meta.json", m.dump(1) + "\n");
 }
 
@@ -407,6 +557,14 @@ Status meta_read(const std::string& run_dir, RunState* s) {
     for (const json& v : m.at("rest_dirs")) s->skeleton.rest_dir.push_back({v.at(0).get<double>(), v.at(1).get<double>(), v.at(2).get<double>()});
     s->styles = m.at("styles").get<std::vector<std::string>>();
     s->fps = m.at("fps").get<double>();
+    s->gait.clear();
+    if (m.contains("gait")) {
+      const json& g = m.at("gait");
+      s->gait_exponent = g.at("exponent").get<double>();
+      auto sp = g.at("speed").get<std::vector<double>>(), ca = g.at("cadence").get<std::vector<double>>(), sd = g.at("spread").get<std::vector<double>>();
+      if (sp.size() != s->styles.size() || ca.size() != sp.size() || sd.size() != sp.size()) return errorf("%s/meta.json: 'gait' lists do not match the styles", run_dir.c_str());
+      for (size_t k = 0; k < sp.size(); ++k) s->gait.push_back({sp[k], ca[k], sd[k]});
+    }
   } catch (const std::exception& e) {
     return errorf("%s/meta.json: %s", run_dir.c_str(), e.what());
   }
@@ -419,7 +577,7 @@ Status models_make(RunState* s) {
   mc.num_styles = static_cast<int>(s->styles.size());
   torch::manual_seed(s->cfg.train.seed);
   s->g = GenNet(mc);
-  s->d = Discriminator(s->cfg.train.disc, mc.out_channels() + kPathFeatures, mc.num_styles);
+  s->d = Discriminator(s->cfg.train.disc, mc.out_channels() + mc.input_rows(), mc.num_styles);
   return Status();
 }
 
@@ -480,8 +638,8 @@ Status train_bench_step(const std::string& config_text, const Skeleton& skeleton
   Dist dist;
   auto lengths = torch::tensor(sk.bone_length).to(torch::kFloat);
   const int T = mc.window;
-  Batch real{torch::randn({batch, mc.out_channels(), T}), torch::randn({batch, kPathFeatures, T}), torch::randint(num_styles, {batch}, torch::kLong)};
-  Batch cond{torch::randn({batch, mc.out_channels(), T}), torch::randn({batch, kPathFeatures, T}), real.style};
+  Batch real{torch::randn({batch, mc.out_channels(), T}), torch::randn({batch, mc.input_rows(), T}), torch::randint(num_styles, {batch}, torch::kLong)};
+  Batch cond{torch::randn({batch, mc.out_channels(), T}), torch::randn({batch, mc.input_rows(), T}), real.style};
   auto style_fake = torch::randint(num_styles, {batch}, torch::kLong);
   auto z = torch::randn({batch, mc.z_dim});
   std::vector<double> times;
@@ -572,6 +730,13 @@ Status train_run_impl(const TrainOptions& o) {
 
   TrainData td = train_data_build(data, tc, window, false);
   if (td.entries.empty()) return errorf("no training clip is at least %d frames long", window);
+  train_gait_stats(td, static_cast<int>(data.styles.size()), data.fps, &t.st.gait, &t.st.gait_exponent);
+  if (!o.quiet && writer && mc.phase) {
+    std::fprintf(stderr, "train: gait: cadence ~ speed^%.2f;", t.st.gait_exponent);
+    for (size_t s = 0; s < data.styles.size(); ++s)
+      std::fprintf(stderr, " %s %.2f m/s %.2f steps/s (sd %.2f)%s", data.styles[s].c_str(), t.st.gait[s].speed, t.st.gait[s].cadence,
+                   t.st.gait[s].spread, s + 1 < data.styles.size() ? "," : "\n");
+  }
 
   torch::optim::Adam opt_g(t.st.g->parameters(), torch::optim::AdamOptions(tc.lr_g).betas({tc.beta1, tc.beta2}));
   torch::optim::Adam opt_d(t.st.d->parameters(), torch::optim::AdamOptions(tc.lr_d).betas({tc.beta1, tc.beta2}));
@@ -597,7 +762,7 @@ Status train_run_impl(const TrainOptions& o) {
     t.st.pos_std = torch::tensor(stdv);
     if (writer) {
       MG_TRY(file_write_atomic(o.run_dir + "/config.json", text));
-      MG_TRY(meta_write(o.run_dir, data));
+      MG_TRY(meta_write(o.run_dir, data, t.st));
       MG_TRY(file_write_atomic(o.run_dir + "/log.csv", std::string(kLogHeader) + "\n"));
     }
   }
@@ -616,7 +781,7 @@ Status train_run_impl(const TrainOptions& o) {
     }
   }
 
-  Sampler sampler(td, window, t.st.pos_mean, t.st.pos_std);
+  Sampler sampler(td, window, mc.input_rows(), t.st.pos_mean, t.st.pos_std);
   long long d_params = 0;
   for (const torch::Tensor& p : t.st.d->parameters()) d_params += p.numel();
   if (!o.quiet && writer) {
@@ -652,6 +817,7 @@ Status train_run_impl(const TrainOptions& o) {
     Batch real = sampler.real(B, t.rng);
     Batch cond = sampler.any(B, t.rng);
     auto style_fake = torch::randint(static_cast<int64_t>(data.styles.size()), {B}, torch::kLong);
+    if (mc.phase) train_fake_phase(t.st, style_fake, &cond.feat, t.rng);
     auto z = torch::randn({B, mc.z_dim});
     if (o.world_size > 1) {
       real = {slice(real.pose), slice(real.feat), slice(real.style)};

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "dataset.h"
+#include "gait.h"
 #include "model.h"
 #include "model_config.h"
 #include "status.h"
@@ -37,6 +38,10 @@ struct TrainConfig {
   std::vector<double> speed_factors = {0.8, 1.0, 1.25};  // frame-rate augmentation
   // Random yaw needs no setting: poses and inputs are in the path's frame, so
   // every yaw of a clip gives the same windows (tests/test_trainer.cpp).
+  // Gait (ModelConfig::phase): contact-aware foot loss, after Holden, Saito,
+  // Komura 2016: the generated toe's ground speed, weighted by how close it
+  // is to the floor (metres per second). 0: off.
+  double w_foot = 0;
   double smooth_sigma = 6;  // frames: turns captured root paths into drawn-like paths
   int curve_pool = 8;       // frames: the curve loss compares the root's drift, not its sway
   double checkpoint_minutes = 5;
@@ -84,6 +89,11 @@ struct RunState {
   Skeleton skeleton;
   std::vector<std::string> styles;
   double fps = 15;
+  // Each style's real walking speed and cadence (training clips at their own
+  // speed), and the exponent of cadence over speed: what inference drives
+  // the phase with. Empty for runs from before the gait model.
+  std::vector<GaitStyle> gait;
+  double gait_exponent = 0.5;
 };
 Status run_load(const std::string& run_dir, RunState* out);
 
@@ -101,7 +111,10 @@ struct TrainData {
     int style;
     int frames;
     std::vector<float> pose;  // frames x 3J, path frame, metres
-    std::vector<float> feat;  // frames x 3
+    std::vector<float> feat;  // frames x 3: path features
+    std::vector<float> phase; // frames x 3: gait phase features of the clip's own phase (gait.h)
+    double factor = 1;        // frame-rate augmentation it was made with
+    int steps = 0;            // steps found by gait_phase
     std::vector<Vec3> path;   // frames: the smoothed ground path (what a user would draw)
     std::vector<Vec3> world;  // frames x J: world positions, metres
   };
@@ -110,6 +123,9 @@ struct TrainData {
   int num_joints = 0;
 };
 TrainData train_data_build(const Dataset& d, const TrainConfig& tc, int window, bool test_split);
+// Each style's speed and cadence over its entries of speed factor 1, and the
+// pooled within-style exponent of cadence over speed.
+void train_gait_stats(const TrainData& td, int num_styles, double fps, std::vector<GaitStyle>* styles, double* exponent);
 // Per-channel mean and standard deviation (floored at 1e-3) of the entries' poses.
 void train_pose_stats(const TrainData& td, std::vector<float>* mean, std::vector<float>* std);
 // Poses of a dataset clip range in the path frame (shared with eval).

@@ -5,6 +5,7 @@ add_library(mg_core STATIC
   bvh.cpp
   skeleton.cpp
   curve.cpp
+  gait.cpp
   safetensors.cpp
   model_config.cpp
   model_file.cpp

@@ -340,7 +340,7 @@ Status Generator::Impl::build(const Model& m, int frames) {
   skip.assign(n + 1, Layer{});
   for (int i = 0; i <= n; ++i) {
     const std::string pre = "enc" + std::to_string(i);
-    enc.push_back(make_layer(pre, Kind::Conv, i == 0 ? 1 : cfg.widths[i - 1], cfg.widths[i], 3, K, i == 0 ? 1 : 2, 1, 3, 3, conv_w(pre),
+    enc.push_back(make_layer(pre, Kind::Conv, i == 0 ? cfg.input_channels() : cfg.widths[i - 1], cfg.widths[i], 3, K, i == 0 ? 1 : 2, 1, 3, 3, conv_w(pre),
                              conv_b(pre), true));
   }
   for (int i = n; i >= 1; --i) {
@@ -379,7 +379,7 @@ Status Generator::Impl::build(const Model& m, int frames) {
   // together are capped at 2 GiB (the wasm heap's limit).
   std::vector<std::pair<std::vector<float>*, size_t>> plan;
   auto alloc = [&](std::vector<float>& v, size_t n) { plan.push_back({&v, n}); };
-  alloc(input_buf, Act::floats(1, 3, frames, p));
+  alloc(input_buf, Act::floats(cfg.input_channels(), 3, frames, p));
   enc_buf.assign(n + 1, {});
   up_buf.assign(n + 1, {});
   skip_buf.assign(n + 1, {});
@@ -435,7 +435,7 @@ Status Generator::Impl::build(const Model& m, int frames) {
   for (const auto& b : plan) b.first->assign(b.second, 0.f);
   off.assign(off_max, 0);
   stats.assign(2 * static_cast<size_t>(*std::max_element(cfg.widths.begin(), cfg.widths.end())), 0.0);
-  input.resize(static_cast<size_t>(3) * frames);
+  input.resize(static_cast<size_t>(cfg.input_rows()) * frames);
   result.resize(static_cast<size_t>(cfg.out_channels()) * frames);
   return Status();
 }
@@ -726,8 +726,10 @@ void Generator::Impl::adain(const Layer& L, const Act& y, const double* stats) c
 void Generator::Impl::run(int T) {
   const int n = cfg.levels();
   auto into = [](const Act& a) { return GemmOut{a.row(0, 0), (static_cast<size_t>(a.H) + 2) * a.R(), a.R()}; };
-  Act x = act(input_buf, 1, 3, T);
-  for (int h = 0; h < 3; ++h) std::memcpy(x.row(0, h), &input[static_cast<size_t>(h) * T], sizeof(float) * T);
+  const int cin = cfg.input_channels();
+  Act x = act(input_buf, cin, 3, T);
+  for (int ci = 0; ci < cin; ++ci)
+    for (int h = 0; h < 3; ++h) std::memcpy(x.row(ci, h), &input[static_cast<size_t>(ci * 3 + h) * T], sizeof(float) * T);
   fill_pads(x);
   for (int i = 0; i <= n; ++i) {
     const Layer& L = enc[i];
@@ -928,8 +930,9 @@ Status Generator::Impl::xnn_run(int T) {
     MG_TRY(xnn_check(xnn_setup_convolution2d_nhwc_f32(X.out_op, 1, cfg.joint_axis(0), T, X.dec_out[1].data(), X.out_nhwc.data(), X.pool), "setup"));
     X.setup_T = T;
   }
-  // enc0 input: features [3][T] -> NHWC [3][T][1], reflect-padded in time.
-  pad_time(input.data(), 3, T, 1, p, X.enc_in[0].data(), 1, 0);
+  // enc0 input: features [Cin][3][T] -> NHWC [3][T][Cin], reflect-padded in time.
+  const int cin = cfg.input_channels();
+  for (int ci = 0; ci < cin; ++ci) pad_time(input.data() + static_cast<size_t>(ci) * 3 * T, 3, T, 1, p, X.enc_in[0].data(), cin, ci);
   for (int i = 0; i <= n; ++i) {
     const int To = T >> i;
     if (i > 0) pad_time(X.enc_out[i - 1].data(), 3, T >> (i - 1), enc[i - 1].cout, p, X.enc_in[i].data(), enc[i - 1].cout, 0);
@@ -1026,7 +1029,8 @@ Status Generator::forward(const float* features, int T, const float* w) {
   if (T < 2 * I.cfg.time_multiple() || T > I.max_frames || T % I.cfg.time_multiple() != 0)
     return errorf("%d frames: the generator takes a multiple of %d frames between %d and %d", T, I.cfg.time_multiple(),
                   2 * I.cfg.time_multiple(), I.max_frames);
-  for (int i = 0; i < 3 * T; ++i)
+  const int rows = I.cfg.input_rows();
+  for (int i = 0; i < rows * T; ++i)
     if (!std::isfinite(features[i])) return Status::error("the path features hold a non-finite value");
   const int W = I.cfg.style_dim;
   for (int k = 0; k < W; ++k)
@@ -1043,7 +1047,7 @@ Status Generator::forward(const float* features, int T, const float* w) {
     set_gb(I.up[i]);
     set_gb(I.dec[i]);
   }
-  std::memcpy(I.input.data(), features, sizeof(float) * 3 * T);
+  std::memcpy(I.input.data(), features, sizeof(float) * rows * T);
 #if MG_HAVE_XNNPACK
   if (I.backend == Backend::Xnnpack) return I.xnn_run(T);
 #endif

@@ -3,7 +3,7 @@
 //   mg::Generator g;
 //   mg::Status st = g.init(model, /*max_frames=*/1024);          // plans every buffer
 //   g.style_w(style_index, z, w);                               // w = mapping(style, z)
-//   st = g.forward(features_ct, T, w);                          // features [3][T], T % time_multiple == 0
+//   st = g.forward(features_ct, T, w);                          // features [input_rows][T], T % time_multiple == 0
 //   const float* y = g.output();                                // [3J][T], normalised as trained
 //
 // The graph is the one of shared/model_config.h. Backends: `portable` (the

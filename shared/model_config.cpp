@@ -54,6 +54,10 @@ Status model_config_parse(const std::string& text, ModelConfig* out) {
       return Status::error("model config 'fps' must be a number in (0, 240]");
     c.fps = j["fps"].get<double>();
   }
+  if (j.contains("phase")) {
+    if (!j["phase"].is_boolean()) return Status::error("model config 'phase' must be true or false");
+    c.phase = j["phase"].get<bool>();
+  }
   for (const char* k : {"leaky_slope", "norm_eps"}) {
     if (!j.contains(k)) continue;
     if (!j[k].is_number() || j[k].get<double>() < 0 || j[k].get<double>() > 1) return errorf("model config '%s' must be in [0, 1]", k);
@@ -74,6 +78,7 @@ std::string model_config_to_json(const ModelConfig& c) {
             {"style_dim", c.style_dim}, {"z_dim", c.z_dim},           {"embed_dim", c.embed_dim}, {"mlp_layers", c.mlp_layers},
             {"num_joints", c.num_joints}, {"num_styles", c.num_styles}, {"window", c.window},      {"fps", c.fps},
             {"leaky_slope", c.leaky_slope}, {"norm_eps", c.norm_eps}};
+  if (c.phase) j["phase"] = true;  // absent in models without it, so their files stay as they were
   return j.dump();
 }
 
@@ -93,7 +98,7 @@ std::vector<TensorSpec> model_tensor_specs(const ModelConfig& c) {
   const int n = c.levels();
   for (int i = 0; i <= n; ++i) {
     std::string p = "enc" + std::to_string(i);
-    int64_t in = i == 0 ? 1 : c.widths[i - 1];
+    int64_t in = i == 0 ? c.input_channels() : c.widths[i - 1];
     t.push_back({p + ".conv.weight", {c.widths[i], in, 3, K}});
     t.push_back({p + ".conv.bias", {c.widths[i]}});
     adain(p, c.widths[i]);
@@ -127,7 +132,7 @@ static int64_t count_macs(const ModelConfig& c, int frames, bool executed) {
   const int64_t K = c.kernel;
   int64_t macs = 0;
   for (int i = 0; i <= n; ++i) {
-    int64_t T = frames >> i, in = i == 0 ? 1 : c.widths[i - 1];
+    int64_t T = frames >> i, in = i == 0 ? c.input_channels() : c.widths[i - 1];
     macs += 3 * T * c.widths[i] * in * 3 * K;
   }
   for (int i = n; i >= 1; --i) {

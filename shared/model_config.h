@@ -7,7 +7,9 @@
 //
 // The generator (see generator.h for the graph) is a 2-D convolutional U-Net
 // over (joint axis H, time W), after MotionGAN (Watanabe, Nakazawa, Komura):
-//   input      [1, H=3, T]   the path features (speed, yaw rate, acceleration)
+//   input      [Cin, H=3, T] the path features (speed, yaw rate, acceleration)
+//              and, when `phase` is set (Cin = 2), the gait phase rows (sin,
+//              cos, rate: gait.h) as a second channel
 //   enc0       conv k=(3, K), stride 1                      -> [c0, 3, T]
 //   enc{i}     conv k=(3, K), stride (1, 2), i = 1..n        -> [ci, 3, T / 2^i]
 //   up{i}      transposed conv k=(u_i, 4), stride (u_i, 2), padding (0, 1):
@@ -40,6 +42,7 @@ struct ModelConfig {
   int num_styles = 16;
   int window = 64;                             // training window, frames
   double fps = 15;
+  bool phase = false;                          // a gait-phase input channel (gait.h)
   float leaky_slope = 0.2f;
   float norm_eps = 1e-5f;
 
@@ -47,6 +50,8 @@ struct ModelConfig {
   int time_multiple() const { return 1 << levels(); }
   int joint_axis(int level) const;  // H at decoder level (3 at the deepest)
   int out_channels() const { return 3 * num_joints; }
+  int input_channels() const { return phase ? 2 : 1; }
+  int input_rows() const { return 3 * input_channels(); }  // floats per frame of the input
 };
 
 Status model_config_parse(const std::string& json_text, ModelConfig* out);

@@ -109,6 +109,23 @@ Status model_load(const uint8_t* bytes, size_t size, Model* out) {
   if (it != f.metadata.end()) m.license = it->second;
   it = f.metadata.find("iterations");
   if (it != f.metadata.end()) m.iterations = std::atoll(it->second.c_str());
+  it = f.metadata.find("gait");
+  if (it != f.metadata.end()) {
+    json g = json::parse(it->second, nullptr, false);
+    if (!g.is_object() || !g.contains("exponent") || !g["exponent"].is_number()) return Status::error("metadata 'gait' must be an object with an 'exponent'");
+    m.gait_exponent = g["exponent"].get<double>();
+    if (!(m.gait_exponent >= 0 && m.gait_exponent <= 2)) return Status::error("metadata gait 'exponent' must be in [0, 2]");
+    std::vector<float> sp, ca, sd;
+    MG_TRY(float_list(g.value("speed", json()), c.num_styles, "gait speed", &sp));
+    MG_TRY(float_list(g.value("cadence", json()), c.num_styles, "gait cadence", &ca));
+    MG_TRY(float_list(g.value("spread", json()), c.num_styles, "gait spread", &sd));
+    for (int s = 0; s < c.num_styles; ++s) {
+      if (!(sp[s] >= 0.1f && sp[s] <= 5) || !(ca[s] >= 0.2f && ca[s] <= 5) || !(sd[s] >= 0 && sd[s] <= 1))
+        return errorf("metadata gait of style %d is out of range (speed %g m/s, cadence %g steps/s, spread %g)", s, sp[s], ca[s], sd[s]);
+      m.gait.push_back({sp[s], ca[s], sd[s]});
+    }
+  }
+  if (c.phase && m.gait.empty()) return Status::error("the model has a phase input but no 'gait' metadata to drive it");
 
   std::vector<TensorSpec> specs = model_tensor_specs(c);
   if (f.tensors.size() != specs.size())

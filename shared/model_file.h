@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "gait.h"
 #include "model_config.h"
 #include "skeleton.h"
 #include "status.h"
@@ -34,6 +35,8 @@ struct Model {
   std::vector<float> pos_mean, pos_std;          // [3J]: de-normalisation of the output
   std::string license;
   long long iterations = 0;
+  std::vector<GaitStyle> gait;                   // [styles]: natural speed and cadence (metadata 'gait'; may be empty)
+  double gait_exponent = 0.5;                    // cadence ~ speed^exponent
   bool f16 = false;                              // weights were stored as F16
   std::map<std::string, std::vector<float>> tensors;  // PyTorch layouts, F32
   const std::vector<float>& tensor(const std::string& name) const { return tensors.at(name); }

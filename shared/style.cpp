@@ -1,5 +1,6 @@
 #include "style.h"
 
+#include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <cstdio>
@@ -138,6 +139,41 @@ void style_w(const Generator& g, const Model& m, const std::vector<float>& a, ui
     for (int k = 0; k < D; ++k) mix[k] += a[s] * wi[k];
   }
   for (int k = 0; k < D; ++k) w[k] = bar[k] + strength * (mix[k] - bar[k]);
+}
+
+bool style_gait(const Model& m, const std::vector<float>& a, uint32_t seed, float strength, GaitPlan* out) {
+  GaitPlan r;
+  const int S = static_cast<int>(m.gait.size());
+  if (S == 0 || S != static_cast<int>(m.styles.size())) return false;
+  double bar[3] = {0, 0, 0}, mix[3] = {0, 0, 0}, sum = 0;
+  auto logs = [&](int s, double* l) {
+    l[0] = std::log(m.gait[s].speed);
+    l[1] = std::log(m.gait[s].cadence);
+    l[2] = std::log(std::max(m.gait[s].spread, 1e-3));
+  };
+  for (int s = 0; s < S; ++s) {
+    double l[3];
+    logs(s, l);
+    for (int k = 0; k < 3; ++k) bar[k] += l[k] / S;
+    if (s < static_cast<int>(a.size()) && std::isfinite(a[s])) {
+      for (int k = 0; k < 3; ++k) mix[k] += a[s] * l[k];
+      sum += a[s];
+    }
+  }
+  double g[3];
+  for (int k = 0; k < 3; ++k) g[k] = bar[k] + strength * (mix[k] + (1 - sum) * bar[k] - bar[k]);
+  r.gait.speed = std::clamp(std::exp(g[0]), 0.3, 2.2);
+  r.gait.cadence = std::clamp(std::exp(g[1]), 0.8, 3.0);
+  r.gait.spread = std::clamp(std::exp(g[2]), 0.0, 0.2);
+  r.exponent = m.gait_exponent;
+  if (seed) {
+    float n[2];
+    style_noise(seed ^ 0x6A09E667u, 2, n);  // a stream apart from the seed's z
+    r.phase0 = 0.5 * (1 + std::erf(n[0] / std::sqrt(2.0)));
+    r.gait.cadence *= std::exp(r.gait.spread * std::clamp(static_cast<double>(n[1]), -2.0, 2.0));
+  }
+  *out = r;
+  return true;
 }
 
 // ---- URL state ------------------------------------------------------------

@@ -34,6 +34,15 @@ std::string style_format(const Model& m, const std::vector<float>& weights);
 void style_noise(uint32_t seed, int n, float* z);
 void style_w(const Generator& g, const Model& m, const std::vector<float>& weights, uint32_t seed, float strength, float* w);
 
+// The gait a mix walks with (models that store one: Model::gait): its natural
+// speed and cadence are weighted geometric means of its styles', mixed and
+// strengthened as w is (missing weight goes to the mean over styles), then
+// clamped to 0.3-2.2 m/s and 0.8-3 steps/s. A seed also picks how this take
+// differs: its cadence times exp(spread * n) and its starting phase (seed 0:
+// the mean take, phase 0). Returns false, leaving out as it is, when the
+// model stores no gait.
+bool style_gait(const Model& m, const std::vector<float>& weights, uint32_t seed, float strength, GaitPlan* out);
+
 constexpr int kUrlStateVersion = 1;
 struct UrlState {
   std::string model = "default";

@@ -13,13 +13,11 @@ Status Walker::init(const Model& model, Backend backend, int window, int threads
   MG_TRY(gen_.init(model, window, backend, threads));
   model_ = &model;
   window_ = window;
-  feat_.assign(static_cast<size_t>(3) * window, 0.f);
+  feat_.assign(static_cast<size_t>(model.config.input_rows()) * window, 0.f);
   return Status();
 }
 
 namespace {
-
-int find_joint(const Skeleton& s, const char* name) { return s.find(name); }
 
 Vec3 unitv(Vec3 v) {
   double n = norm(v);
@@ -47,12 +45,13 @@ void two_bone_ik(Vec3 hip, Vec3* knee, Vec3* ankle, Vec3 target) {
 void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w) {
   const int T = w->frames, J = w->joints;
   w->contact.assign(static_cast<size_t>(T) * 2, 0);
-  const char* names[2][4] = {{"LeftUpLeg", "LeftLeg", "LeftFoot", "LeftToe"}, {"RightUpLeg", "RightLeg", "RightFoot", "RightToe"}};
+  GaitJoints gj = gait_joints(s);
+  if (!gj.ok || T < 3) return;
+  auto P = [&](int f, int j) -> Vec3& { return w->positions[static_cast<size_t>(f) * J + j]; };
   for (int side = 0; side < 2; ++side) {
-    int hip = find_joint(s, names[side][0]), knee = find_joint(s, names[side][1]), ank = find_joint(s, names[side][2]),
-        toe = find_joint(s, names[side][3]);
-    if (hip < 0 || knee < 0 || ank < 0 || toe < 0 || T < 3) continue;
-    auto P = [&](int f, int j) -> Vec3& { return w->positions[static_cast<size_t>(f) * J + j]; };
+    const int hip = gj.hip[side], knee = gj.knee[side], ank = gj.ankle[side], toe = gj.toe[side];
+    // Planted: the toe near the floor and not swinging (a swinging toe that
+    // skims the floor moves at 2 m/s and more; a planted one that slides, far slower).
     std::vector<uint8_t> c(T, 0);
     for (int f = 0; f < T; ++f) {
       int a = std::max(f - 1, 0), b = std::min(f + 1, T - 1);
@@ -63,36 +62,43 @@ void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w) {
       if (!c[f] && c[f - 1] && c[f + 1]) c[f] = 1;
     for (int f = 1; f + 1 < T; ++f)
       if (c[f] && !c[f - 1] && !c[f + 1]) c[f] = 0;
-    if (!opt.foot_cleanup) {
-      for (int f = 0; f < T; ++f) w->contact[static_cast<size_t>(f) * 2 + side] = c[f];
-      continue;
-    }
-    // Per contact segment: an anchor for the toe, blended in and out.
-    std::vector<double> weight(T, 0.0);
-    std::vector<Vec3> shift(T);
+    std::vector<std::pair<int, int>> seg;  // [begin, end)
     for (int f = 0; f < T;) {
       if (!c[f]) { ++f; continue; }
       int e = f;
       while (e < T && c[e]) ++e;
+      seg.push_back({f, e});
+      f = e;
+    }
+    for (const auto& sg : seg)
+      for (int k = sg.first; k < sg.second; ++k) w->contact[static_cast<size_t>(k) * 2 + side] = 1;
+    if (!opt.foot_cleanup) continue;
+    // Each contact locks the toe (on the ground plane) at its mean position,
+    // blended in and out with a smoothstep over at most blend_frames, and
+    // never past half the gap to the next contact, so locks never overlap
+    // and the correction has no jump.
+    std::vector<Vec3> shift(T);
+    std::vector<double> weight(T, 0.0);
+    for (size_t i = 0; i < seg.size(); ++i) {
+      const int f = seg[i].first, e = seg[i].second;
+      const int gap_before = i > 0 ? f - seg[i - 1].second : T, gap_after = i + 1 < seg.size() ? seg[i + 1].first - e : T;
+      const int rin = std::min(opt.blend_frames, gap_before / 2), rout = std::min(opt.blend_frames, gap_after / 2);
       Vec3 anchor;
       for (int k = f; k < e; ++k) anchor = anchor + P(k, toe);
       anchor = anchor * (1.0 / (e - f));
-      for (int k = std::max(0, f - opt.blend_frames); k < std::min(T, e + opt.blend_frames); ++k) {
-        double wt = k < f ? 1.0 - double(f - k) / (opt.blend_frames + 1) : k >= e ? 1.0 - double(k - e + 1) / (opt.blend_frames + 1) : 1.0;
-        if (wt > weight[k]) {
-          weight[k] = wt;
-          Vec3 d = anchor - P(k, toe);
-          shift[k] = {d.x, 0, d.z};
-        }
+      for (int k = std::max(0, f - rin); k < std::min(T, e + rout); ++k) {
+        double x = k < f ? 1.0 - double(f - k) / (rin + 1) : k >= e ? 1.0 - double(k - e + 1) / (rout + 1) : 1.0;
+        weight[k] = x * x * (3 - 2 * x);
+        Vec3 d = anchor - P(k, toe);
+        shift[k] = {d.x, 0, d.z};
       }
-      for (int k = f; k < e; ++k) w->contact[static_cast<size_t>(k) * 2 + side] = 1;
-      f = e;
     }
     for (int f = 0; f < T; ++f) {
-      if (weight[f] <= 0) continue;
+      Vec3 d = shift[f] * weight[f];
+      d.y = std::max(0.0, -P(f, toe).y);  // and never below the floor
+      if (norm(d) < 1e-9) continue;
       Vec3 old_ankle = P(f, ank);
-      Vec3 target = old_ankle + shift[f] * weight[f];
-      two_bone_ik(P(f, hip), &P(f, knee), &P(f, ank), target);
+      two_bone_ik(P(f, hip), &P(f, knee), &P(f, ank), old_ankle + d);
       P(f, toe) = P(f, toe) + (P(f, ank) - old_ankle);
     }
   }
@@ -111,11 +117,19 @@ Status Walker::generate(const CurveSamples& curve, const float* w, const WalkOpt
   // The path is extended by kLead frames at both ends (its first and last
   // motion held), so the walk's own first and last frames are not the edges
   // of a window: the network was trained on windows cut from inside clips.
-  const int kLead = kWalkLead, TE = T + 2 * kLead;
-  std::vector<float> feat(static_cast<size_t>(TE) * kPathFeatures);
+  const int kLead = kWalkLead, TE = T + 2 * kLead, R = c.input_rows();
+  std::vector<float> feat(static_cast<size_t>(TE) * R);
   for (int t = 0; t < TE; ++t) {
     const int src = std::clamp(t - kLead, 0, T - 1);
-    std::copy_n(&path_feat[static_cast<size_t>(src) * kPathFeatures], kPathFeatures, &feat[static_cast<size_t>(t) * kPathFeatures]);
+    std::copy_n(&path_feat[static_cast<size_t>(src) * kPathFeatures], kPathFeatures, &feat[static_cast<size_t>(t) * R]);
+  }
+  if (c.phase) {  // the gait phase over the extended path, at the cadence of each frame's speed
+    std::vector<double> speed(TE), phase;
+    for (int t = 0; t < TE; ++t) speed[t] = path_feat[static_cast<size_t>(std::clamp(t - kLead, 0, T - 1)) * kPathFeatures] / 10 * c.fps;
+    gait_plan_phase(opt.gait.gait, opt.gait.exponent, speed.data(), TE, c.fps, opt.gait.phase0, &phase);
+    std::vector<float> pf(static_cast<size_t>(TE) * kPhaseFeatures);
+    gait_phase_features(phase.data(), TE, pf.data());
+    for (int t = 0; t < TE; ++t) std::copy_n(&pf[static_cast<size_t>(t) * kPhaseFeatures], kPhaseFeatures, &feat[static_cast<size_t>(t) * R + kPathFeatures]);
   }
 
   // Windows: one if the path fits, else overlapping ones blended linearly.
@@ -138,7 +152,7 @@ Status Walker::generate(const CurveSamples& curve, const float* w, const WalkOpt
     const int padded = std::max(2 * mul, (n + mul - 1) / mul * mul);
     for (int t = 0; t < padded; ++t) {
       int src = s0 + std::min(t, n - 1);  // repeat the last frame to fill the window
-      for (int q = 0; q < kPathFeatures; ++q) feat_[static_cast<size_t>(q) * padded + t] = feat[static_cast<size_t>(src) * kPathFeatures + q];
+      for (int q = 0; q < R; ++q) feat_[static_cast<size_t>(q) * padded + t] = feat[static_cast<size_t>(src) * R + q];
     }
     MG_TRY(gen_.forward(feat_.data(), padded, w));
     const float* y = gen_.output();
@@ -188,21 +202,46 @@ Status Walker::generate(const CurveSamples& curve, const float* w, const WalkOpt
   return Status();
 }
 
-Bvh walk_to_bvh(const Walk& w, const Skeleton& s, double out_fps) {
+void walk_resample(const Walk& w, const Skeleton& s, double out_fps, WalkFrames* out) {
   const int J = w.joints;
   if (!(out_fps > 0)) out_fps = w.fps;
-  int frames = w.frames <= 1 ? w.frames : static_cast<int>(std::floor((w.frames - 1) * out_fps / w.fps + 1e-9)) + 1;
-  std::vector<Vec3> roots(frames);
-  std::vector<Quat> g(static_cast<size_t>(frames) * J);
-  for (int f = 0; f < frames; ++f) {
-    double src = f * w.fps / out_fps;
-    int a = std::min(static_cast<int>(src), w.frames - 1), b = std::min(a + 1, w.frames - 1);
-    double t = src - a;
-    roots[f] = w.at(a, 0) * (1 - t) + w.at(b, 0) * t;
-    for (int j = 0; j < J; ++j)
-      g[static_cast<size_t>(f) * J + j] = quat_slerp(w.globals[static_cast<size_t>(a) * J + j], w.globals[static_cast<size_t>(b) * J + j], t);
+  WalkFrames r;
+  r.fps = out_fps;
+  r.frames = w.frames <= 1 ? w.frames : static_cast<int>(std::floor((w.frames - 1) * out_fps / w.fps + 1e-9)) + 1;
+  const size_t n = static_cast<size_t>(r.frames) * J;
+  r.positions.resize(n);
+  r.globals.resize(n);
+  r.roots.resize(r.frames);
+  if (out_fps == w.fps) {
+    r.positions = w.positions;
+    r.globals = w.globals;
+  } else {
+    // Uniform Catmull-Rom through the generated frames (end tangents one-sided).
+    std::vector<Vec3> pos(n);
+    auto at = [&](int f, int j) { return w.at(std::clamp(f, 0, w.frames - 1), j); };
+    for (int f = 0; f < r.frames; ++f) {
+      const double src = f * w.fps / out_fps;
+      const int a = std::min(static_cast<int>(src), w.frames - 1);
+      const double t = src - a, t2 = t * t, t3 = t2 * t;
+      for (int j = 0; j < J; ++j) {
+        Vec3 p0 = at(a - 1, j), p1 = at(a, j), p2 = at(a + 1, j), p3 = at(a + 2, j);
+        if (a == 0) p0 = p1 * 2.0 - p2;
+        if (a + 2 >= w.frames) p3 = p2 * 2.0 - p1;
+        pos[static_cast<size_t>(f) * J + j] = (p1 * 2.0 + (p2 - p0) * t + (p0 * 2.0 - p1 * 5.0 + p2 * 4.0 - p3) * t2 + (p1 * 3.0 - p0 - p2 * 3.0 + p3) * t3) * 0.5;
+      }
+    }
+    skeleton_solve(s, w.rest, pos.data(), r.globals.data(), r.frames);
+    for (int f = 0; f < r.frames; ++f)
+      skeleton_fk(s, w.rest, pos[static_cast<size_t>(f) * J], &r.globals[static_cast<size_t>(f) * J], &r.positions[static_cast<size_t>(f) * J]);
   }
-  return skeleton_to_bvh(s, w.rest, roots.data(), g.data(), frames, out_fps);
+  for (int f = 0; f < r.frames; ++f) r.roots[f] = r.positions[static_cast<size_t>(f) * J];
+  *out = std::move(r);
+}
+
+Bvh walk_to_bvh(const Walk& w, const Skeleton& s, double out_fps) {
+  WalkFrames r;
+  walk_resample(w, s, out_fps, &r);
+  return skeleton_to_bvh(s, w.rest, r.roots.data(), r.globals.data(), r.frames, r.fps);
 }
 
 std::string walk_to_json(const Walk& w, const Skeleton& s) {

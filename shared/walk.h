@@ -19,6 +19,7 @@
 
 #include "bvh.h"
 #include "curve.h"
+#include "gait.h"
 #include "generator.h"
 #include "model_file.h"
 #include "skeleton.h"
@@ -28,9 +29,12 @@ namespace mg {
 
 struct WalkOptions {
   bool foot_cleanup = true;
-  double contact_height = 0.06;  // m: a toe lower than this ...
-  double contact_speed = 0.45;   // m/s: ... and slower than this is planted
+  double contact_height = 0.05;  // m: a toe lower than this ...
+  double contact_speed = 1.0;    // m/s: ... and not swinging (slower than this) is planted
   int blend_frames = 3;          // lock blends in and out over this many frames
+  // Models with a phase input (ModelConfig::phase): the gait phase advances
+  // at this plan's cadence over the path's speed (style_gait gives a mix's).
+  GaitPlan gait;
 };
 
 struct Walk {
@@ -74,8 +78,18 @@ class Walker {
 // Foot cleanup alone, on a walk's positions (used by generate; public for tests).
 void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w);
 
-// BVH of the walk at out_fps (15: as generated; 30 or 60: root lerp and
-// rotation slerp between frames), centimetres.
+// The walk at out_fps: at the generated rate as it is; at any other, every
+// joint follows a uniform Catmull-Rom spline through the generated frames
+// (C1: no velocity jump at them), solved again on the rigid skeleton.
+struct WalkFrames {
+  int frames = 0;
+  double fps = 15;
+  std::vector<Vec3> roots;      // frames
+  std::vector<Vec3> positions;  // frames x J (FK of globals: exact bone lengths)
+  std::vector<Quat> globals;    // frames x J
+};
+void walk_resample(const Walk& w, const Skeleton& s, double out_fps, WalkFrames* out);
+// BVH of the walk at out_fps (walk_resample), centimetres.
 Bvh walk_to_bvh(const Walk& w, const Skeleton& s, double out_fps);
 // JSON: {"fps", "joints", "parents", "frames", "positions": [x, y, z, ...] per frame, "contact"}.
 std::string walk_to_json(const Walk& w, const Skeleton& s);

@@ -1,0 +1,210 @@
+#include "gait.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "curve.h"
+
+namespace mg {
+
+GaitJoints gait_joints(const Skeleton& s) {
+  GaitJoints g;
+  const char* side[2] = {"Left", "Right"};
+  for (int k = 0; k < 2; ++k) {
+    std::string p = side[k];
+    g.hip[k] = s.find(p + "UpLeg");
+    g.knee[k] = s.find(p + "Leg");
+    g.ankle[k] = s.find(p + "Foot");
+    g.toe[k] = s.find(p + "Toe");
+    g.hand[k] = s.find(p + "Hand");
+  }
+  g.neck = s.find("Neck");
+  g.ok = true;
+  for (int k = 0; k < 2; ++k)
+    if (g.hip[k] < 0 || g.knee[k] < 0 || g.ankle[k] < 0 || g.toe[k] < 0) g.ok = false;
+  return g;
+}
+
+namespace {
+
+Vec3 forward_of(double heading) { return {std::sin(heading), 0, std::cos(heading)}; }
+
+double percentile(std::vector<double> v, double q) {
+  if (v.empty()) return 0;
+  size_t k = static_cast<size_t>(std::clamp(q, 0.0, 1.0) * (v.size() - 1) + 0.5);
+  std::nth_element(v.begin(), v.begin() + k, v.end());
+  return v[k];
+}
+
+}  // namespace
+
+void gait_lead(const GaitJoints& gj, const Vec3* p, int J, const double* heading, int T, std::vector<double>* lead) {
+  lead->assign(static_cast<size_t>(std::max(T, 0)), 0.0);
+  if (!gj.ok) return;
+  for (int t = 0; t < T; ++t) {
+    const Vec3* f = p + static_cast<size_t>(t) * J;
+    (*lead)[t] = dot(f[gj.ankle[0]] - f[gj.ankle[1]], forward_of(heading[t]));
+  }
+}
+
+int gait_phase(const double* lead, int T, double fallback_rate, std::vector<double>* phase, std::vector<int>* events) {
+  phase->assign(static_cast<size_t>(std::max(T, 0)), 0.0);
+  if (T <= 0) return 0;
+  std::vector<double> s(T);
+  for (int t = 0; t < T; ++t) s[t] = (lead[std::max(t - 1, 0)] + 2 * lead[t] + lead[std::min(t + 1, T - 1)]) / 4;
+  // Extremes: +1 for a left-ahead maximum, -1 for a right-ahead minimum.
+  const double amp = 0.01;
+  std::vector<std::pair<int, int>> ev;  // frame, sign
+  for (int t = 1; t + 1 < T; ++t) {
+    int sign = 0;
+    if (s[t] >= s[t - 1] && s[t] > s[t + 1] && s[t] > amp) sign = 1;
+    if (s[t] <= s[t - 1] && s[t] < s[t + 1] && s[t] < -amp) sign = -1;
+    if (!sign) continue;
+    if (!ev.empty() && ev.back().second == sign) {  // same kind twice: keep the more extreme
+      if (std::fabs(s[t]) > std::fabs(s[ev.back().first])) ev.back().first = t;
+      continue;
+    }
+    ev.push_back({t, sign});
+  }
+  const int n = static_cast<int>(ev.size());
+  if (events) {
+    events->clear();
+    for (const auto& e : ev) events->push_back(e.first);
+  }
+  if (n < 2) {
+    const double base = n == 1 ? (ev[0].second > 0 ? 0.0 : 0.5) - ev[0].first * fallback_rate : 0.0;
+    for (int t = 0; t < T; ++t) (*phase)[t] = base + t * fallback_rate;
+    return n;
+  }
+  std::vector<double> val(n);
+  val[0] = ev[0].second > 0 ? 0.0 : 0.5;
+  for (int k = 1; k < n; ++k) val[k] = val[k - 1] + 0.5;
+  int k = 0;
+  for (int t = 0; t < T; ++t) {
+    while (k + 2 < n && ev[k + 1].first <= t) ++k;
+    const double t0 = ev[k].first, t1 = ev[k + 1].first;
+    (*phase)[t] = val[k] + (t - t0) / (t1 - t0) * (val[k + 1] - val[k]);
+  }
+  return n;
+}
+
+void gait_phase_features(const double* phase, int T, float* out) {
+  for (int t = 0; t < T; ++t) {
+    const double a = 2 * kPi * phase[t];
+    const double rate = T < 2 ? 0.0 : t + 1 < T ? phase[t + 1] - phase[t] : phase[t] - phase[t - 1];
+    out[t * kPhaseFeatures + 0] = static_cast<float>(std::sin(a));
+    out[t * kPhaseFeatures + 1] = static_cast<float>(std::cos(a));
+    out[t * kPhaseFeatures + 2] = static_cast<float>(rate * 10);
+  }
+}
+
+double gait_cadence(const GaitStyle& g, double exponent, double v) {
+  const double ref = std::max(g.speed, 0.05);
+  return g.cadence * std::pow(std::clamp(v, 0.05, 5.0) / ref, exponent);
+}
+
+void gait_plan_phase(const GaitStyle& g, double exponent, const double* speed, int T, double fps, double phase0, std::vector<double>* phase) {
+  phase->assign(static_cast<size_t>(std::max(T, 0)), phase0);
+  for (int t = 1; t < T; ++t) (*phase)[t] = (*phase)[t - 1] + gait_cadence(g, exponent, speed[t - 1]) / 2 / fps;
+}
+
+GaitMeasures gait_measure(const Skeleton& sk, const Vec3* p, int T, double fps, int lag) {
+  GaitMeasures m;
+  const int J = sk.size();
+  GaitJoints gj = gait_joints(sk);
+  if (T < 3 || !gj.ok) return m;
+  auto P = [&](int t, int j) { return p[static_cast<size_t>(t) * J + j]; };
+  std::vector<Vec3> root(T), path;
+  for (int t = 0; t < T; ++t) root[t] = {P(t, gj.root).x, 0, P(t, gj.root).z};
+  path_smooth(root.data(), T, 0.4 * fps, &path);
+  std::vector<double> heading;
+  path_headings(path.data(), T, &heading);
+  double dist = 0;
+  for (int t = 1; t < T; ++t) dist += std::hypot(root[t].x - root[t - 1].x, root[t].z - root[t - 1].z);
+  m.speed = dist / ((T - 1) / fps);
+
+  std::vector<double> lead, phase;
+  std::vector<int> ev;
+  gait_lead(gj, p, J, heading.data(), T, &lead);
+  m.steps = gait_phase(lead.data(), T, 0, &phase, &ev);
+  if (m.steps >= 2) m.cadence = (m.steps - 1) / ((ev.back() - ev.front()) / fps);  // one step between extremes
+
+  double knee = 0, still = 0, swing = 0, cspeed = 0;
+  std::vector<double> lowest(T);
+  for (int t = 0; t < T; ++t) lowest[t] = std::min(P(t, gj.toe[0]).y, P(t, gj.toe[1]).y);
+  int contact_frames = 0;
+  for (int k = 0; k < 2; ++k) {
+    std::vector<double> flex(T), fore(T), cs;
+    int still_n = 0;
+    for (int t = 0; t < T; ++t) {
+      Vec3 a = P(t, gj.knee[k]) - P(t, gj.hip[k]), b = P(t, gj.ankle[k]) - P(t, gj.knee[k]);
+      double c = dot(a, b) / std::max(norm(a) * norm(b), 1e-12);
+      flex[t] = std::acos(std::clamp(c, -1.0, 1.0)) * 180 / kPi;
+      if (gj.hand[k] >= 0) fore[t] = dot(P(t, gj.hand[k]) - P(t, gj.root), forward_of(heading[t]));
+      const int a0 = std::max(t - 1, 0), a1 = std::min(t + 1, T - 1);
+      Vec3 v = (P(a1, gj.toe[k]) - P(a0, gj.toe[k])) * (fps / (a1 - a0));
+      if (norm(v) < 0.15) ++still_n;
+      if (P(t, gj.toe[k]).y < 0.03) {
+        cs.push_back(std::hypot(v.x, v.z) * 100);
+        ++contact_frames;
+      }
+    }
+    knee += (percentile(flex, 0.95) - percentile(flex, 0.05)) / 2;
+    if (gj.hand[k] >= 0) swing += (percentile(fore, 0.95) - percentile(fore, 0.05)) * 100 / 2;
+    still += double(still_n) / T / 2;
+    cspeed = std::max(cspeed, cs.empty() ? 0.0 : percentile(cs, 0.5));
+  }
+  m.knee_range = knee;
+  m.toe_still = still;
+  m.arm_swing = swing;
+  m.contact_speed = cspeed;
+  m.contact_share = double(contact_frames) / (2.0 * T);
+  double pen = 0;
+  std::vector<double> above(T);
+  for (int t = 0; t < T; ++t) {
+    pen += std::max(0.0, -lowest[t]);
+    above[t] = std::max(0.0, lowest[t]);
+  }
+  m.penetration = pen / T * 100;
+  m.float_height = percentile(above, 0.5) * 100;
+
+  std::vector<double> acc;
+  acc.reserve(static_cast<size_t>(T) * J);
+  for (int t = 1; t + 1 < T; ++t) {
+    bool spike = false;
+    for (int j = 0; j < J; ++j) {
+      double a = norm(P(t + 1, j) - P(t, j) * 2 + P(t - 1, j)) * fps * fps;
+      acc.push_back(a);
+      spike |= a > 100;
+    }
+    m.spike_frames += spike;
+  }
+  m.accel_p99 = percentile(acc, 0.99);
+
+  if (lag > 0 && lag < T) {
+    std::vector<double> d;
+    for (int t = 0; t + lag < T; ++t) {
+      double worst = 0;
+      for (int j = 0; j < J; ++j) {
+        Vec3 a = P(t, j) - root[t], b = P(t + lag, j) - root[t + lag];
+        // Compare in each frame's own heading, so a turn is not a change of pose.
+        double ha = heading[t], hb = heading[t + lag];
+        Vec3 la = path_to_local(a, Vec3{}, ha), lb = path_to_local(b, Vec3{}, hb);
+        worst = std::max(worst, norm(la - lb));
+      }
+      d.push_back(worst * 100);
+    }
+    m.repetition = percentile(d, 0.5);
+  }
+  double lean = 0;
+  if (gj.neck >= 0) {
+    for (int t = 0; t < T; ++t) {
+      Vec3 u = P(t, gj.neck) - P(t, gj.root);
+      lean += std::atan2(dot(u, forward_of(heading[t])), u.y) * 180 / kPi;
+    }
+    m.lean = lean / T;
+  }
+  return m;
+}
+
+}  // namespace mg

@@ -1,0 +1,91 @@
+// gait.h: the gait of a walk: its phase, its cadence, and the measures the
+// evaluator and the tests judge walks by (real clips and generated walks alike).
+//
+//   mg::GaitJoints gj = mg::gait_joints(skeleton);
+//   std::vector<double> phase;
+//   int steps = mg::gait_phase(lead.data(), T, 0.06, &phase);   // lead: see gait_lead
+//   mg::GaitMeasures g = mg::gait_measure(skeleton, positions, T, fps, 8);
+//
+// Phase (after Holden, Komura, Saito, "Phase-Functioned Neural Networks for
+// Character Control", SIGGRAPH 2017, who mark it from foot contacts and
+// interpolate linearly): in cycles, one cycle being two steps. It is an
+// integer where the left foot is furthest ahead of the right along the path
+// (about the left heel strike) and a half-integer where the right foot is,
+// and linear in between. A model with a phase input (ModelConfig::phase)
+// is driven by a phase that advances at the style's cadence, so the gait
+// comes from the phase, not from wiggles of the path.
+#pragma once
+
+#include <vector>
+
+#include "math3.h"
+#include "skeleton.h"
+
+namespace mg {
+
+struct GaitJoints {
+  int hip[2] = {-1, -1}, knee[2] = {-1, -1}, ankle[2] = {-1, -1}, toe[2] = {-1, -1}, hand[2] = {-1, -1};
+  int root = 0, neck = -1;
+  bool ok = false;  // every leg joint found
+};
+GaitJoints gait_joints(const Skeleton& s);
+
+// lead[t] = (left ankle - right ankle) . forward, metres, in the frame of the
+// path (heading[t] as in path_headings).
+void gait_lead(const GaitJoints& gj, const Vec3* positions, int joints, const double* heading, int frames, std::vector<double>* lead);
+
+// Phase from the lead signal (see above). Returns the number of steps found
+// (extremes of the lead at least 1 cm from zero, alternating). Before the
+// first and after the last step the phase goes on at the nearest rate; with
+// fewer than two steps it advances at fallback_rate cycles per frame.
+// events: the frames of those extremes, when given.
+int gait_phase(const double* lead, int frames, double fallback_rate, std::vector<double>* phase, std::vector<int>* events = nullptr);
+
+// The generator's phase input, frames x 3 row-major: sin 2 pi phase,
+// cos 2 pi phase, and the phase rate in cycles per frame * 10.
+constexpr int kPhaseFeatures = 3;
+void gait_phase_features(const double* phase, int frames, float* out);
+
+// Cadence (steps/s) of a style at walking speed v: the style's own cadence at
+// its natural speed, scaled by (v / natural speed)^exponent.
+struct GaitStyle {
+  double speed = 1.2;    // m/s, the style's mean real walking speed
+  double cadence = 1.8;  // steps/s at that speed
+  double spread = 0.05;  // standard deviation of log cadence over takes
+};
+double gait_cadence(const GaitStyle& g, double exponent, double v);
+
+// How a walk's phase is driven: a gait, the exponent, the starting phase.
+struct GaitPlan {
+  GaitStyle gait;
+  double exponent = 0.5;
+  double phase0 = 0;  // cycles
+};
+
+// Phase of a walk along sampled path speeds (m/s per frame): it advances by
+// cadence(speed) / 2 / fps cycles per frame from phase0.
+void gait_plan_phase(const GaitStyle& g, double exponent, const double* speed, int frames, double fps, double phase0,
+                     std::vector<double>* phase);
+
+// What a user sees, from world positions (frames x J, metres, y up, floor at
+// y = 0). Heading comes from the root's ground path smoothed over 0.4 s, so
+// real clips and generated walks are measured the same way.
+struct GaitMeasures {
+  double speed = 0;          // m/s, mean ground speed of the root
+  double cadence = 0;        // steps/s (0: no steps found)
+  int steps = 0;
+  double knee_range = 0;     // degrees: p95 - p5 of the knee flexion, mean of both knees
+  double toe_still = 0;      // share of frames a toe moves slower than 15 cm/s, mean of both toes
+  double contact_speed = 0;  // cm/s: the larger over both feet of the median horizontal toe speed while the toe is within 3 cm of the floor (height only)
+  double contact_share = 0;  // share of frames a toe is within 3 cm of the floor
+  double penetration = 0;    // cm: mean depth of the lowest toe below the floor
+  double float_height = 0;   // cm: median height of the lower toe above the floor
+  int spike_frames = 0;      // frames with a joint accelerating faster than 100 m/s^2
+  double accel_p99 = 0;      // m/s^2 over all joints and frames
+  double repetition = 0;     // cm: median over frames of the largest joint move (root-relative) between t and t + lag
+  double arm_swing = 0;      // cm: p95 - p5 of the hands' fore-aft offset from the root, mean of both
+  double lean = 0;           // degrees: mean forward lean of root -> neck
+};
+GaitMeasures gait_measure(const Skeleton& s, const Vec3* positions, int frames, double fps, int repeat_lag);
+
+}  // namespace mg
