@@ -107,11 +107,15 @@ Status bench_run(const BenchOptions& o) {
   const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
   std::printf("fp32 peak (measured FMA loop, %d-wide vectors): %.1f GFLOP/s per core, %.1f GFLOP/s for %u cores\n", kVL, peak1, peak1 * cores, cores);
 
-  std::vector<float> feat(static_cast<size_t>(3) * frames);
+  std::vector<float> feat(static_cast<size_t>(c.input_rows()) * frames, 0.f);
   for (int t = 0; t < frames; ++t) {
     feat[t] = 0.9f;
     feat[frames + t] = 0.2f * std::sin(t * 0.05f);
-    feat[2 * frames + t] = 0.f;
+    if (c.phase) {  // a gait phase at about 1.8 steps/s
+      feat[3 * frames + t] = std::sin(2 * 3.14159265f * 0.06f * t);
+      feat[4 * frames + t] = std::cos(2 * 3.14159265f * 0.06f * t);
+      feat[5 * frames + t] = 0.6f;
+    }
   }
   std::vector<float> w = m.style_mean_w[0];
 
@@ -152,7 +156,7 @@ Status bench_run(const BenchOptions& o) {
     const std::vector<float>& v = m.tensor(p.key());
     p.value().copy_(torch::from_blob(const_cast<float*>(v.data()), p.value().sizes()));
   }
-  auto tf = torch::from_blob(feat.data(), {1, 3, frames}).clone();
+  auto tf = torch::from_blob(feat.data(), {1, c.input_rows(), frames}).clone();
   auto tw = torch::from_blob(w.data(), {1, c.style_dim}).clone();
   char tname[64];
   std::snprintf(tname, sizeof tname, "libtorch %s (%d thread%s)", TORCH_VERSION, o.threads, o.threads > 1 ? "s" : "");

@@ -6,10 +6,12 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <functional>
 #include <map>
 #include <random>
 
 #include "curve.h"
+#include "gait_eval.h"
 #include "dataset.h"
 #include "io.h"
 #include "model_file.h"
@@ -69,7 +71,9 @@ torch::Tensor windows(const Clipish& c, int J, int W, const std::vector<float>& 
   return torch::stack(out);
 }
 
-// Horizontal toe speed while planted (toe below 5 cm and slower than 0.45 m/s), cm/s.
+// The old, speed-gated skate (secondary): horizontal toe speed over frames
+// where a toe is below 5 cm and already slower than 0.45 m/s, cm/s. It cannot
+// see a sliding foot by its definition; gait_measure's contact speed can.
 double foot_skate(const Clipish& c, const Skeleton& sk, double fps) {
   double sum = 0;
   long n = 0;
@@ -89,17 +93,8 @@ double foot_skate(const Clipish& c, const Skeleton& sk, double fps) {
   return n ? sum / n : 0;
 }
 
-// Mean over frames of the root's distance to the nearest path sample within +-1 s.
 double trajectory_error(const Clipish& c, int J, double fps) {
-  const int r = static_cast<int>(fps);
-  double sum = 0;
-  for (int f = 0; f < c.frames; ++f) {
-    Vec3 h = c.world[static_cast<size_t>(f) * J];
-    double best = 1e9;
-    for (int g = std::max(0, f - r); g < std::min(c.frames, f + r + 1); ++g) best = std::min(best, std::hypot(h.x - c.path[g].x, h.z - c.path[g].z));
-    sum += best;
-  }
-  return sum / std::max(1, c.frames);
+  return mg::trajectory_error(c.world.data(), J, c.path.data(), c.frames, fps);
 }
 
 double bone_error_pct(const std::vector<Vec3>& world, int frames, const Skeleton& sk) {
@@ -139,7 +134,8 @@ double frechet(const torch::Tensor& a, const torch::Tensor& b) {
   return (m1 - m2).squaredNorm() + s1.trace() + s2.trace() - 2 * tr_sqrt;
 }
 
-std::string fmt(double v, int prec = 2) {
+std::string fmt(double v, int prec = 2) {  // "-" for what could not be measured
+  if (!std::isfinite(v)) return "-";
   char b[32];
   std::snprintf(b, sizeof b, "%.*f", prec, v);
   return b;
@@ -150,6 +146,311 @@ Status run_gnuplot(const std::string& script) {
   if (!p) return Status::error("cannot run gnuplot (install gnuplot-nox: scripts/deps.sh)");
   std::fwrite(script.data(), 1, script.size(), p);
   if (pclose(p) != 0) return Status::error("gnuplot failed");
+  return Status();
+}
+
+// ---- drawn paths: the walks a user meets ----------------------------------
+
+struct Agg {
+  std::vector<double> v;
+  void add(double x) { if (std::isfinite(x)) v.push_back(x); }
+  double median() const {
+    if (v.empty()) return NAN;
+    std::vector<double> s = v;
+    std::nth_element(s.begin(), s.begin() + s.size() / 2, s.end());
+    return s[s.size() / 2];
+  }
+  double sd() const {
+    if (v.size() < 2) return NAN;
+    double m = 0, q = 0;
+    for (double x : v) m += x;
+    m /= v.size();
+    for (double x : v) q += (x - m) * (x - m);
+    return std::sqrt(q / (v.size() - 1));
+  }
+};
+
+struct GaitAgg {
+  Agg speed, cadence, knee, still, cspeed, spikes, acc, rep, swing, lean, pen, flt;
+  void add(const GaitMeasures& g) {
+    speed.add(g.speed);
+    if (g.steps >= 4) cadence.add(g.cadence);
+    knee.add(g.knee_range);
+    still.add(100 * g.toe_still);
+    cspeed.add(g.contact_speed);
+    spikes.add(g.spike_frames);
+    acc.add(g.accel_p99);
+    rep.add(g.repetition);
+    swing.add(g.arm_swing);
+    lean.add(g.lean);
+    pen.add(g.penetration);
+    flt.add(g.float_height);
+  }
+};
+
+using ClassifyFn = std::function<torch::Tensor(const Clipish&)>;
+
+// Side-view stick figures (forward distance, height) of `poses` frames of
+// each motion, one row per motion, as a gnuplot PNG.
+Status filmstrips(const std::string& png, const std::vector<std::pair<std::string, const Clipish*>>& rows, const Skeleton& sk, double fps) {
+  const int J = sk.size();
+  std::string dat = png + ".dat", scr;
+  std::string text;
+  const int poses = 8;
+  const int step = std::max(1, static_cast<int>(std::lround(0.2 * fps)));
+  for (size_t r = 0; r < rows.size(); ++r) {
+    const Clipish& c = *rows[r].second;
+    const int first = std::max(0, std::min(c.frames / 3, c.frames - 1 - poses * step));
+    std::vector<double> heading;
+    path_headings(c.path.data(), c.frames, &heading);
+    const Vec3 o = c.path[first];
+    const double h = heading[first];
+    for (int k = 0; k < poses; ++k) {
+      const int f = std::min(c.frames - 1, first + k * step);
+      for (int j = 1; j < J; ++j) {
+        for (int e : {sk.parents[j], j}) {
+          Vec3 l = path_to_local(c.world[static_cast<size_t>(f) * J + e], o, h);
+          text += fmt(l.z, 3) + " " + fmt(l.y, 3) + "\n";
+        }
+        text += "\n";
+      }
+    }
+    text += "\n";  // gnuplot index: two blank lines end a data set
+  }
+  MG_TRY(file_write_atomic(dat, text));
+  scr = "set terminal pngcairo size 1400," + std::to_string(130 * rows.size() + 40) + "\nset output '" + png + "'\n" +
+        "set multiplot layout " + std::to_string(rows.size()) + ",1 title 'Side views, " + std::to_string(poses) + " poses 0.2 s apart (metres: forward, height)'\n" +
+        "set size ratio -1\nunset key\nset yrange [-0.05:1.9]\nset tmargin 1\nset bmargin 1\n";
+  for (size_t r = 0; r < rows.size(); ++r)
+    scr += "set title '" + rows[r].first + "' offset 0,-0.8\nplot '" + dat + "' index " + std::to_string(r) + " with lines lw 2 lc rgb '" +
+           (rows[r].first.find("real") != std::string::npos ? "#1f77b4" : "#d62728") + "', 0 lc rgb '#888888'\n";
+  scr += "unset multiplot\n";
+  Status st = run_gnuplot(scr);
+  std::remove(dat.c_str());
+  return st;
+}
+
+Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const std::string& out, const ClassifyFn& classify,
+                  std::string* report, std::string* summary) {
+  const int S = static_cast<int>(d.styles.size()), lag = m.config.time_multiple();
+  // Real clips as captured (speed factor 1, both splits).
+  TrainConfig tc;
+  tc.speed_factors = {1.0};
+  std::vector<GaitAgg> real(S);
+  std::vector<std::vector<std::pair<double, double>>> real_pts(S);  // speed, cadence per take
+  std::vector<Clipish> real_clip(S);
+  double sxy = 0, sxx = 0;
+  std::vector<TrainData::Entry> all;
+  for (bool split : {false, true}) {
+    TrainData td = train_data_build(d, tc, 2 * lag, split);
+    for (TrainData::Entry& e : td.entries) all.push_back(std::move(e));
+  }
+  std::vector<std::vector<std::pair<double, double>>> logs(S);
+  for (const TrainData::Entry& e : all) {
+    GaitMeasures g = gait_measure(d.skeleton, e.world.data(), e.frames, d.fps, lag);
+    real[e.style].add(g);
+    if (g.steps >= 4 && g.speed > 0.3) {
+      real_pts[e.style].push_back({g.speed, g.cadence});
+      logs[e.style].push_back({std::log(g.speed), std::log(g.cadence)});
+    }
+    if (e.frames > real_clip[e.style].frames) real_clip[e.style] = {e.style, e.frames, e.world, e.path};
+  }
+  for (int s = 0; s < S; ++s) {
+    double mx = 0, my = 0;
+    for (auto& p : logs[s]) mx += p.first / logs[s].size(), my += p.second / logs[s].size();
+    for (auto& p : logs[s]) sxy += (p.first - mx) * (p.second - my), sxx += (p.first - mx) * (p.first - mx);
+  }
+  const double beta = sxx > 1e-3 ? std::clamp(sxy / sxx, 0.2, 1.0) : 0.5;
+  auto real_cadence_at = [&](int s, double v) { return real[s].cadence.median() * std::pow(v / real[s].speed.median(), beta); };
+
+  struct Row {
+    int style;
+    std::string path;
+    double speed;
+    bool natural;
+    uint32_t seed;
+    DrawnWalk w;
+  };
+  std::vector<Row> rows;
+  std::vector<DrawnPath> paths = drawn_paths();
+  if (quick) paths.resize(2);
+  const std::vector<double> sweep = quick ? std::vector<double>{1.0} : std::vector<double>{0.6, 1.0, 1.4, 1.8};
+  Walker walker;
+  MG_TRY(walker.init(m));
+  std::vector<std::vector<int>> conf(S, std::vector<int>(S, 0));
+  std::vector<GaitAgg> seed_var(S);
+  int correct = 0, total = 0;
+  for (int s = 0; s < S; ++s) {
+    std::vector<float> mix(S, 0.f);
+    mix[s] = 1;
+    for (const DrawnPath& p : paths) {
+      for (int k = 1; k <= seeds; ++k) {
+        Row r{s, p.name, 0, true, static_cast<uint32_t>(k), {}};
+        MG_TRY(drawn_walk(m, walker, p, mix, 0, static_cast<uint32_t>(k), &r.w));
+        r.speed = r.w.speed;
+        Clipish g{s, r.w.walk.frames, r.w.walk.positions, r.w.walk.path};
+        auto pr = classify(g);
+        if (pr.defined()) {
+          int got = static_cast<int>(pr.argmax().item<int64_t>());
+          conf[s][got]++;
+          correct += got == s;
+          ++total;
+        }
+        if (p.name == "line") seed_var[s].add(r.w.g15);
+        r.w.walk = Walk();  // keep the figures only
+        rows.push_back(std::move(r));
+      }
+      if (p.name != "line" && p.name != "circle") continue;
+      for (double v : sweep) {
+        Row r{s, p.name, v, false, 1, {}};
+        MG_TRY(drawn_walk(m, walker, p, mix, v, 1, &r.w));
+        r.w.walk = Walk();
+        rows.push_back(std::move(r));
+      }
+    }
+  }
+
+  // The issue's bars, per walk.
+  struct Bar {
+    const char* what;
+    int pass = 0, n = 0;
+  };
+  Bar bars[] = {{"no repetition at the time multiple (>= 2 cm)"}, {"cadence within 25 % of the real style's at that speed"},
+                {"knee flexion range >= 0.7 x real"},            {"toes still >= 0.6 x real share"},
+                {"median contact toe speed <= 15 cm/s"},          {"no spike frame (> 100 m/s^2 at 30 fps)"},
+                {"30 fps acceleration p99 <= 1.3 x the 15 fps figure"}};
+  for (const Row& r : rows) {
+    const GaitMeasures &g = r.w.g15, &g30 = r.w.g30;
+    const int s = r.style;
+    const bool ok[] = {g.repetition >= 2, g30.steps >= 4 && std::fabs(g30.cadence / real_cadence_at(s, r.speed) - 1) <= 0.25,
+                       g30.knee_range >= 0.7 * real[s].knee.median(), 100 * g30.toe_still >= 0.6 * real[s].still.median(),
+                       g30.contact_speed <= 15, g30.spike_frames == 0, g30.accel_p99 <= 1.3 * g.accel_p99};
+    for (int b = 0; b < 7; ++b) {
+      bars[b].n++;
+      bars[b].pass += ok[b];
+    }
+  }
+
+  std::string r;
+  r += "## Walks on drawn paths (what a user sees)\n\n";
+  r += "Every style walks four drawn paths (a 12 m line, a circle of radius 2.5 m, an S-curve, a polyline with 90-degree corners) at its natural speed (the model's stored mean real speed of the style; " +
+       std::to_string(seeds) + " seed(s) each), and the line and the circle at " ;
+  for (size_t k = 0; k < sweep.size(); ++k) r += (k ? ", " : "") + fmt(sweep[k], 1);
+  r += " m/s. Each walk is measured as exported at 30 fps (cleanup on), with the same code that measures the real clips (`shared/gait.h`): "
+       "cadence from the fore-aft extremes of the feet, knee flexion range (p95 - p5), the share of frames a toe moves slower than 15 cm/s, "
+       "the median horizontal toe speed while the toe is within 3 cm of the floor (height only: no speed gate), frames with a joint accelerating past 100 m/s^2, "
+       "the acceleration p99 at 30 fps and at the generated 15 fps, and self-repetition: the median over frames of the largest root-relative joint move between t and t + " +
+       std::to_string(lag) + " generated frames (the network's time multiple). Real clips: every Bandai-Namco take (train and test), as captured. "
+       "The real style's cadence at another speed is its median cadence times (v / its median speed)^" + fmt(beta, 2) +
+       ", the exponent fitted within styles on the real takes.\n\n";
+  r += "| bar (from the issue) | walks that pass |\n|---|---|\n";
+  for (const Bar& b : bars) r += std::string("| ") + b.what + " | " + std::to_string(b.pass) + " / " + std::to_string(b.n) + " |\n";
+  r += "\nStyle accuracy of the independent classifier on the drawn-path walks: **" + fmt(total ? 100.0 * correct / total : NAN, 1) + " %** (" +
+       std::to_string(total) + " walks).\n\n";
+  auto cell = [](double gen, double real, int prec) { return fmt(gen, prec) + " / " + fmt(real, prec); };
+  auto table = [&](const std::string& path, bool natural, const std::string& title) {
+    std::string t = "### " + title + "\n\nGenerated / real. Cadence in steps/s, knee in degrees, toe-still in %, contact toe speed in cm/s, acceleration p99 at 30 fps in m/s^2 (its ratio to the 15 fps figure), repetition in cm, trajectory error in cm.\n\n"
+                    "| style | speed m/s | cadence | knee range | toe still | contact speed | spike frames | accel p99 (30/15) | repetition | trajectory |\n|---|---|---|---|---|---|---|---|---|---|\n";
+    for (int s = 0; s < S; ++s)
+      for (const Row& w : rows) {
+        if (w.style != s || w.path != path || w.natural != natural || w.seed != 1) continue;
+        const GaitMeasures &g = w.w.g30, &g15 = w.w.g15;
+        t += "| " + d.styles[s] + " | " + fmt(w.speed, 2) + " | " + cell(g.cadence, real_cadence_at(s, w.speed), 2) + " | " + cell(g.knee_range, real[s].knee.median(), 0) +
+             " | " + cell(100 * g.toe_still, real[s].still.median(), 0) + " | " + cell(g.contact_speed, real[s].cspeed.median(), 1) + " | " +
+             std::to_string(g.spike_frames) + " | " + fmt(g.accel_p99, 1) + " (" + fmt(g.accel_p99 / std::max(g15.accel_p99, 1e-9), 2) + ") | " +
+             cell(g15.repetition, real[s].rep.median(), 1) + " | " + fmt(100 * w.w.trajectory_error, 1) + " |\n";
+      }
+    return t + "\n";
+  };
+  r += table("line", true, "Straight line, each style at its natural speed (seed 1)");
+  r += table("circle", true, "Circle (r 2.5 m), natural speed (seed 1)");
+  if (!quick) r += table("corners", true, "90-degree corners, natural speed (seed 1)");
+  {
+    std::string t = "### Speeds on the straight line\n\n| style | speed m/s | cadence gen / real | knee | toe still % | contact speed cm/s | spike frames |\n|---|---|---|---|---|---|---|\n";
+    for (int s = 0; s < S; ++s)
+      for (const Row& w : rows) {
+        if (w.style != s || w.path != "line" || w.natural) continue;
+        const GaitMeasures& g = w.w.g30;
+        t += "| " + d.styles[s] + " | " + fmt(w.speed, 1) + " | " + cell(g.cadence, real_cadence_at(s, w.speed), 2) + " | " + cell(g.knee_range, real[s].knee.median(), 0) +
+             " | " + cell(100 * g.toe_still, real[s].still.median(), 0) + " | " + fmt(g.contact_speed, 1) + " | " + std::to_string(g.spike_frames) + " |\n";
+      }
+    r += t + "\n";
+  }
+  {
+    std::string t = "### Seeds that differ like takes\n\nStandard deviation over " + std::to_string(seeds) +
+                    " seeds (the line, natural speed) against the standard deviation over the real takes of the style.\n\n"
+                    "| style | cadence sd gen / real | lean sd (degrees) | arm swing sd (cm) | real takes |\n|---|---|---|---|---|\n";
+    for (int s = 0; s < S; ++s)
+      t += "| " + d.styles[s] + " | " + cell(seed_var[s].cadence.sd(), real[s].cadence.sd(), 3) + " | " + cell(seed_var[s].lean.sd(), real[s].lean.sd(), 2) + " | " +
+           cell(seed_var[s].swing.sd(), real[s].swing.sd(), 2) + " | " + std::to_string(real[s].cadence.v.size()) + " |\n";
+    r += t + "\n";
+  }
+  {
+    std::string t = "### Real clips, per style (medians over takes)\n\n| style | takes | speed m/s | cadence | knee | toe still % | contact speed cm/s | accel p99 15 fps | penetration cm | float cm |\n|---|---|---|---|---|---|---|---|---|---|\n";
+    for (int s = 0; s < S; ++s)
+      t += "| " + d.styles[s] + " | " + std::to_string(real[s].speed.v.size()) + " | " + fmt(real[s].speed.median(), 2) + " | " + fmt(real[s].cadence.median(), 2) + " | " +
+           fmt(real[s].knee.median(), 0) + " | " + fmt(real[s].still.median(), 0) + " | " + fmt(real[s].cspeed.median(), 1) + " | " + fmt(real[s].acc.median(), 1) +
+           " | " + fmt(real[s].pen.median(), 2) + " | " + fmt(real[s].flt.median(), 1) + " |\n";
+    r += t + "\n";
+  }
+
+  // Cadence against speed, per style: real takes and the generated sweep.
+  {
+    std::string dat = out + "/cadence.dat", text;
+    for (int s = 0; s < S; ++s) {
+      for (auto& p : real_pts[s]) text += fmt(p.first, 3) + " " + fmt(p.second, 3) + "\n";
+      text += "\n\n";
+      std::vector<std::pair<double, double>> g;
+      for (const Row& w : rows)
+        if (w.style == s && w.path == "line" && w.seed == 1 && w.w.g30.steps >= 4) g.push_back({w.speed, w.w.g30.cadence});
+      std::sort(g.begin(), g.end());
+      for (auto& p : g) text += fmt(p.first, 3) + " " + fmt(p.second, 3) + "\n";
+      text += "\n\n";
+    }
+    MG_TRY(file_write_atomic(dat, text));
+    const int cols = 4, rws = (S + cols - 1) / cols;
+    std::string scr = "set terminal pngcairo size 1400," + std::to_string(260 * rws + 40) + "\nset output '" + out + "/cadence_speed.png'\n" +
+                      "set multiplot layout " + std::to_string(rws) + "," + std::to_string(cols) +
+                      " title 'Cadence (steps/s) against speed (m/s): real takes (blue points), generated on the line (red)'\nunset key\nset xrange [0.3:2.0]\nset yrange [0.6:3.2]\n";
+    for (int s = 0; s < S; ++s)
+      scr += "set title '" + d.styles[s] + "'\nplot '" + dat + "' index " + std::to_string(2 * s) + " with points pt 7 lc rgb '#1f77b4', '' index " +
+             std::to_string(2 * s + 1) + " with linespoints pt 5 lc rgb '#d62728'\n";
+    scr += "unset multiplot\n";
+    MG_TRY(run_gnuplot(scr));
+    std::remove(dat.c_str());
+  }
+  // Filmstrips: real takes and generated lines of a few styles.
+  {
+    std::vector<std::string> pick;
+    for (const char* n : {"normal", "old", "proud", "happy"})
+      if (std::find(d.styles.begin(), d.styles.end(), n) != d.styles.end()) pick.push_back(n);
+    for (int s = 0; s < S && pick.size() < 2; ++s) pick.push_back(d.styles[s]);
+    std::vector<Clipish> gen;
+    std::vector<double> gen_speed;
+    gen.reserve(pick.size());
+    std::vector<std::pair<std::string, const Clipish*>> strips;
+    for (const std::string& name : pick) {
+      const int s = static_cast<int>(std::find(d.styles.begin(), d.styles.end(), name) - d.styles.begin());
+      std::vector<float> mix(S, 0.f);
+      mix[s] = 1;
+      DrawnWalk w;
+      MG_TRY(drawn_walk(m, walker, drawn_paths()[0], mix, 0, 1, &w));
+      gen.push_back({s, w.walk.frames, w.walk.positions, w.walk.path});
+      gen_speed.push_back(w.speed);
+    }
+    for (size_t k = 0; k < pick.size(); ++k) {
+      const int s = gen[k].style;
+      strips.push_back({pick[k] + ": real take", &real_clip[s]});
+      strips.push_back({pick[k] + ": generated, straight line at " + fmt(gen_speed[k], 2) + " m/s", &gen[k]});
+    }
+    MG_TRY(filmstrips(out + "/filmstrips.png", strips, m.skeleton, d.fps));
+  }
+  r += "### Cadence against speed\n\n![cadence against speed](cadence_speed.png)\n\n### Side views (blue: real takes, red: generated on the line)\n\n![filmstrips](filmstrips.png)\n\n";
+  *report = r;
+  char buf[400];
+  std::snprintf(buf, sizeof buf, "eval: drawn paths: %d/%d walks with cadence within 25 %%, %d/%d contact speed <= 15 cm/s, %d/%d without spikes, %d/%d without repetition; style accuracy %.1f %%",
+                bars[1].pass, bars[1].n, bars[4].pass, bars[4].n, bars[5].pass, bars[5].n, bars[0].pass, bars[0].n, total ? 100.0 * correct / total : NAN);
+  *summary = buf;
   return Status();
 }
 
@@ -313,6 +614,10 @@ Status eval_run(const EvalOptions& o) {
     }
   }
 
+  std::string drawn_report, drawn_summary;
+  MG_TRY(eval_drawn(m, d, o.quick ? 1 : std::max(seeds, 5), o.quick, o.out, [&](const Clipish& c) { return classify(c, nullptr); }, &drawn_report,
+                    &drawn_summary));
+
   // ---- the paper's analyses -------------------------------------------------
   // Nearest styles in w-space (Euclidean between mean w).
   std::vector<std::vector<int>> nearest(S);
@@ -410,14 +715,15 @@ Status eval_run(const EvalOptions& o) {
        "- **Shuffled baseline**: the same, but the model gets a random style while the requested one is the label.\n"
        "- **Trajectory error**: mean over frames of the distance (m) from the root (Hips, on the ground) to the nearest path sample within 1 s.\n"
        "- **Bone error**: mean |bone length - skeleton bone length| / skeleton bone length, in %, on the network's raw positions (before the rigid-skeleton solve).\n"
-       "- **Foot skate**: mean horizontal toe speed (cm/s) over frames where a toe is below 5 cm and slower than 0.45 m/s.\n"
+       "- **Speed-gated skate** (secondary, kept for comparison with earlier reports): mean horizontal toe speed (cm/s) over frames where a toe is below 5 cm and already slower than 0.45 m/s; a sliding foot is excluded by this definition, so it is no measure of sliding (the drawn-path section's contact speed is).\n"
        "- **Frechet distance**: between Gaussians fitted to classifier features (128-d) of real test windows and generated windows.\n"
        "- **Diversity**: mean distance (m) between joint positions of walks with different seeds, same style and path.\n\n";
-  r += "## Headline\n\n| | real test clips | model | shuffled-style baseline |\n|---|---|---|---|\n";
+  r += drawn_report;
+  r += "## Headline (test clips' own smoothed root paths)\n\n| | real test clips | model | shuffled-style baseline |\n|---|---|---|---|\n";
   r += "| style accuracy (%) | " + fmt(real.acc(), 1) + " | " + fmt(gen.acc(), 1) + " | " + fmt(shuf.acc(), 1) + " |\n";
   r += "| trajectory error (m) | " + fmt(real.traj / std::max(1, real.n), 3) + " | " + fmt(gen.traj / std::max(1, gen.n), 3) + " | - |\n";
   r += "| bone error (%) | " + fmt(real.bone / std::max(1, real.n), 2) + " | " + fmt(gen.bone / std::max(1, gen.n), 2) + " | - |\n";
-  r += "| foot skate (cm/s) | " + fmt(real.skate / std::max(1, real.n), 1) + " | " + fmt(gen.skate / std::max(1, gen.n), 1) + " raw, " +
+  r += "| speed-gated skate (cm/s, secondary) | " + fmt(real.skate / std::max(1, real.n), 1) + " | " + fmt(gen.skate / std::max(1, gen.n), 1) + " raw, " +
        fmt(gen.skate_clean / std::max(1, gen.n), 1) + " after cleanup | - |\n";
   r += "| Frechet distance (features) | 0 | " + fmt(frechet(real.feats, gen.feats), 2) + " | - |\n";
   r += "| diversity over seeds (m) | - | " + (div_n ? fmt(diversity / div_n, 3) : std::string("-")) + " | - |\n\n";
@@ -440,7 +746,8 @@ Status eval_run(const EvalOptions& o) {
   std::printf("eval: style accuracy real %.1f %%, generated %.1f %%, shuffled %.1f %%; trajectory %.3f m; bone %.2f %%; skate %.1f -> %.1f cm/s (real %.1f)\n",
               real.acc(), gen.acc(), shuf.acc(), gen.traj / std::max(1, gen.n), gen.bone / std::max(1, gen.n), gen.skate / std::max(1, gen.n),
               gen.skate_clean / std::max(1, gen.n), real.skate / std::max(1, real.n));
-  std::printf("eval: wrote %s/README.md, confusion.png, pca.png\n", o.out.c_str());
+  std::printf("%s\n", drawn_summary.c_str());
+  std::printf("eval: wrote %s/README.md, confusion.png, pca.png, cadence_speed.png, filmstrips.png\n", o.out.c_str());
   return Status();
 }
 

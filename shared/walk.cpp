@@ -208,27 +208,33 @@ void walk_resample(const Walk& w, const Skeleton& s, double out_fps, WalkFrames*
   WalkFrames r;
   r.fps = out_fps;
   r.frames = w.frames <= 1 ? w.frames : static_cast<int>(std::floor((w.frames - 1) * out_fps / w.fps + 1e-9)) + 1;
-  const size_t n = static_cast<size_t>(r.frames) * J;
-  r.positions.resize(n);
-  r.globals.resize(n);
+  const size_t n_out = static_cast<size_t>(r.frames) * J;
+  r.positions.resize(n_out);
+  r.globals.resize(n_out);
   r.roots.resize(r.frames);
-  if (out_fps == w.fps) {
+  if (out_fps == w.fps || w.frames < 2) {
     r.positions = w.positions;
     r.globals = w.globals;
   } else {
-    // Uniform Catmull-Rom through the generated frames (end tangents one-sided).
-    std::vector<Vec3> pos(n);
-    auto at = [&](int f, int j) { return w.at(std::clamp(f, 0, w.frames - 1), j); };
+    // A uniform cubic B-spline with the generated frames as control points:
+    // C2, its acceleration at each generated frame is that frame's own second
+    // difference and linear in between, so a higher rate adds no kink. It
+    // passes within (y[i-1] - 2 y[i] + y[i+1]) / 6 of each frame (exactly
+    // through a planted foot); phantom end points by reflection keep the ends.
+    const int n = w.frames;
+    auto at = [&](int f, int j) {
+      if (f < 0) return w.at(0, j) * 2.0 - w.at(std::min(-f, n - 1), j);
+      if (f >= n) return w.at(n - 1, j) * 2.0 - w.at(std::max(2 * (n - 1) - f, 0), j);
+      return w.at(f, j);
+    };
+    std::vector<Vec3> pos(n_out);
     for (int f = 0; f < r.frames; ++f) {
       const double src = f * w.fps / out_fps;
-      const int a = std::min(static_cast<int>(src), w.frames - 1);
-      const double t = src - a, t2 = t * t, t3 = t2 * t;
-      for (int j = 0; j < J; ++j) {
-        Vec3 p0 = at(a - 1, j), p1 = at(a, j), p2 = at(a + 1, j), p3 = at(a + 2, j);
-        if (a == 0) p0 = p1 * 2.0 - p2;
-        if (a + 2 >= w.frames) p3 = p2 * 2.0 - p1;
-        pos[static_cast<size_t>(f) * J + j] = (p1 * 2.0 + (p2 - p0) * t + (p0 * 2.0 - p1 * 5.0 + p2 * 4.0 - p3) * t2 + (p1 * 3.0 - p0 - p2 * 3.0 + p3) * t3) * 0.5;
-      }
+      const int a = std::min(static_cast<int>(src), n - 1);
+      const double t = src - a, t2 = t * t, t3 = t2 * t, u = 1 - t;
+      const double b0 = u * u * u / 6, b1 = (3 * t3 - 6 * t2 + 4) / 6, b2 = (-3 * t3 + 3 * t2 + 3 * t + 1) / 6, b3 = t3 / 6;
+      for (int j = 0; j < J; ++j)
+        pos[static_cast<size_t>(f) * J + j] = at(a - 1, j) * b0 + at(a, j) * b1 + at(a + 1, j) * b2 + at(a + 2, j) * b3;
     }
     skeleton_solve(s, w.rest, pos.data(), r.globals.data(), r.frames);
     for (int f = 0; f < r.frames; ++f)

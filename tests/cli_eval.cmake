@@ -11,7 +11,9 @@ if(NOT rc EQUAL 0)
   message(FATAL_ERROR "mg eval failed (${rc}): ${err}")
 endif()
 file(READ ${OUT}/eval/README.md report)
-foreach(want "## Definitions" "## Headline" "style accuracy" "trajectory error" "bone error" "foot skate" "Frechet distance"
+foreach(want "## Definitions" "## Walks on drawn paths" "walks that pass" "cadence within 25 %" "median contact toe speed"
+             "Style accuracy of the independent classifier on the drawn-path walks" "### Straight line" "### Seeds that differ like takes"
+             "### Real clips, per style" "## Headline" "style accuracy" "trajectory error" "bone error" "speed-gated skate" "Frechet distance"
              "diversity over seeds" "## Per style" "## Confusion matrix" "## Style map" "## Interpolation" "## Arithmetic")
   string(FIND "${report}" "${want}" at)
   if(at EQUAL -1)
@@ -22,7 +24,7 @@ string(TOLOWER "${report}" lower)
 if(lower MATCHES "[^a-z](nan|inf)[^a-z]")
   message(FATAL_ERROR "the eval report has a non-finite number:\n${report}")
 endif()
-foreach(png pca.png confusion.png)
+foreach(png pca.png confusion.png cadence_speed.png filmstrips.png)
   if(NOT EXISTS ${OUT}/eval/${png})
     message(FATAL_ERROR "mg eval wrote no ${png}")
   endif()

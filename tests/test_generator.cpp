@@ -219,7 +219,7 @@ TEST_CASE("generator: portable and eigen backends match the trainer's golden vec
   for (int c = 0; c < 2; ++c) {
     std::string p = "case" + std::to_string(c);
     std::vector<float> feat = g.get(p + ".features"), ww = g.get(p + ".w"), ref = g.get(p + ".output");
-    const int T = static_cast<int>(feat.size() / 3);
+    const int T = static_cast<int>(feat.size() / m.config.input_rows());
     REQUIRE(gen.forward(feat.data(), T, ww.data()).ok());
     INFO(p << " T=" << T);
     CHECK(max_rel_err(gen.output(), ref) <= 1e-4);
@@ -254,7 +254,7 @@ TEST_CASE("generator: xnnpack backend matches the trainer's golden vectors", "[g
     for (int c = 0; c < 2; ++c) {
       std::string p = "case" + std::to_string(c);
       std::vector<float> feat = g.get(p + ".features"), ww = g.get(p + ".w"), ref = g.get(p + ".output");
-      const int T = static_cast<int>(feat.size() / 3);
+      const int T = static_cast<int>(feat.size() / m.config.input_rows());
       mg::Status st = gen.forward(feat.data(), T, ww.data());
       INFO(st.message());
       REQUIRE(st.ok());

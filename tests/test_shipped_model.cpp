@@ -3,6 +3,8 @@
 #include <cmath>
 
 #include "curve.h"
+#include "gait.h"
+#include "skeleton.h"
 #include "generator.h"
 #include "safetensors.h"
 #include "style.h"
@@ -54,7 +56,7 @@ TEST_CASE("shipped model: both backends match the golden vectors within the F16 
     REQUIRE(gen.init(m, 256, b).ok());
     for (const char* c : {"case0", "case1"}) {
       std::vector<float> f = get(std::string(c) + ".features"), w = get(std::string(c) + ".w"), ref = get(std::string(c) + ".output");
-      REQUIRE(gen.forward(f.data(), static_cast<int>(f.size() / 3), w.data()).ok());
+      REQUIRE(gen.forward(f.data(), static_cast<int>(f.size() / m.config.input_rows()), w.data()).ok());
       double scale = 0, worst = 0;
       for (float r : ref) scale = std::max(scale, static_cast<double>(std::fabs(r)));
       for (size_t i = 0; i < ref.size(); ++i) worst = std::max(worst, std::fabs(gen.output()[i] - ref[i]) / scale);
@@ -91,5 +93,66 @@ TEST_CASE("shipped model: a walk along a circle follows the circle", "[shipped]"
     }
     CHECK(lo > 1.0);  // upright all the way: no collapse, no explosion
     CHECK(hi < 2.0);
+  }
+}
+
+// What a user sees on the path drawn most: a straight line. Real takes of two
+// styles (from data/, measured with the same code), then the shipped model
+// on a 12 m line at the take's speed and 1.3 times faster: cadence within
+// 25 % of the take's (rising with speed), no repetition at the network's
+// time multiple, planted feet (height-only contact) in the 30 fps export.
+TEST_CASE("shipped model: straight lines walk with the real style's cadence, no loop, planted feet", "[shipped][gait]") {
+  const mg::Model& m = shipped().model;
+  mg::Skeleton canon;
+  REQUIRE(mg::skeleton_parse(read_src("data/skeletons/canonical.tsv"), &canon).ok());
+  mg::JointMap map;
+  REQUIRE(mg::jointmap_parse(read_src("data/skeletons/bandai.tsv"), canon, &map).ok());
+  mg::Walker walker;
+  REQUIRE(walker.init(m).ok());
+  const int lag = m.config.time_multiple();
+  for (const auto& take : {std::pair<const char*, const char*>{"normal", "data/bandai-namco-2/dataset-2_walk_normal_001.bvh"},
+                           std::pair<const char*, const char*>{"old", "data/bandai-namco-2/dataset-2_walk_elderly_001.bvh"}}) {
+    mg::Bvh bvh;
+    REQUIRE(mg::bvh_parse(read_src(take.second), &bvh).ok());
+    mg::Motion mo;
+    REQUIRE(mg::motion_from_bvh(bvh, canon, map, &mo).ok());
+    mg::Motion rs = mg::motion_resample(mo, mo.fps, m.config.fps);
+    const mg::GaitMeasures real = mg::gait_measure(canon, rs.positions.data(), rs.num_frames, rs.fps, lag);
+    INFO(take.first << ": real take " << real.speed << " m/s, " << real.cadence << " steps/s, " << real.steps << " steps");
+    REQUIRE(real.steps >= 6);
+    double prev_cadence = 0;
+    for (double factor : {1.0, 1.3}) {
+      const double v = real.speed * factor;
+      std::vector<double> xz = {0, 0, 0, 12};
+      mg::CurveOptions co;
+      co.speed = v;
+      co.fps = m.config.fps;
+      mg::CurveSamples c;
+      REQUIRE(mg::curve_resample(xz.data(), 2, co, &c).ok());
+      std::vector<float> mix, w(m.config.style_dim);
+      REQUIRE(mg::style_parse(m, take.first, &mix).ok());
+      mg::style_w(walker.generator(), m, mix, 1, 1.0f, w.data());
+      mg::WalkOptions wo;
+      mg::style_gait(m, mix, 1, 1.0f, &wo.gait);
+      mg::Walk walk;
+      REQUIRE(walker.generate(c, w.data(), wo, &walk).ok());
+      mg::WalkFrames f30;
+      mg::walk_resample(walk, m.skeleton, 30, &f30);
+      const mg::GaitMeasures g15 = mg::gait_measure(m.skeleton, walk.positions.data(), walk.frames, walk.fps, lag);
+      const mg::GaitMeasures g30 = mg::gait_measure(m.skeleton, f30.positions.data(), f30.frames, f30.fps, 2 * lag);
+      // The real cadence at the faster speed: cadence ~ speed^0.2 .. speed^1 covers what walking data shows.
+      const double lo = real.cadence * std::pow(factor, 0.2) * 0.75, hi = real.cadence * std::pow(factor, 1.0) * 1.25;
+      INFO("at " << v << " m/s: cadence " << g30.cadence << " steps/s (want " << lo << " .. " << hi << "), repetition at " << lag
+                 << " frames " << g15.repetition << " cm, contact toe speed " << g30.contact_speed << " cm/s, toes still "
+                 << g30.toe_still << ", knee range " << g30.knee_range << " (real " << real.knee_range << ")");
+      CHECK(g30.steps >= 6);
+      CHECK(g30.cadence >= lo);
+      CHECK(g30.cadence <= hi);
+      CHECK(g30.cadence > prev_cadence);
+      CHECK(g15.repetition >= 2.0);
+      CHECK(g30.contact_speed <= 15.0);
+      CHECK(g30.spike_frames == 0);
+      prev_cadence = g30.cadence;
+    }
   }
 }

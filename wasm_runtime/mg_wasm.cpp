@@ -62,22 +62,33 @@ val style_vectors() {
   return a;
 }
 
-// generate(path [x, z, ...], style text, speed, seed, strength, cleanup) -> frames or -1.
+// naturalSpeed(style text, seed, strength) -> the mix's natural speed in
+// m/s, or -1 when the model stores none (or the text does not parse).
+double natural_speed(const std::string& style, unsigned seed, double strength) {
+  std::vector<float> mix;
+  mg::GaitPlan plan;
+  if (!g.walker || !mg::style_parse(g.model, style, &mix).ok() || !mg::style_gait(g.model, mix, seed, static_cast<float>(strength), &plan)) return -1;
+  return plan.gait.speed;
+}
+
+// generate(path [x, z, ...], style text, speed (<= 0: the mix's natural
+// speed), seed, strength, cleanup) -> frames or -1.
 int generate(val path, const std::string& style, double speed, unsigned seed, double strength, bool cleanup) {
   if (!g.walker) return (g.error = "no model is loaded", -1);
   std::vector<double> xz = emscripten::vecFromJSArray<double>(path);
+  std::vector<float> mix, w(g.model.config.style_dim);
+  mg::Status st = mg::style_parse(g.model, style, &mix);
+  if (!st) return (g.error = st.message(), -1);
+  mg::WalkOptions wo;
+  wo.foot_cleanup = cleanup;
+  const bool natural = mg::style_gait(g.model, mix, seed, static_cast<float>(strength), &wo.gait);
   mg::CurveOptions co;
-  co.speed = speed;
+  co.speed = speed > 0 ? speed : natural ? wo.gait.gait.speed : 1.3;
   co.fps = g.model.config.fps;
   co.max_points = 100000;
   mg::CurveSamples c;
-  mg::Status st = mg::curve_resample(xz.data(), xz.size() / 2, co, &c);
-  if (!st) return (g.error = st.message(), -1);
-  std::vector<float> mix, w(g.model.config.style_dim);
-  if (!(st = mg::style_parse(g.model, style, &mix))) return (g.error = st.message(), -1);
+  if (!(st = mg::curve_resample(xz.data(), xz.size() / 2, co, &c))) return (g.error = st.message(), -1);
   mg::style_w(g.walker->generator(), g.model, mix, seed, static_cast<float>(strength), w.data());
-  mg::WalkOptions wo;
-  wo.foot_cleanup = cleanup;
   if (!(st = g.walker->generate(c, w.data(), wo, &g.walk))) return (g.error = st.message(), -1);
   return g.walk.frames;
 }
@@ -111,12 +122,12 @@ val style_parse(const std::string& text) {
   return val::array(w.begin(), w.end());
 }
 
-// The raw network pass, for golden-vector tests: features [3][T], w -> [3J][T].
+// The raw network pass, for golden-vector tests: features [input rows][T], w -> [3J][T].
 val forward(val features, int frames, val w) {
   if (!g.walker) return (g.error = "no model is loaded", val::null());
   std::vector<float> f = emscripten::vecFromJSArray<float>(features), wv = emscripten::vecFromJSArray<float>(w);
-  if (f.size() != static_cast<size_t>(3) * frames || wv.size() != static_cast<size_t>(g.model.config.style_dim))
-    return (g.error = "forward: features must be 3 x frames and w style_dim long", val::null());
+  if (f.size() != static_cast<size_t>(g.model.config.input_rows()) * frames || wv.size() != static_cast<size_t>(g.model.config.style_dim))
+    return (g.error = "forward: features must be input rows x frames and w style_dim long", val::null());
   mg::Status st = g.walker->generator().forward(f.data(), frames, wv.data());
   if (!st) return (g.error = st.message(), val::null());
   const float* y = g.walker->generator().output();
@@ -132,7 +143,7 @@ val bench_backends(int frames, int reps) {
   const mg::Backend bs[2] = {mg::Backend::Portable, mg::Backend::Eigen};
   mg::Generator gen[2];
   std::vector<double> t[2];
-  std::vector<float> f(static_cast<size_t>(3) * frames, 0.9f), w = g.model.style_mean_w[0];
+  std::vector<float> f(static_cast<size_t>(g.model.config.input_rows()) * frames, 0.9f), w = g.model.style_mean_w[0];
   for (int k = 0; k < 2; ++k)
     if (!gen[k].init(g.model, frames, bs[k]).ok()) return val::null();
   for (int i = 0; i <= reps; ++i)
@@ -218,6 +229,7 @@ EMSCRIPTEN_BINDINGS(mg) {
   emscripten::function("styles", &styles);
   emscripten::function("styleVectors", &style_vectors);
   emscripten::function("generate", &generate);
+  emscripten::function("naturalSpeed", &natural_speed);
   emscripten::function("positions", &positions);
   emscripten::function("parents", &parents);
   emscripten::function("joints", &joints);

@@ -39,9 +39,10 @@ test('bad model bytes give an error message', () => {
 // output: max error over the output range.
 function checkGolden(file, tolerance) {
   const g = safetensors(bytes(file));
+  const rows = JSON.parse(mg.configJson()).phase ? 6 : 3;  // path rows, and the gait phase rows
   for (const c of ['case0', 'case1']) {
     const feat = g[`${c}.features`], w = g[`${c}.w`], ref = g[`${c}.output`];
-    const y = mg.forward(Array.from(feat), feat.length / 3, Array.from(w));
+    const y = mg.forward(Array.from(feat), feat.length / rows, Array.from(w));
     assert.ok(y, mg.lastError());
     let scale = 0, worst = 0;
     for (const r of ref) scale = Math.max(scale, Math.abs(r));

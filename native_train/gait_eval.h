@@ -1,0 +1,46 @@
+// gait_eval.h: walks on the paths people draw, measured as a user meets them
+// (the exported 30 fps motion, height-only foot contact), beside real clips
+// measured the same way. Used by `mg eval` and the shipped-model tests.
+//
+//   for (const mg::DrawnPath& p : mg::drawn_paths()) ...
+//   mg::DrawnWalk dw;
+//   mg::drawn_walk(model, walker, path, mix, /*speed=*/0, /*seed=*/1, &dw);   // speed 0: the mix's natural speed
+//   dw.g30.cadence, dw.g30.contact_speed, dw.g15.repetition ...
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "gait.h"
+#include "model_file.h"
+#include "status.h"
+#include "walk.h"
+
+namespace mg {
+
+struct DrawnPath {
+  std::string name;
+  std::vector<double> xz;  // control points, metres
+};
+// A straight line (12 m), a circle (r 2.5 m, one lap), an S-curve and a
+// polyline with 90-degree corners: the shapes people draw.
+std::vector<DrawnPath> drawn_paths();
+
+struct DrawnWalk {
+  double speed = 0;             // m/s along the path
+  bool natural = false;         // speed was the mix's natural speed
+  double target_cadence = 0;    // steps/s the phase was driven at (0: the model has no phase input)
+  GaitMeasures g15;             // at the generated rate, repetition at the time multiple
+  GaitMeasures g30;             // the 30 fps export (spikes and acceleration at 30 fps)
+  double trajectory_error = 0;  // m: mean distance of the root to the path
+  Walk walk;                    // as generated (cleanup on)
+};
+// speed 0: the mix's natural speed (1.3 m/s for a model without one).
+Status drawn_walk(const Model& m, Walker& walker, const DrawnPath& p, const std::vector<float>& mix, double speed, uint32_t seed,
+                  DrawnWalk* out);
+
+// Mean over frames of the root's ground distance to the nearest path sample
+// within +-1 s (frames x J positions, path per frame).
+double trajectory_error(const Vec3* positions, int joints, const Vec3* path, int frames, double fps);
+
+}  // namespace mg
