@@ -119,9 +119,12 @@ GaitMeasures gait_measure(const Skeleton& sk, const Vec3* p, int T, double fps, 
   path_smooth(root.data(), T, 0.4 * fps, &path);
   std::vector<double> heading;
   path_headings(path.data(), T, &heading);
-  double dist = 0;
-  for (int t = 1; t < T; ++t) dist += std::hypot(root[t].x - root[t - 1].x, root[t].z - root[t - 1].z);
-  m.speed = dist / ((T - 1) / fps);
+  // The root's displacement over 1 s windows: the speed a user would draw the
+  // path at, without the hips' sway (about one stride per second).
+  const int k = std::max(1, std::min(T - 1, static_cast<int>(std::lround(fps))));
+  double disp = 0;
+  for (int t = 0; t + k < T; ++t) disp += std::hypot(root[t + k].x - root[t].x, root[t + k].z - root[t].z);
+  m.speed = disp / (T - k) / (k / fps);
 
   std::vector<double> lead, phase;
   std::vector<int> ev;

@@ -71,7 +71,7 @@ void gait_plan_phase(const GaitStyle& g, double exponent, const double* speed, i
 // y = 0). Heading comes from the root's ground path smoothed over 0.4 s, so
 // real clips and generated walks are measured the same way.
 struct GaitMeasures {
-  double speed = 0;          // m/s, mean ground speed of the root
+  double speed = 0;          // m/s, the root's mean ground displacement over 1 s windows
   double cadence = 0;        // steps/s (0: no steps found)
   int steps = 0;
   double knee_range = 0;     // degrees: p95 - p5 of the knee flexion, mean of both knees

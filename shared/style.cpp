@@ -286,7 +286,11 @@ std::string url_state_encode(const UrlState& s) {
   }
   char num[64];
   std::string o = "v=" + std::to_string(kUrlStateVersion) + "&m=" + url_escape(s.model) + "&p=" + b64url(raw) + "&s=" + url_escape(s.style);
-  std::snprintf(num, sizeof num, "&sp=%.3g&seed=%u&k=%.3g", s.speed, s.seed, s.strength);
+  if (s.speed > 0) {  // absent: the mix's natural speed
+    std::snprintf(num, sizeof num, "&sp=%.3g", s.speed);
+    o += num;
+  }
+  std::snprintf(num, sizeof num, "&seed=%u&k=%.3g", s.seed, s.strength);
   return o + num;
 }
 

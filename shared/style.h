@@ -12,7 +12,7 @@
 //
 // The URL state codec keeps the page's whole state in its hash, as key=value
 // pairs (the same keys the CLI takes):
-//   v=1&m=default&p=<path>&s=happy:0.8,sad:0.2&sp=1.3&seed=7&k=1
+//   v=1&m=default&p=<path>&s=happy:0.8,sad:0.2&sp=1.3&seed=7&k=1   (no sp: the mix's natural speed)
 // p is the control points in centimetres, delta-coded as zigzag varints and
 // base64url'd. Decoding checks every field and fails with a sentence.
 #pragma once
@@ -48,7 +48,7 @@ struct UrlState {
   std::string model = "default";
   std::vector<double> path_xz;  // metres, x z x z ...
   std::string style = "normal";
-  double speed = 1.3;
+  double speed = 0;  // m/s; 0: the mix's natural speed (no 'sp' in the link)
   uint32_t seed = 1;
   double strength = 1.0;
 };

@@ -219,8 +219,8 @@ void walk_resample(const Walk& w, const Skeleton& s, double out_fps, WalkFrames*
     // A uniform cubic B-spline with the generated frames as control points:
     // C2, its acceleration at each generated frame is that frame's own second
     // difference and linear in between, so a higher rate adds no kink. It
-    // passes within (y[i-1] - 2 y[i] + y[i+1]) / 6 of each frame (exactly
-    // through a planted foot); phantom end points by reflection keep the ends.
+    // passes within (y[i-1] - 2 y[i] + y[i+1]) / 6 of each frame (a joint
+    // that stands still stays still); phantom end points by reflection keep the ends.
     const int n = w.frames;
     auto at = [&](int f, int j) {
       if (f < 0) return w.at(0, j) * 2.0 - w.at(std::min(-f, n - 1), j);

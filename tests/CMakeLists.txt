@@ -10,6 +10,7 @@ add_executable(mg_tests
   test_dataset.cpp
   test_generator.cpp
   test_walk.cpp
+  test_gait.cpp
   test_style.cpp
   test_model_file.cpp
   test_shipped_model.cpp

@@ -9,7 +9,7 @@ const MODEL_URL = 'models/default.safetensors';
 const MODEL_ID = 'default';
 const VIEW_M = 7;  // the path canvas shows [-VIEW_M, VIEW_M] metres
 
-const state = { path: [], style: 'normal', speed: 1.3, seed: 1, strength: 1 };
+const state = { path: [], style: 'normal', speed: 0, seed: 1, strength: 1 };  // speed 0: the mix's natural speed
 let mg, styles = [], weights = [], frames = 0, fps = 15, positions = null, parents = [];
 let undoStack = [], frame = 0, playing = true, lastTime = 0, pending = false;
 const hook = window.__mg = { ready: false, error: null, generateMs: 0, state, frames: 0 };
@@ -71,7 +71,12 @@ function syncSliders() {
     s.value = weights[i];
     s.nextElementSibling.textContent = weights[i].toFixed(2);
   });
-  $('speed').value = state.speed; $('speedv').textContent = state.speed.toFixed(2);
+  // Speed 0 is the mix's natural speed: the slider shows it, the box says it is in use.
+  const natural = mg.naturalSpeed(state.style, state.seed, state.strength);
+  const shown = state.speed > 0 ? state.speed : natural > 0 ? natural : 1.3;
+  $('speed').value = shown; $('speedv').textContent = shown.toFixed(2);
+  $('natural').checked = !(state.speed > 0);
+  $('natural').parentElement.title = natural > 0 ? `the mix's own speed, ${natural.toFixed(2)} m/s, from the real takes` : 'this model stores no natural speed: 1.3 m/s';
   $('strength').value = state.strength; $('strengthv').textContent = state.strength.toFixed(2);
   $('seed').value = state.seed;
 }
@@ -312,6 +317,10 @@ function wire() {
   $('clear').onclick = () => { undoStack.push(state.path.slice()); state.path = []; positions = null; frames = 0; writeUrl(); drawPath(); };
   $('preset').onchange = (e) => { if (presets[e.target.value]) { undoStack.push(state.path.slice()); state.path = flat(presets[e.target.value]()); changed(); } e.target.value = ''; };
   $('speed').oninput = (e) => { state.speed = +e.target.value; changed(); };
+  $('natural').onchange = (e) => {
+    state.speed = e.target.checked ? 0 : +$('speed').value;
+    changed();
+  };
   $('strength').oninput = (e) => { state.strength = +e.target.value; changed(); };
   $('seed').onchange = (e) => { state.seed = Math.max(0, Math.min(4294967295, Math.floor(+e.target.value) || 0)); changed(); };
   $('reroll').onclick = () => { state.seed = 1 + Math.floor(Math.random() * 1e9); changed(); };
@@ -363,7 +372,7 @@ async function main() {
     mapPts = pca2(Array.from(mg.styleVectors(), (v) => Array.from(v)));
     wire();
     if (!readUrl()) {
-      Object.assign(state, { path: flat(presets['figure eight']()), speed: 1.3, seed: 1, strength: 1 });
+      Object.assign(state, { path: flat(presets['figure eight']()), speed: 0, seed: 1, strength: 1 });
       setWeightsFromText(styles.includes('normal') ? 'normal' : styles[0]);
     }
     syncSliders();

@@ -1,0 +1,195 @@
+// Tests of the gait measures (shared/gait.h), the phase that drives a model,
+// the smooth export at other rates and the cleanup's locks.
+#include <catch2/catch.hpp>
+#include <cmath>
+
+#include "bvh.h"
+#include "gait.h"
+#include "style.h"
+#include "test_util.h"
+#include "walk.h"
+
+namespace {
+
+mg::Skeleton canonical() {
+  mg::Skeleton s;
+  REQUIRE(mg::skeleton_parse(read_src("data/skeletons/canonical.tsv"), &s).ok());
+  for (int j = 1; j < s.size(); ++j) s.bone_length[j] = 0.2;
+  return s;
+}
+
+// A stick walker on a straight line along +Z at `speed`, `period` frames per
+// cycle: each toe stands for half a cycle, then swings two steps ahead
+// (smoothstep forward, lifted 10 cm); `slide` (m/s) drags a standing toe.
+std::vector<mg::Vec3> stick_walk(const mg::Skeleton& s, int frames, double fps, double speed, double period, double slide) {
+  const int J = s.size();
+  std::vector<mg::Vec3> p(static_cast<size_t>(frames) * J);
+  const double step = speed * period / fps / 2;
+  for (int f = 0; f < frames; ++f) {
+    const double root = speed * f / fps;
+    for (int j = 0; j < J; ++j) p[static_cast<size_t>(f) * J + j] = {0, 1.0, root};
+    for (int side = 0; side < 2; ++side) {
+      const std::string n = side ? "Right" : "Left";
+      const double ph = f / period + 0.5 * side, u = ph - std::floor(ph), k = std::floor(ph);
+      const double plant = 2 * step * k - side * step;  // left at 0, 2, 4 .. steps, right at -1, 1, 3 ..
+      double toe_z = plant + slide * std::min(u, 0.5) * period / fps, toe_y = 0.01;
+      if (u >= 0.5) {
+        const double v = (u - 0.5) * 2, sm = v * v * (3 - 2 * v);
+        toe_z = toe_z + (plant + 2 * step - toe_z) * sm;
+        toe_y += 0.1 * std::sin(mg::kPi * v);
+      }
+      const double x = side ? -0.1 : 0.1;
+      p[static_cast<size_t>(f) * J + s.find(n + "UpLeg")] = {x, 0.9, root};
+      p[static_cast<size_t>(f) * J + s.find(n + "Leg")] = {x, 0.5, (root + toe_z) / 2 + 0.05};
+      p[static_cast<size_t>(f) * J + s.find(n + "Foot")] = {x, toe_y + 0.08, toe_z - 0.12};
+      p[static_cast<size_t>(f) * J + s.find(n + "Toe")] = {x, toe_y, toe_z};
+    }
+  }
+  return p;
+}
+
+}  // namespace
+
+TEST_CASE("gait: phase from the feet counts steps and cadence", "[gait]") {
+  std::vector<double> lead(120), phase;
+  for (int t = 0; t < 120; ++t) lead[t] = 0.25 * std::sin(2 * mg::kPi * t / 16.0);
+  std::vector<int> ev;
+  const int steps = mg::gait_phase(lead.data(), 120, 0.05, &phase, &ev);
+  CHECK(steps == 15);  // two extremes per 16 frames
+  REQUIRE(ev.size() >= 2);
+  CHECK(ev[1] - ev[0] == 8);
+  CHECK(phase[ev[1]] - phase[ev[0]] == Approx(0.5));
+  for (int t = 1; t < 120; ++t) CHECK(phase[t] > phase[t - 1]);  // extrapolated at the ends too
+  // No gait: the fallback rate.
+  std::vector<double> flat(50, 0.0);
+  CHECK(mg::gait_phase(flat.data(), 50, 0.05, &phase) == 0);
+  CHECK(phase[49] == Approx(49 * 0.05));
+}
+
+TEST_CASE("gait: the planned phase follows the cadence model", "[gait]") {
+  mg::GaitStyle g{1.0, 2.0, 0.05};
+  CHECK(mg::gait_cadence(g, 0.5, 1.0) == Approx(2.0));
+  CHECK(mg::gait_cadence(g, 0.5, 4.0) == Approx(4.0));
+  std::vector<double> speed(151, 1.0), phase;
+  mg::gait_plan_phase(g, 0.5, speed.data(), 151, 15, 0.25, &phase);
+  CHECK(phase[0] == 0.25);
+  CHECK(phase[150] - phase[0] == Approx(10.0));  // 2 steps/s for 10 s = 20 steps = 10 cycles
+  std::vector<float> f(151 * mg::kPhaseFeatures);
+  mg::gait_phase_features(phase.data(), 151, f.data());
+  CHECK(f[0] == Approx(1.0f));  // sin(2 pi 0.25)
+  CHECK(f[2] == Approx(10.0f / 15));
+}
+
+TEST_CASE("gait: measures see sliding, spikes and loops", "[gait]") {
+  mg::Skeleton s = canonical();
+  const double fps = 30;
+  const int T = 240;
+  std::vector<mg::Vec3> planted = stick_walk(s, T, fps, 1.2, 32, 0), sliding = stick_walk(s, T, fps, 1.2, 32, 0.6);
+  mg::GaitMeasures a = mg::gait_measure(s, planted.data(), T, fps, 16), b = mg::gait_measure(s, sliding.data(), T, fps, 16);
+  INFO("planted: cadence " << a.cadence << " contact " << a.contact_speed << " still " << a.toe_still << "; sliding: contact " << b.contact_speed);
+  CHECK(a.cadence == Approx(2 * fps / 32).epsilon(0.05));
+  CHECK(a.speed == Approx(1.2).epsilon(0.01));
+  CHECK(a.contact_speed < 1.0);
+  CHECK(b.contact_speed > 50);  // no speed gate: the sliding toe counts
+  CHECK(a.toe_still > 0.4);
+  CHECK(b.toe_still < 0.05);
+  // A period of 32 frames repeats at 32, not at 16 (half a cycle mirrors the legs).
+  CHECK(a.repetition > 5);
+  CHECK(mg::gait_measure(s, planted.data(), T, fps, 32).repetition < 0.5);
+  CHECK(a.spike_frames == 0);
+  std::vector<mg::Vec3> pop = planted;
+  pop[static_cast<size_t>(100) * s.size() + s.find("LeftHand")].y += 0.2;  // one frame 20 cm off
+  CHECK(mg::gait_measure(s, pop.data(), T, fps, 16).spike_frames >= 1);
+}
+
+TEST_CASE("walk: export at a higher rate adds no acceleration kink", "[gait][walk]") {
+  mg::Skeleton s = canonical();
+  mg::Walk w;
+  w.fps = 15;
+  w.frames = 90;
+  w.joints = s.size();
+  w.positions = stick_walk(s, w.frames, w.fps, 1.2, 16, 0);
+  std::vector<mg::Vec3> mean(s.size(), mg::Vec3{0, 1, 0});
+  for (int j = 0; j < s.size(); ++j) mean[j] = w.positions[j];
+  mg::skeleton_rest_offsets(s, mean.data(), &w.rest);
+  w.globals.resize(w.positions.size());
+  mg::skeleton_solve(s, w.rest, w.positions.data(), w.globals.data(), w.frames);
+  for (int f = 0; f < w.frames; ++f) mg::skeleton_fk(s, w.rest, w.positions[static_cast<size_t>(f) * s.size()], &w.globals[static_cast<size_t>(f) * s.size()], &w.positions[static_cast<size_t>(f) * s.size()]);
+  mg::WalkFrames f30, f60;
+  mg::walk_resample(w, s, 30, &f30);
+  mg::walk_resample(w, s, 60, &f60);
+  CHECK(f30.frames == 2 * w.frames - 1);
+  const double a15 = mg::gait_measure(s, w.positions.data(), w.frames, 15, 8).accel_p99;
+  const double a30 = mg::gait_measure(s, f30.positions.data(), f30.frames, 30, 16).accel_p99;
+  const double a60 = mg::gait_measure(s, f60.positions.data(), f60.frames, 60, 32).accel_p99;
+  INFO("acceleration p99: 15 fps " << a15 << ", 30 fps " << a30 << ", 60 fps " << a60);
+  CHECK(a30 <= 1.3 * a15);
+  CHECK(a60 <= 1.3 * a15);
+}
+
+TEST_CASE("walk: foot locks next to each other blend without a jump", "[gait][walk]") {
+  mg::Skeleton s = canonical();
+  mg::Walk w;
+  w.fps = 15;
+  w.frames = 120;
+  w.joints = s.size();
+  w.positions = stick_walk(s, w.frames, w.fps, 1.2, 10, 0.3);  // swings shorter than two blends, sliding stance
+  const std::vector<mg::Vec3> before = w.positions;
+  mg::WalkOptions o;
+  mg::walk_foot_cleanup(s, o, &w);
+  const int toe = s.find("LeftToe");
+  auto worst = [&](const std::vector<mg::Vec3>& p) {
+    double a = 0;
+    for (int f = 1; f + 1 < w.frames; ++f) {
+      auto P = [&](int t) { return p[static_cast<size_t>(t) * s.size() + toe]; };
+      a = std::max(a, mg::norm(P(f + 1) - P(f) * 2 + P(f - 1)) * w.fps * w.fps);
+    }
+    return a;
+  };
+  INFO("largest toe acceleration " << worst(before) << " m/s^2 before cleanup, " << worst(w.positions) << " after");
+  CHECK(worst(w.positions) < 2.0 * worst(before));  // overlapping blends that switch anchors gave 3x
+  const mg::GaitMeasures g = mg::gait_measure(s, w.positions.data(), w.frames, w.fps, 8);
+  CHECK(g.contact_speed < 5);
+  auto shank = [&](const std::vector<mg::Vec3>& p, int f) {
+    return mg::norm(p[static_cast<size_t>(f) * s.size() + s.find("LeftFoot")] - p[static_cast<size_t>(f) * s.size() + s.find("LeftLeg")]);
+  };
+  for (int f = 0; f < w.frames; ++f) CHECK(shank(w.positions, f) == Approx(shank(before, f)).margin(1e-6));  // the IK keeps the leg's lengths
+}
+
+TEST_CASE("walk: toe End Sites point along the foot, level with the toe", "[walk][bvh]") {
+  std::string bytes = read_src("models/default.safetensors");
+  mg::Model m;
+  REQUIRE(mg::model_load(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size(), &m).ok());
+  mg::Walker walker;
+  REQUIRE(walker.init(m).ok());
+  std::vector<double> xz = {0, 0, 0, 3};
+  mg::CurveSamples c;
+  REQUIRE(mg::curve_resample(xz.data(), 2, mg::CurveOptions(), &c).ok());
+  std::vector<float> w = m.style_mean_w[0];
+  mg::Walk walk;
+  REQUIRE(walker.generate(c, w.data(), mg::WalkOptions(), &walk).ok());
+  mg::Bvh b = mg::walk_to_bvh(walk, m.skeleton, 30);
+  for (const mg::BvhJoint& j : b.joints) {
+    if (!j.has_end_site) continue;
+    INFO(j.name << " End Site " << j.end_site.x << " " << j.end_site.y << " " << j.end_site.z);
+    if (j.name.find("Toe") != std::string::npos) {
+      CHECK(std::fabs(j.end_site.y) < 1e-9);
+      CHECK(j.end_site.z > 5);  // forward, centimetres
+    }
+  }
+  // Every toe End Site, posed (toe + its global rotation applied to the
+  // offset: BVH offsets are in the rest frame), stays above the floor.
+  mg::WalkFrames f30;
+  mg::walk_resample(walk, m.skeleton, 30, &f30);
+  double lowest = 1e9;
+  for (const mg::BvhJoint& j : b.joints) {
+    if (!j.has_end_site || j.name.find("Toe") == std::string::npos) continue;
+    const int k = m.skeleton.find(j.name);
+    for (int f = 0; f < f30.frames; ++f) {
+      const size_t i = static_cast<size_t>(f) * m.skeleton.size() + k;
+      lowest = std::min(lowest, (f30.positions[i] + mg::rotate(f30.globals[i], j.end_site * 0.01)).y);
+    }
+  }
+  INFO("lowest toe End Site " << lowest << " m");
+  CHECK(lowest > -0.01);
+}
