@@ -190,39 +190,39 @@ struct GaitAgg {
 
 using ClassifyFn = std::function<torch::Tensor(const Clipish&)>;
 
-// Side-view stick figures (forward distance, height) of `poses` frames of
-// each motion, one row per motion, as a gnuplot PNG.
+// Side-view stick figures of `poses` frames 0.2 s apart of each motion, one
+// row per motion, each pose drawn about its own root (forward, height in
+// the path's frame) and set 1 m after the previous one, as a gnuplot PNG.
 Status filmstrips(const std::string& png, const std::vector<std::pair<std::string, const Clipish*>>& rows, const Skeleton& sk, double fps) {
-  const int J = sk.size();
-  std::string dat = png + ".dat", scr;
-  std::string text;
-  const int poses = 8;
+  const int J = sk.size(), poses = 8;
   const int step = std::max(1, static_cast<int>(std::lround(0.2 * fps)));
+  std::string dat = png + ".dat", text;
   for (size_t r = 0; r < rows.size(); ++r) {
     const Clipish& c = *rows[r].second;
     const int first = std::max(0, std::min(c.frames / 3, c.frames - 1 - poses * step));
     std::vector<double> heading;
     path_headings(c.path.data(), c.frames, &heading);
-    const Vec3 o = c.path[first];
-    const double h = heading[first];
     for (int k = 0; k < poses; ++k) {
       const int f = std::min(c.frames - 1, first + k * step);
+      const Vec3 root = c.world[static_cast<size_t>(f) * J];
       for (int j = 1; j < J; ++j) {
         for (int e : {sk.parents[j], j}) {
-          Vec3 l = path_to_local(c.world[static_cast<size_t>(f) * J + e], o, h);
-          text += fmt(l.z, 3) + " " + fmt(l.y, 3) + "\n";
+          Vec3 l = path_to_local(c.world[static_cast<size_t>(f) * J + e], Vec3{root.x, 0, root.z}, heading[f]);
+          text += fmt(l.z + k, 3) + " " + fmt(l.y, 3) + "\n";
         }
         text += "\n";
       }
     }
-    text += "\n";  // gnuplot index: two blank lines end a data set
+    text += "\n";  // two blank lines end a gnuplot data set
   }
   MG_TRY(file_write_atomic(dat, text));
-  scr = "set terminal pngcairo size 1400," + std::to_string(130 * rows.size() + 40) + "\nset output '" + png + "'\n" +
-        "set multiplot layout " + std::to_string(rows.size()) + ",1 title 'Side views, " + std::to_string(poses) + " poses 0.2 s apart (metres: forward, height)'\n" +
-        "set size ratio -1\nunset key\nset yrange [-0.05:1.9]\nset tmargin 1\nset bmargin 1\n";
+  const int row_px = 230;
+  std::string scr = "set terminal pngcairo size 1500," + std::to_string(row_px * rows.size() + 50) + " font 'DejaVu Sans,11'\nset output '" + png + "'\n" +
+                    "set multiplot layout " + std::to_string(rows.size()) + ",1 title 'Side views: " + std::to_string(poses) +
+                    " poses 0.2 s apart, each about its own root, 1 m apart (blue: real take, red: generated)'\n" +
+                    "set size ratio -1\nunset key\nunset xtics\nset ytics 0.5\nset xrange [-0.8:" + std::to_string(poses) + ".2]\nset yrange [-0.05:1.9]\nset tmargin 1.5\nset bmargin 0.5\n";
   for (size_t r = 0; r < rows.size(); ++r)
-    scr += "set title '" + rows[r].first + "' offset 0,-0.8\nplot '" + dat + "' index " + std::to_string(r) + " with lines lw 2 lc rgb '" +
+    scr += "set title '" + rows[r].first + "' noenhanced offset 0,-0.6\nplot '" + dat + "' index " + std::to_string(r) + " with lines lw 2 lc rgb '" +
            (rows[r].first.find("real") != std::string::npos ? "#1f77b4" : "#d62728") + "', 0 lc rgb '#888888'\n";
   scr += "unset multiplot\n";
   Status st = run_gnuplot(scr);
@@ -614,6 +614,7 @@ Status eval_run(const EvalOptions& o) {
     }
   }
 
+  if (std::system(("mkdir -p '" + o.out + "'").c_str()) != 0) return Status::error("cannot create the folder " + o.out);
   std::string drawn_report, drawn_summary;
   MG_TRY(eval_drawn(m, d, o.quick ? 1 : std::max(seeds, 5), o.quick, o.out, [&](const Clipish& c) { return classify(c, nullptr); }, &drawn_report,
                     &drawn_summary));
@@ -679,7 +680,6 @@ Status eval_run(const EvalOptions& o) {
   }
 
   // ---- report ------------------------------------------------------------------
-  std::system(("mkdir -p '" + o.out + "'").c_str());
   {  // PCA plot
     std::string dat = o.out + "/pca.dat", scr;
     std::string rows;

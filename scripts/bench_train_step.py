@@ -18,6 +18,7 @@ torch.set_num_threads(t.get('threads', 2))
 slope = m.get('leaky_slope', 0.2); eps = m.get('norm_eps', 1e-5)
 W, K, widths, up = m['style_dim'], m['kernel'], m['widths'], m['joint_up']
 n = len(widths) - 1
+cin = 2 if m.get('phase') else 1  # the gait-phase input channel (shared/model_config.h)
 
 def joint_axis(level):
     h = 3
@@ -43,7 +44,7 @@ class Gen(nn.Module):
         super().__init__()
         s.embed = nn.Embedding(S, m['embed_dim'])
         s.fc = nn.ModuleList([nn.Linear(m['embed_dim'] + m['z_dim'] if i == 0 else W, W) for i in range(m['mlp_layers'])])
-        s.enc = nn.ModuleList([ConvAdaIN(1 if i == 0 else widths[i - 1], widths[i], 3, K, 1 if i == 0 else 2) for i in range(n + 1)])
+        s.enc = nn.ModuleList([ConvAdaIN(cin if i == 0 else widths[i - 1], widths[i], 3, K, 1 if i == 0 else 2) for i in range(n + 1)])
         s.up = nn.ModuleList([ConvAdaIN(widths[i], widths[i - 1], 0, 4, 2, True, up[i - 1]) for i in range(1, n + 1)])
         s.dec = nn.ModuleList([ConvAdaIN(2 * widths[i - 1], widths[i - 1], 3, K, 1) for i in range(1, n + 1)])
         s.out = nn.Conv2d(widths[0], 3 * J, (joint_axis(0), 1))
@@ -54,7 +55,7 @@ class Gen(nn.Module):
             if i + 1 < len(s.fc): x = F.leaky_relu(x, slope)
         return x
     def forward(s, feat, w):
-        x = feat.unsqueeze(1); skips = []
+        x = feat.view(feat.size(0), cin, 3, feat.size(2)); skips = []
         for e in s.enc: x = e(x, w); skips.append(x)
         for i in range(n, 0, -1):
             x = s.up[i - 1](x, w)
@@ -90,12 +91,12 @@ def shape_losses(pose):
     curve_cm = F.avg_pool1d(hips, t.get('curve_pool', 8)).abs().mean() * 100
     return curve_cm, bone_pct
 
-g, d = Gen(), Disc(3 * J + 3)
+g, d = Gen(), Disc(3 * J + 3 * cin)
 og = torch.optim.Adam(g.parameters(), t.get('lr_g', 2e-4), betas=(0.5, 0.999))
 od = torch.optim.Adam(d.parameters(), t.get('lr_d', 1e-4), betas=(0.5, 0.999))
 T = m['window']
-real_pose, real_feat = torch.randn(batch, 3 * J, T), torch.randn(batch, 3, T)
-real_style = torch.randint(S, (batch,)); cond_feat = torch.randn(batch, 3, T)
+real_pose, real_feat = torch.randn(batch, 3 * J, T), torch.randn(batch, 3 * cin, T)
+real_style = torch.randint(S, (batch,)); cond_feat = torch.randn(batch, 3 * cin, T)
 style_fake = torch.randint(S, (batch,)); z = torch.randn(batch, m['z_dim'])
 
 def step():

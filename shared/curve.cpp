@@ -164,18 +164,24 @@ void path_features(const Vec3* p, const double* heading, int n, float* out) {
 
 void path_smooth(const Vec3* p, int n, double sigma, std::vector<Vec3>* out) {
   out->assign(static_cast<size_t>(std::max(n, 0)), Vec3{});
+  if (n <= 0) return;
   int r = static_cast<int>(std::ceil(3 * sigma));
   std::vector<double> w(2 * r + 1);
   for (int k = -r; k <= r; ++k) w[k + r] = sigma > 0 ? std::exp(-0.5 * k * k / (sigma * sigma)) : (k == 0);
+  // Beyond the ends the path goes on point-reflected through its end point
+  // (p[-k] = 2 p[0] - p[k]), so motion at a steady speed keeps its speed up
+  // to the last frame; renormalising a truncated kernel would pull the ends
+  // inwards and slow the path down there.
+  auto at = [&](int u) {
+    if (u < 0) return p[0] * 2.0 - p[std::min(-u, n - 1)];
+    if (u >= n) return p[n - 1] * 2.0 - p[std::max(2 * (n - 1) - u, 0)];
+    return p[u];
+  };
+  double ws = 0;
+  for (double x : w) ws += x;
   for (int t = 0; t < n; ++t) {
     Vec3 acc;
-    double ws = 0;
-    for (int k = -r; k <= r; ++k) {
-      int u = t + k;
-      if (u < 0 || u >= n) continue;
-      acc = acc + p[u] * w[k + r];
-      ws += w[k + r];
-    }
+    for (int k = -r; k <= r; ++k) acc = acc + at(t + k) * w[k + r];
     (*out)[t] = acc * (1.0 / ws);
     (*out)[t].y = 0;
   }

@@ -73,8 +73,9 @@ void path_headings(const Vec3* p, int frames, std::vector<double>* heading);
 constexpr int kPathFeatures = 3;
 void path_features(const Vec3* p, const double* heading, int frames, float* out);
 
-// Gaussian smoothing of a ground trajectory (sigma in frames), renormalised
-// at the ends; turns a captured root path into the path a user would draw.
+// Gaussian smoothing of a ground trajectory (sigma in frames), the path
+// point-reflected beyond its ends (a steady walk keeps its speed to the
+// end); turns a captured root path into the path a user would draw.
 void path_smooth(const Vec3* p, int frames, double sigma, std::vector<Vec3>* out);
 
 // World <-> path frame for one point.

@@ -363,8 +363,12 @@ Bvh skeleton_to_bvh(const Skeleton& s, const std::vector<Vec3>& rest, const Vec3
       // Along the leaf's bone; a toe's End Site points forward along the
       // foot at the toe's own height (the bone itself points down at the floor).
       Vec3 d = j > 0 ? unit(rest[j]) : Vec3{0, 1, 0};
-      if (s.names[j].find("Toe") != std::string::npos && std::hypot(d.x, d.z) > 1e-6) d = unit(Vec3{d.x, 0, d.z});
-      jt.end_site = d * (0.08 * cm);
+      double len = 0.08;
+      if (s.names[j].find("Toe") != std::string::npos && std::hypot(d.x, d.z) > 1e-6) {
+        d = unit(Vec3{d.x, 0, d.z});
+        len = 0.05;  // the toes' own length, about
+      }
+      jt.end_site = d * (len * cm);
     }
     b.joints.push_back(jt);
   }

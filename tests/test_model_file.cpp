@@ -91,3 +91,38 @@ TEST_CASE("model file: non-finite weights are refused", "[model_file][bad]") {
   std::memcpy(&b[at], &nan, 4);
   CHECK_THAT(load(b).message(), Catch::Contains("non-finite"));
 }
+
+TEST_CASE("model file: gait metadata is checked, and a phase model needs it", "[model_file][bad]") {
+  std::string b = read_src("models/tiny.safetensors");
+  const std::string speeds = nlohmann::json(std::vector<double>(16, 1.2)).dump(), cadences = nlohmann::json(std::vector<double>(16, 1.8)).dump(),
+                    spreads = nlohmann::json(std::vector<double>(16, 0.05)).dump();
+  auto with_gait = [&](const std::string& gait) {
+    return edit_header(b, [&](nlohmann::json& h) { h["__metadata__"]["gait"] = gait; });
+  };
+  const std::string good = "{\"exponent\":0.3,\"speed\":" + speeds + ",\"cadence\":" + cadences + ",\"spread\":" + spreads + "}";
+  std::string ok = with_gait(good);
+  mg::Model m;
+  REQUIRE(mg::model_load(reinterpret_cast<const uint8_t*>(ok.data()), ok.size(), &m).ok());
+  REQUIRE(m.gait.size() == 16);
+  CHECK(m.gait[3].cadence == Approx(1.8));
+  CHECK(m.gait_exponent == Approx(0.3));
+  for (const std::string& bad : {std::string("[]"), std::string("{\"exponent\":0.3}"), std::string("{\"exponent\":1e300,\"speed\":") + speeds + ",\"cadence\":" + cadences + ",\"spread\":" + spreads + "}",
+                                 "{\"exponent\":0.3,\"speed\":" + nlohmann::json(std::vector<double>(16, 1e300)).dump() + ",\"cadence\":" + cadences + ",\"spread\":" + spreads + "}",
+                                 "{\"exponent\":0.3,\"speed\":" + speeds + ",\"cadence\":" + nlohmann::json(std::vector<double>(16, -1)).dump() + ",\"spread\":" + spreads + "}",
+                                 "{\"exponent\":0.3,\"speed\":[1,2],\"cadence\":" + cadences + ",\"spread\":" + spreads + "}", std::string("not json")}) {
+    mg::Status st = load(with_gait(bad));
+    INFO(bad << " -> " << st.message());
+    CHECK_FALSE(st.ok());
+    CHECK(st.message().find("gait") != std::string::npos);
+  }
+  // A config with the phase input but no gait to drive it is refused (its
+  // enc0 then also has the wrong shape; the gait check comes first).
+  std::string phase = edit_header(b, [&](nlohmann::json& h) {
+    nlohmann::json c = nlohmann::json::parse(h["__metadata__"]["config"].get<std::string>());
+    c["phase"] = true;
+    h["__metadata__"]["config"] = c.dump();
+  });
+  mg::Status st = load(phase);
+  CHECK_FALSE(st.ok());
+  CHECK(st.message().find("gait") != std::string::npos);
+}

@@ -90,10 +90,11 @@ TEST_CASE("url state: round trip", "[style][url]") {
   CHECK(d.style == s.style);
   CHECK(d.speed == Approx(1.45));
   // No speed: the link holds none, and reads back as the natural speed (0).
-  s.speed = 0;
-  CHECK(mg::url_state_encode(s).find("sp=") == std::string::npos);
-  REQUIRE(mg::url_state_decode(mg::url_state_encode(s), &d).ok());
-  CHECK(d.speed == 0);
+  mg::UrlState natural = s, back;
+  natural.speed = 0;
+  CHECK(mg::url_state_encode(natural).find("sp=") == std::string::npos);
+  REQUIRE(mg::url_state_decode(mg::url_state_encode(natural), &back).ok());
+  CHECK(back.speed == 0);
   CHECK(d.seed == s.seed);
   CHECK(d.strength == Approx(1.5));
   CHECK(mg::url_state_encode(d) == enc);
