@@ -48,6 +48,16 @@ std::vector<mg::Vec3> stick_walk(const mg::Skeleton& s, int frames, double fps, 
   return p;
 }
 
+// The stick walker as a generated 15 fps walk.
+mg::Walk stick_walk_15(const mg::Skeleton& s, int frames, double period, double slide) {
+  mg::Walk w;
+  w.fps = 15;
+  w.frames = frames;
+  w.joints = s.size();
+  w.positions = stick_walk(s, frames, w.fps, 1.2, period, slide);
+  return w;
+}
+
 }  // namespace
 
 TEST_CASE("gait: phase from the feet counts steps and cadence", "[gait]") {
@@ -104,11 +114,7 @@ TEST_CASE("gait: measures see sliding, spikes and loops", "[gait]") {
 
 TEST_CASE("walk: export at a higher rate adds no acceleration kink", "[gait][walk]") {
   mg::Skeleton s = canonical();
-  mg::Walk w;
-  w.fps = 15;
-  w.frames = 90;
-  w.joints = s.size();
-  w.positions = stick_walk(s, w.frames, w.fps, 1.2, 16, 0);
+  mg::Walk w = stick_walk_15(s, 90, 16, 0);
   std::vector<mg::Vec3> mean(s.size(), mg::Vec3{0, 1, 0});
   for (int j = 0; j < s.size(); ++j) mean[j] = w.positions[j];
   mg::skeleton_rest_offsets(s, mean.data(), &w.rest);
@@ -129,11 +135,7 @@ TEST_CASE("walk: export at a higher rate adds no acceleration kink", "[gait][wal
 
 TEST_CASE("walk: foot locks next to each other blend without a jump", "[gait][walk]") {
   mg::Skeleton s = canonical();
-  mg::Walk w;
-  w.fps = 15;
-  w.frames = 120;
-  w.joints = s.size();
-  w.positions = stick_walk(s, w.frames, w.fps, 1.2, 10, 0.3);  // swings shorter than two blends, sliding stance
+  mg::Walk w = stick_walk_15(s, 120, 10, 0.3);  // swings shorter than two blends, sliding stance
   const std::vector<mg::Vec3> before = w.positions;
   mg::WalkOptions o;
   mg::walk_foot_cleanup(s, o, &w);
