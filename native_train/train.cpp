@@ -77,6 +77,10 @@ Status run_config_parse(const std::string& text, RunConfig* out) {
     MG_TRY(read_num(t, "fake_target", &c.fake_target));
     MG_TRY(read_num(t, "smooth_sigma", &c.smooth_sigma));
     MG_TRY(read_num(t, "w_foot", &c.w_foot));
+    if (t.contains("smooth_twice")) {
+      if (!t["smooth_twice"].is_boolean()) return Status::error("train 'smooth_twice' must be true or false");
+      c.smooth_twice = t["smooth_twice"].get<bool>();
+    }
     MG_TRY(read_num(t, "curve_pool", &c.curve_pool));
     MG_TRY(read_num(t, "checkpoint_minutes", &c.checkpoint_minutes));
     MG_TRY(read_num(t, "checkpoint_every", &c.checkpoint_every));
@@ -108,7 +112,7 @@ Status run_config_parse(const std::string& text, RunConfig* out) {
   return Status();
 }
 
-void clip_to_path_frame(const Dataset& d, const Clip& c, double factor, double sigma, TrainData::Entry* e) {
+void clip_to_path_frame(const Dataset& d, const Clip& c, double factor, double sigma, TrainData::Entry* e, bool twice) {
   const int J = d.num_joints();
   Motion m;
   m.num_frames = c.frames;
@@ -126,7 +130,7 @@ void clip_to_path_frame(const Dataset& d, const Clip& c, double factor, double s
   const int T = rs.num_frames;
   std::vector<Vec3> root(T), path;
   for (int f = 0; f < T; ++f) root[f] = {rs.at(f, 0).x, 0, rs.at(f, 0).z};
-  path_smooth(root.data(), T, sigma, &path);
+  path_smooth(root.data(), T, sigma, &path, twice);
   std::vector<double> heading;
   path_headings(path.data(), T, &heading);
   e->style = c.style;
@@ -259,7 +263,7 @@ TrainData train_data_build(const Dataset& d, const TrainConfig& tc, int window, 
     if (c.test != test_split) continue;
     for (double f : tc.speed_factors) {
       TrainData::Entry e;
-      clip_to_path_frame(d, c, f, tc.smooth_sigma, &e);
+      clip_to_path_frame(d, c, f, tc.smooth_sigma, &e, tc.smooth_twice);
       if (e.frames < window) continue;
       td.by_style[c.style].push_back(static_cast<int>(td.entries.size()));
       td.entries.push_back(std::move(e));

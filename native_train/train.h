@@ -43,6 +43,7 @@ struct TrainConfig {
   // is to the floor (metres per second). 0: off.
   double w_foot = 0;
   double smooth_sigma = 6;  // frames: turns captured root paths into drawn-like paths
+  bool smooth_twice = false;  // twicing (path_smooth): turns keep their radius
   int curve_pool = 8;       // frames: the curve loss compares the root's drift, not its sway
   double checkpoint_minutes = 5;
   long long checkpoint_every = 0;  // iterations; 0 = by time only
@@ -129,6 +130,6 @@ void train_gait_stats(const TrainData& td, int num_styles, double fps, std::vect
 // Per-channel mean and standard deviation (floored at 1e-3) of the entries' poses.
 void train_pose_stats(const TrainData& td, std::vector<float>* mean, std::vector<float>* std);
 // Poses of a dataset clip range in the path frame (shared with eval).
-void clip_to_path_frame(const Dataset& d, const Clip& c, double speed_factor, double sigma, TrainData::Entry* e);
+void clip_to_path_frame(const Dataset& d, const Clip& c, double speed_factor, double sigma, TrainData::Entry* e, bool twice = false);
 
 }  // namespace mg

@@ -162,7 +162,16 @@ void path_features(const Vec3* p, const double* heading, int n, float* out) {
   }
 }
 
-void path_smooth(const Vec3* p, int n, double sigma, std::vector<Vec3>* out) {
+void path_smooth(const Vec3* p, int n, double sigma, std::vector<Vec3>* out, bool twice) {
+  if (twice && n > 0) {  // S(p) + S(p - S(p))
+    std::vector<Vec3> s1, rest(static_cast<size_t>(n)), s2;
+    path_smooth(p, n, sigma, &s1, false);
+    for (int t = 0; t < n; ++t) rest[t] = p[t] - s1[t];
+    path_smooth(rest.data(), n, sigma, &s2, false);
+    out->resize(static_cast<size_t>(n));
+    for (int t = 0; t < n; ++t) (*out)[t] = {s1[t].x + s2[t].x, 0, s1[t].z + s2[t].z};
+    return;
+  }
   out->assign(static_cast<size_t>(std::max(n, 0)), Vec3{});
   if (n <= 0) return;
   int r = static_cast<int>(std::ceil(3 * sigma));

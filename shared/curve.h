@@ -76,7 +76,10 @@ void path_features(const Vec3* p, const double* heading, int frames, float* out)
 // Gaussian smoothing of a ground trajectory (sigma in frames), the path
 // point-reflected beyond its ends (a steady walk keeps its speed to the
 // end); turns a captured root path into the path a user would draw.
-void path_smooth(const Vec3* p, int frames, double sigma, std::vector<Vec3>* out);
+// twice: Tukey's twicing, S(p) + S(p - S(p)): the per-step sway goes as
+// before, but a turn keeps its radius (a plain Gaussian of 0.6 s moves a
+// walk round a 3 m circle about 10 cm inwards; twicing, about 0.3 cm).
+void path_smooth(const Vec3* p, int frames, double sigma, std::vector<Vec3>* out, bool twice = false);
 
 // World <-> path frame for one point.
 inline Vec3 path_to_local(Vec3 world, Vec3 origin, double heading) {

@@ -94,3 +94,36 @@ TEST_CASE("curve: a million points cost time bounded by the path, and more are r
   std::vector<double> more(2 * (n + 1), 0.0);
   CHECK_THAT(mg::curve_resample(more.data(), n + 1, o, &c).message(), Catch::Contains("at most"));
 }
+
+TEST_CASE("curve: smoothing removes the per-step sway; twicing keeps a turn's radius", "[curve]") {
+  // A walk round a 3 m circle at 1.3 m/s (15 fps) with the hips swaying 3 cm
+  // sideways once per stride (1 Hz).
+  const int T = 300;
+  const double r = 3, v = 1.3, fps = 15;
+  std::vector<mg::Vec3> p(T), clean(T);
+  for (int t = 0; t < T; ++t) {
+    const double a = v * t / fps / r, sway = 0.03 * std::sin(2 * mg::kPi * t / fps);
+    clean[t] = {r * std::sin(a), 0, r - r * std::cos(a)};
+    p[t] = {(r + sway) * std::sin(a), 0, r - (r + sway) * std::cos(a)};
+  }
+  for (bool twice : {false, true}) {
+    std::vector<mg::Vec3> s;
+    mg::path_smooth(p.data(), T, 9, &s, twice);
+    double radius = 0, sway = 0;
+    for (int t = 30; t < T - 30; ++t) {
+      const double d = std::hypot(s[t].x, s[t].z - r);
+      radius += (d - r) / (T - 60);
+      sway = std::max(sway, std::fabs(d - std::hypot(s[t + 1].x, s[t + 1].z - r)));
+    }
+    INFO((twice ? "twicing" : "plain") << ": mean radius error " << radius << " m, frame-to-frame radius change " << sway << " m");
+    CHECK(sway < 0.003);  // the sway is gone either way
+    if (twice) CHECK(std::fabs(radius) < 0.01);
+    else CHECK(radius < -0.05);  // a plain Gaussian moves the turn inwards
+  }
+  // A straight walk at a steady speed keeps its speed to the last frame.
+  std::vector<mg::Vec3> line(60), s;
+  for (int t = 0; t < 60; ++t) line[t] = {0, 0, 0.1 * t};
+  mg::path_smooth(line.data(), 60, 9, &s);
+  CHECK(s[59].z - s[58].z == Approx(0.1).margin(1e-9));
+  CHECK(s[0].z == Approx(0).margin(1e-9));
+}
