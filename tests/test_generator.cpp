@@ -182,8 +182,9 @@ TEST_CASE("generator: Winograd convs equal direct convs on the shipped model (F3
   std::string keep;
   mg::Model m = load_model("models/default.safetensors", &keep);
   const int T = 192;
-  std::vector<float> feat(3 * T), w(m.config.style_dim);
-  for (int i = 0; i < 3 * T; ++i) feat[i] = std::sin(i * 0.1f) * (i < T ? 1.5f : 0.3f);
+  const int rows = m.config.input_rows();  // path rows, and the phase rows of a phase model
+  std::vector<float> feat(static_cast<size_t>(rows) * T), w(m.config.style_dim);
+  for (int i = 0; i < rows * T; ++i) feat[i] = std::sin(i * 0.1f) * (i < T ? 1.5f : 0.3f);
   for (int k = 0; k < m.config.style_dim; ++k) w[k] = std::cos(k * 0.7f);
   mg::Generator ref;
   REQUIRE(ref.init(m, 256, mg::Backend::Eigen).ok());
@@ -235,7 +236,7 @@ TEST_CASE("generator: a plan too big for memory is refused with a message, befor
   mg::Status st = gen.init(m, 65536, mg::Backend::Eigen);
   REQUIRE_FALSE(st.ok());
   CHECK_THAT(st.message(), Catch::Matchers::Contains("2 GiB"));
-  std::vector<float> feat(3 * 64, 0.5f), w(m.config.style_dim, 0.f);
+  std::vector<float> feat(static_cast<size_t>(m.config.input_rows()) * 64, 0.5f), w(m.config.style_dim, 0.f);
   CHECK_FALSE(gen.forward(feat.data(), 64, w.data()).ok());  // left uninitialised, not half planned
   REQUIRE(gen.init(m, 512, mg::Backend::Eigen).ok());  // and the same generator still plans a normal window
 }
