@@ -273,6 +273,7 @@ function regenerate() {
   frames = n;
   positions = new Float32Array(mg.positions());
   hook.frames = n; hook.positions = positions; hook.generateMs = ms;
+  hook.generatedFor = location.hash;  // the state (link) these positions belong to
   $('ms').textContent = `${n} frames (${((n - 1) / fps).toFixed(1)} s) generated in ${ms.toFixed(1)} ms`;
   $('scrub').max = n - 1;
   frame = Math.min(frame, n - 1);

@@ -66,12 +66,13 @@ test('the mix lives in the URL and a new page restores the same motion', async (
   await page.fill('#seed', '42');
   await page.locator('#seed').dispatchEvent('change');
   await page.waitForFunction((b) => location.href !== b && window.__mg.frames > 0, before);
-  await page.waitForTimeout(300);
+  await page.waitForFunction(() => window.__mg.generatedFor === location.hash, null, { timeout: 30000 });  // the last change has run
   const url = page.url();
   assert.notEqual(url, before);
   assert.match(url, /seed=42/);
   const a = await page.evaluate(() => ({ hash: location.hash, pos: Array.from(window.__mg.positions) }));
   const { page: p2, errors } = await openPage(browser, url);
+  await p2.waitForFunction(() => window.__mg.generatedFor === location.hash, null, { timeout: 30000 });
   const b = await p2.evaluate(() => ({ hash: location.hash, pos: Array.from(window.__mg.positions) }));
   assert.equal(b.hash, a.hash);
   assert.equal(b.pos.length, a.pos.length);
