@@ -38,8 +38,7 @@ Status drawn_walk(const Model& m, Walker& walker, const DrawnPath& p, const std:
   WalkOptions wo;
   const bool known = style_gait(m, mix, seed, 1.0f, &wo.gait);
   d.natural = speed <= 0;
-  d.speed = speed > 0 ? speed : known ? wo.gait.gait.speed : 1.3;
-  if (m.config.phase) d.target_cadence = gait_cadence(wo.gait.gait, wo.gait.exponent, d.speed);
+  d.speed = style_walk_speed(speed, known, wo.gait);
   CurveOptions co;
   co.speed = d.speed;
   co.fps = m.config.fps;

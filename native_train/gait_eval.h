@@ -29,7 +29,6 @@ std::vector<DrawnPath> drawn_paths();
 struct DrawnWalk {
   double speed = 0;             // m/s along the path
   bool natural = false;         // speed was the mix's natural speed
-  double target_cadence = 0;    // steps/s the phase was driven at (0: the model has no phase input)
   GaitMeasures g15;             // at the generated rate, repetition at the time multiple
   GaitMeasures g30;             // the 30 fps export (spikes and acceleration at 30 fps)
   double trajectory_error = 0;  // m: mean distance of the root to the path

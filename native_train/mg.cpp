@@ -133,7 +133,7 @@ int cmd_generate(const GenerateArgs& a) {
   wo.foot_cleanup = !a.no_cleanup;
   const bool natural = mg::style_gait(model, mix, a.seed, static_cast<float>(a.strength), &wo.gait);
   mg::CurveOptions co;
-  co.speed = a.speed > 0 ? a.speed : natural ? wo.gait.gait.speed : 1.3;
+  co.speed = mg::style_walk_speed(a.speed, natural, wo.gait);
   co.fps = model.config.fps;
   mg::CurveSamples curve;
   if (!(st = mg::curve_resample(xz.data(), xz.size() / 2, co, &curve))) return fail(st);

@@ -42,6 +42,11 @@ void style_w(const Generator& g, const Model& m, const std::vector<float>& weigh
 // the mean take, phase 0). Returns false, leaving out as it is, when the
 // model stores no gait.
 bool style_gait(const Model& m, const std::vector<float>& weights, uint32_t seed, float strength, GaitPlan* out);
+// The speed a walk goes at: `requested` when positive, else the plan's
+// natural speed when style_gait knew one (`known`), else 1.3 m/s.
+inline double style_walk_speed(double requested, bool known, const GaitPlan& plan) {
+  return requested > 0 ? requested : known ? plan.gait.speed : 1.3;
+}
 
 constexpr int kUrlStateVersion = 1;
 struct UrlState {

@@ -83,7 +83,7 @@ int generate(val path, const std::string& style, double speed, unsigned seed, do
   wo.foot_cleanup = cleanup;
   const bool natural = mg::style_gait(g.model, mix, seed, static_cast<float>(strength), &wo.gait);
   mg::CurveOptions co;
-  co.speed = speed > 0 ? speed : natural ? wo.gait.gait.speed : 1.3;
+  co.speed = mg::style_walk_speed(speed, natural, wo.gait);
   co.fps = g.model.config.fps;
   co.max_points = 100000;
   mg::CurveSamples c;
