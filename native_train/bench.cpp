@@ -65,17 +65,22 @@ double bench_fma_peak_gflops() {
 }
 
 Status bench_run(const BenchOptions& o) {
+  const unsigned hw = std::max(1u, std::thread::hardware_concurrency());
+  if (!(o.seconds >= 1 && o.seconds <= 600)) return errorf("--seconds %g is outside [1, 600]", o.seconds);
+  if (o.reps < 1 || o.reps > 10000) return errorf("--reps %d is outside [1, 10000]", o.reps);
+  // More threads than cores make spinning pools wait on each other without end.
+  if (o.threads < 1 || static_cast<unsigned>(o.threads) > hw) return errorf("--threads %d: this machine has %u cores; use 1 to %u", o.threads, hw, hw);
   std::string bytes, golden;
   if (!o.model.empty()) {
-    MG_TRY(file_read(o.model, &bytes));
+    MG_TRY(file_read_safetensors(o.model, &bytes, kMaxModelBytes));
   } else {
 #ifdef MG_HAVE_TORCH
     std::string text;
-    MG_TRY(file_read(o.config, &text));
+    MG_TRY(file_read(o.config, &text, kMaxConfigBytes));
     RunState st;
     MG_TRY(run_config_parse(text, &st.cfg));
     std::string skel;
-    MG_TRY(file_read("data/skeletons/canonical.tsv", &skel));
+    MG_TRY(file_read("data/skeletons/canonical.tsv", &skel, kMaxConfigBytes));
     MG_TRY(skeleton_parse(skel, &st.skeleton));
     for (double& l : st.skeleton.bone_length) l = 0.2;
     st.skeleton.bone_length[0] = 0;
@@ -96,6 +101,14 @@ Status bench_run(const BenchOptions& o) {
   const ModelConfig& c = m.config;
   // One generator pass of a walk this long (the path plus the walker's lead-in and lead-out).
   const int frames = walk_pass_frames(c, static_cast<int>(std::ceil(o.seconds * c.fps)));
+  // The whole-walk rows' path, a gentle arc a little shorter than o.seconds
+  // at the default speed, resampled before any timing so a limit shows at once.
+  CurveOptions co;
+  co.fps = c.fps;
+  const double len = o.seconds * co.speed * 0.97, h = std::min(1.0, len / 4), half = std::sqrt(len * len / 4 - h * h);
+  std::vector<double> xz = {0, 0, half, h, 2 * half, 0};
+  CurveSamples cs;
+  MG_TRY(curve_resample(xz.data(), 3, co, &cs));
   // Speeds count the MACs each backend executes (Generator::macs_executed:
   // the skip halves of the decoder over 6 tiled rows, see
   // model_macs_executed, or by row kind on the portable direct path;
@@ -208,11 +221,6 @@ Status bench_run(const BenchOptions& o) {
       std::printf(" - | %.2f ms, %.1f GFLOP/s, %.0f%% / %.0f%% |\n", conv_ms, cgf, 100 * cgf / peak1, 100 * cgf / (peak1 * cores));
       continue;
     }
-    std::vector<double> xz = {0, 0, o.seconds * 1.3 * 0.5, 1.0, o.seconds * 1.3, 0};
-    CurveOptions co;
-    co.fps = c.fps;
-    CurveSamples cs;
-    MG_TRY(curve_resample(xz.data(), 3, co, &cs));
     Walker walker;  // one window for the whole walk, as in the network rows
     MG_TRY(walker.init(m, r.backend, std::max(frames, walk_pass_frames(c, cs.num_frames())), o.threads));
     Walk walk;

@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "bvh.h"
+#include "checked.h"
 #include "io.h"
 #include "safetensors.h"
 
@@ -84,17 +85,18 @@ Status manifest_parse(const std::string& text, const std::string& dir, Manifest*
 
 Status manifest_load(const std::string& path, Manifest* out) {
   std::string text;
-  MG_TRY(file_read(path, &text, 64u << 20));
+  MG_TRY(file_read(path, &text, kMaxTextBytes));
   Status st = manifest_parse(text, path_dirname(path), out);
   if (!st) return Status::error(path + ": " + st.message());
   return Status();
 }
 
 Status dataset_build(const Manifest& m, const DatasetOptions& opt, DatasetBuild* out, const ProgressFn& progress) {
+  if (!(opt.fps >= 1 && opt.fps <= 240)) return errorf("dataset frame rate %g is outside [1, 240] fps", opt.fps);
   std::string skel_dir = opt.skeleton_dir.empty() ? path_join(m.dir, "skeletons") : opt.skeleton_dir;
   std::string text;
   Skeleton canon;
-  MG_TRY(file_read(path_join(skel_dir, "canonical.tsv"), &text));
+  MG_TRY(file_read(path_join(skel_dir, "canonical.tsv"), &text, kMaxConfigBytes));
   MG_TRY(skeleton_parse(text, &canon));
   std::map<std::string, JointMap> maps;
   std::vector<std::string> styles;
@@ -114,18 +116,27 @@ Status dataset_build(const Manifest& m, const DatasetOptions& opt, DatasetBuild*
     if (!maps.count(r.skeleton)) {
       JointMap jm;
       std::string path = path_join(skel_dir, r.skeleton + ".tsv");
-      MG_TRY(file_read(path, &text));
+      MG_TRY(file_read(path, &text, kMaxConfigBytes));
       Status st = jointmap_parse(text, canon, &jm);
       if (!st) return Status::error(path + ": " + st.message());
       maps[r.skeleton] = jm;
     }
-    MG_TRY(file_read(r.file, &text));
+    MG_TRY(file_read(r.file, &text, kMaxBvhBytes, bvh_check_start));
     Bvh bvh;
     Status st = bvh_parse(text, &bvh);
     if (!st) return Status::error(r.file + ": " + st.message());
     Motion mo;
     st = motion_from_bvh(bvh, canon, maps[r.skeleton], &mo, r.first, r.last);
     if (!st) return errorf("manifest line %d (%s): %s", r.line, r.file.c_str(), st.message().c_str());
+    // Bounded before resampling: a long clip at a low source rate must not
+    // become gigabytes at a high dataset rate.
+    const double seconds = (mo.num_frames - 1) / mo.fps;
+    if (seconds > opt.max_clip_seconds)
+      return errorf("manifest line %d (%s): the clip is %.1f s long; clips of at most %g s are accepted (cut it with first/last)", r.line,
+                    quote(r.file, 200).c_str(), seconds, opt.max_clip_seconds);
+    const long long frames_after = static_cast<long long>(seconds * opt.fps) + 2;
+    if (static_cast<long long>(root.size() / 3) + frames_after > opt.max_frames)
+      return errorf("manifest line %d: the dataset would pass %lld frames at %g fps; split the manifest", r.line, opt.max_frames, opt.fps);
     Motion rs = motion_resample(mo, mo.fps, opt.fps);
     if (rs.num_frames < 2) return errorf("%s: fewer than two frames at %g fps", r.file.c_str(), opt.fps);
     std::vector<double> bl = motion_bone_lengths(rs, canon);
@@ -230,10 +241,14 @@ Status dataset_parse(const std::string& bytes, Dataset* out) {
   for (size_t j = 0; j < J; ++j) {
     if (!joints[j].is_string() || !parents[j].is_number_integer() || !bl[j].is_number() || !is_arr(dirs[j], 3))
       return errorf("dataset skeleton entry %zu is malformed", j);
-    int p = parents[j].get<int>();
-    if (p >= static_cast<int>(j) || (j > 0 && p < 0)) return errorf("dataset joint %zu has a bad parent", j);
+    const long long p = parents[j].get<long long>();  // read wide: a huge value must not truncate into range
+    if (p >= static_cast<long long>(j) || (j > 0 && p < 0) || (j == 0 && p != -1)) return errorf("dataset joint %zu has a bad parent", j);
+    const double len = bl[j].get<double>();
+    if (!(len >= 0 && len <= 10)) return errorf("dataset bone %zu has length %g m", j, len);
+    for (int k = 0; k < 3; ++k)
+      if (!dirs[j][k].is_number() || !(std::fabs(dirs[j][k].get<double>()) <= 1e3)) return errorf("dataset joint %zu has a bad rest direction", j);
     d.skeleton.names.push_back(joints[j].get<std::string>());
-    d.skeleton.parents.push_back(p);
+    d.skeleton.parents.push_back(static_cast<int>(p));
     d.skeleton.bone_length.push_back(bl[j].get<double>());
     d.skeleton.rest_dir.push_back({dirs[j][0].get<double>(), dirs[j][1].get<double>(), dirs[j][2].get<double>()});
   }
@@ -241,7 +256,12 @@ Status dataset_parse(const std::string& bytes, Dataset* out) {
     if (!s.is_string()) return Status::error("dataset style names must be strings");
     d.styles.push_back(s.get<std::string>());
   }
-  d.fps = std::atof(meta("fps")->c_str());
+  {
+    char* end = nullptr;
+    const std::string& fs = *meta("fps");
+    d.fps = std::strtod(fs.c_str(), &end);
+    if (end == fs.c_str() || *end || !(d.fps >= 1 && d.fps <= 240)) return errorf("dataset metadata 'fps' is %s; expected a rate in [1, 240]", quote(fs).c_str());
+  }
   const char* need[] = {"positions", "root", "clip_start", "clip_frames", "clip_style", "clip_test", "pos_mean", "pos_std"};
   for (const char* n : need)
     if (!f.find(n)) return errorf("dataset lacks tensor '%s'", n);
@@ -255,6 +275,12 @@ Status dataset_parse(const std::string& bytes, Dataset* out) {
   MG_TRY(safetensors_to_f32(f, *f.find("pos_mean"), &d.pos_mean));
   MG_TRY(safetensors_to_f32(f, *f.find("pos_std"), &d.pos_std));
   if (d.pos_mean.size() != J * 3 || d.pos_std.size() != J * 3) return Status::error("dataset statistics have the wrong size");
+  // The same bound the BVH reader sets (1e7 file units at a scale of at most 1 m per unit, far looser in practice).
+  for (const std::vector<float>* v : {&d.positions, &d.root, &d.pos_mean})
+    for (float x : *v)
+      if (!(std::fabs(x) <= 1e7f)) return Status::error("dataset positions hold a non-finite or absurd value (beyond 1e7 m)");
+  for (float s : d.pos_std)
+    if (!(s > 0 && s <= 1e7f)) return Status::error("dataset 'pos_std' must be positive and finite");
   std::vector<int64_t> cs, cf, cy, ct;
   MG_TRY(safetensors_to_i64(f, *f.find("clip_start"), &cs));
   MG_TRY(safetensors_to_i64(f, *f.find("clip_frames"), &cf));
@@ -263,7 +289,9 @@ Status dataset_parse(const std::string& bytes, Dataset* out) {
   if (cf.size() != cs.size() || cy.size() != cs.size() || ct.size() != cs.size() || clips.size() != cs.size())
     return Status::error("dataset clip tables disagree in length");
   for (size_t c = 0; c < cs.size(); ++c) {
-    if (cs[c] < 0 || cf[c] < 1 || cs[c] + cf[c] > N || cy[c] < 0 || cy[c] >= static_cast<int64_t>(d.styles.size()) || !clips[c].is_string())
+    int64_t end = 0;
+    if (cs[c] < 0 || cf[c] < 1 || cf[c] > INT32_MAX || !checked_add(cs[c], cf[c], &end) || end > N || cy[c] < 0 ||
+        cy[c] >= static_cast<int64_t>(d.styles.size()) || !clips[c].is_string())
       return errorf("dataset clip %zu is out of range", c);
     d.clips.push_back({clips[c].get<std::string>(), static_cast<int>(cy[c]), ct[c] != 0, cs[c], static_cast<int>(cf[c])});
   }

@@ -41,8 +41,10 @@ Status manifest_parse(const std::string& text, const std::string& dir, Manifest*
 Status manifest_load(const std::string& path, Manifest* out);
 
 struct DatasetOptions {
-  double fps = 15;
+  double fps = 15;           // [1, 240]
   std::string skeleton_dir;  // default: <manifest dir>/skeletons
+  double max_clip_seconds = 3600;               // one clip, after its frame range
+  long long max_frames = 20'000'000;            // the whole dataset at fps (about 2 GB for 25 joints)
 };
 
 struct StyleSummary {

@@ -460,10 +460,10 @@ Status eval_run(const EvalOptions& o) {
   torch::manual_seed(7);
   train_set_threads(2);
   std::string bytes, mbytes;
-  MG_TRY(file_read(o.data, &bytes));
+  MG_TRY(file_read_safetensors(o.data, &bytes, kMaxDatasetBytes));
   Dataset d;
   MG_TRY(dataset_parse(bytes, &d));
-  MG_TRY(file_read(o.model, &mbytes));
+  MG_TRY(file_read_safetensors(o.model, &mbytes, kMaxModelBytes));
   Model m;
   MG_TRY(model_load(reinterpret_cast<const uint8_t*>(mbytes.data()), mbytes.size(), &m));
   if (m.styles != d.styles) return Status::error("the model's styles differ from the dataset's; evaluate a model on its own data");

@@ -51,7 +51,7 @@ Status drawn_walk(const Model& m, Walker& walker, const DrawnPath& p, const std:
   const int lag = m.config.time_multiple();
   d.g15 = gait_measure(m.skeleton, wk.positions.data(), wk.frames, wk.fps, lag);
   WalkFrames f30;
-  walk_resample(wk, m.skeleton, 30, &f30);
+  MG_TRY(walk_resample(wk, m.skeleton, 30, &f30));
   d.g30 = gait_measure(m.skeleton, f30.positions.data(), f30.frames, f30.fps, static_cast<int>(std::lround(lag * 30 / wk.fps)));
   d.trajectory_error = trajectory_error(wk.positions.data(), wk.joints, wk.path.data(), wk.frames, wk.fps);
   *out = std::move(d);

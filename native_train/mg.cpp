@@ -27,6 +27,34 @@ int fail(const mg::Status& st) {
   return 1;
 }
 
+// CLI11's Range lets NaN through (it tests v < lo || v > hi); these do not,
+// and they refuse an empty value instead of reading it as 0.
+CLI::Validator number_in(double lo, double hi) {
+  char desc[64];
+  std::snprintf(desc, sizeof desc, "in [%g, %g]", lo, hi);
+  return CLI::Validator(
+      [lo, hi, d = std::string(desc)](std::string& s) -> std::string {
+        char* end = nullptr;
+        const double v = std::strtod(s.c_str(), &end);
+        if (s.empty() || *end || !(v >= lo && v <= hi)) return "expected a number " + d + ", not " + mg::quote(s, 40);
+        return "";
+      },
+      desc);
+}
+CLI::Validator whole_in(long long lo, long long hi) {
+  char desc[64];
+  std::snprintf(desc, sizeof desc, "a whole number in [%lld, %lld]", lo, hi);
+  return CLI::Validator(
+      [lo, hi, d = std::string(desc)](std::string& s) -> std::string {
+        size_t i = !s.empty() && s[0] == '-' ? 1 : 0;
+        bool digits = s.size() > i && s.size() - i <= 19 && s.find_first_not_of("0123456789", i) == std::string::npos;
+        long long v = digits ? std::strtoll(s.c_str(), nullptr, 10) : 0;
+        if (!digits || v < lo || v > hi) return "expected " + d + ", not " + mg::quote(s, 40);
+        return "";
+      },
+      desc);
+}
+
 int cmd_data_build(const std::string& manifest, const std::string& out, const std::string& skel_dir, double fps) {
   mg::Manifest m;
   mg::Status st = mg::manifest_load(manifest, &m);
@@ -52,7 +80,7 @@ int cmd_data_build(const std::string& manifest, const std::string& out, const st
 
 int cmd_data_info(const std::string& path) {
   std::string bytes;
-  mg::Status st = mg::file_read(path, &bytes);
+  mg::Status st = mg::file_read_safetensors(path, &bytes, mg::kMaxDatasetBytes);
   if (!st) return fail(st);
   mg::Dataset d;
   st = mg::dataset_parse(bytes, &d);
@@ -97,8 +125,17 @@ mg::Status parse_path(const std::string& text, std::vector<double>* xz) {
 
 mg::Status read_path_file(const std::string& path, std::vector<double>* xz) {
   std::string text;
-  MG_TRY(mg::file_read(path, &text, 64u << 20));
-  nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
+  MG_TRY(mg::file_read(path, &text, mg::kMaxTextBytes));
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(text);
+  } catch (const nlohmann::json::parse_error& e) {
+    const size_t at = std::min<size_t>(e.byte > 0 ? e.byte - 1 : 0, text.size());
+    const size_t line_start = text.rfind('\n', at == 0 ? 0 : at - 1);
+    const long line = 1 + std::count(text.begin(), text.begin() + static_cast<long>(at), '\n');
+    const size_t col = at - (line_start == std::string::npos ? 0 : line_start + 1) + 1;
+    return mg::errorf("%s: not valid JSON: it breaks at line %ld, column %zu (byte %zu)", mg::quote(path, 200).c_str(), line, col, at + 1);
+  }
   if (j.is_object() && j.contains("points")) j = j["points"];
   if (!j.is_array()) return mg::Status::error(path + ": expected a JSON list of [x, z] points (or {\"points\": [...]})");
   xz->clear();
@@ -113,7 +150,7 @@ mg::Status read_path_file(const std::string& path, std::vector<double>* xz) {
 
 int cmd_generate(const GenerateArgs& a) {
   std::string bytes;
-  mg::Status st = mg::file_read(a.model, &bytes);
+  mg::Status st = mg::file_read_safetensors(a.model, &bytes, mg::kMaxModelBytes);
   if (!st) return fail(st);
   mg::Model model;
   st = mg::model_load(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size(), &model);
@@ -144,7 +181,13 @@ int cmd_generate(const GenerateArgs& a) {
   if (!(st = walker.generate(curve, w.data(), wo, &walk))) return fail(st);
   std::string out;
   const bool json = a.out.size() > 5 && a.out.compare(a.out.size() - 5, 5, ".json") == 0;
-  out = json ? mg::walk_to_json(walk, model.skeleton) : mg::bvh_write(mg::walk_to_bvh(walk, model.skeleton, a.fps));
+  if (json) {
+    out = mg::walk_to_json(walk, model.skeleton);
+  } else {
+    mg::Bvh bvh;
+    if (!(st = mg::walk_to_bvh(walk, model.skeleton, a.fps, &bvh))) return fail(st);
+    out = mg::bvh_write(bvh);
+  }
   if (!(st = mg::file_write_atomic(a.out, out))) return fail(st);
   std::printf("wrote %s: %d frames (%.1f s along a %.1f m path), style %s, seed %u, backend %s\n", a.out.c_str(), walk.frames,
               (walk.frames - 1) / model.config.fps, curve.length, mg::style_format(model, mix).c_str(), a.seed,
@@ -169,7 +212,7 @@ int main(int argc, char** argv) {
   build->add_option("--manifest", manifest, "manifest TSV (file, style, skeleton, split, first, last)")->capture_default_str();
   build->add_option("--out", out, "dataset file to write (safetensors)")->capture_default_str();
   build->add_option("--skeletons", skel_dir, "folder of canonical.tsv and joint maps (default: <manifest dir>/skeletons)");
-  build->add_option("--fps", fps, "frame rate of the dataset")->capture_default_str()->check(CLI::Range(1.0, 240.0));
+  build->add_option("--fps", fps, "frame rate of the dataset")->capture_default_str()->check(number_in(1, 240));
   std::string info_path;
   CLI::App* info = data->add_subcommand("info", "print a dataset's summary table");
   info->add_option("dataset", info_path, "dataset file")->required();
@@ -183,10 +226,10 @@ int main(int argc, char** argv) {
   train->add_option("--config", topt.config_path, "model + training config (configs/*.json)");
   train->add_option("--data", topt.data_path, "dataset file from `mg data build`")->required();
   train->add_option("--out", topt.run_dir, "run folder (checkpoint, log.csv, loss.svg)")->required();
-  train->add_option("--iters", topt.iters, "total iterations (overrides the config)");
+  train->add_option("--iters", topt.iters, "total iterations (overrides the config)")->check(whole_in(0, 10000000000LL));
   train->add_flag("--resume", topt.resume, "continue the run in --out from its checkpoint");
   train->add_option("--from", topt.from, "start --out from this run's checkpoint with --config's training settings (same model)");
-  train->add_option("--batch", topt.batch, "batch size (overrides the config; with --world-size, the combined batch)");
+  train->add_option("--batch", topt.batch, "batch size (overrides the config; with --world-size, the combined batch)")->check(whole_in(1, 4096));
   train->add_option("--world-size", topt.world_size, "data-parallel processes (c10d + Gloo, rendezvous on 127.0.0.1)")->check(CLI::Range(1, 64));
   train->add_option("--rank", topt.rank, "this process's rank (0 writes the run folder)")->check(CLI::Range(0, 63));
   train->add_option("--port", topt.port, "rendezvous port on 127.0.0.1")->check(CLI::Range(1, 65535));
@@ -206,12 +249,12 @@ int main(int argc, char** argv) {
   CLI::App* gen = app.add_subcommand("generate", "generate a walk along a path in a style (or a mix) -> BVH or JSON");
   gen->add_option("--model", ga.model, "weight file")->capture_default_str();
   gen->add_option("--style", ga.style, "style, weights or arithmetic: \"happy\", \"happy:0.8,sad:0.2\", \"old - normal + proud\"")->capture_default_str();
-  gen->add_option("--path", ga.path, "control points in metres on the ground: \"x,z;x,z;...\"")->capture_default_str();
-  gen->add_option("--path-file", ga.path_file, "JSON file of [[x, z], ...] control points (instead of --path)");
-  gen->add_option("--speed", ga.speed, "walking speed along the path, m/s (default: the style mix's natural speed)")->check(CLI::Range(0.2, 5.0));
-  gen->add_option("--seed", ga.seed, "noise seed (0: each style's mean)")->capture_default_str();
-  gen->add_option("--strength", ga.strength, "style strength (1 = as trained)")->capture_default_str()->check(CLI::Range(-3.0, 3.0));
-  gen->add_option("--fps", ga.fps, "BVH frame rate (15 as generated, 30, 60)")->capture_default_str()->check(CLI::Range(1.0, 240.0));
+  CLI::Option* path_opt = gen->add_option("--path", ga.path, "control points in metres on the ground: \"x,z;x,z;...\"")->capture_default_str();
+  gen->add_option("--path-file", ga.path_file, "JSON file of [[x, z], ...] control points (instead of --path)")->excludes(path_opt);
+  gen->add_option("--speed", ga.speed, "walking speed along the path, m/s (default: the style mix's natural speed)")->check(number_in(0.2, 5.0));
+  gen->add_option("--seed", ga.seed, "noise seed (0: each style's mean)")->capture_default_str()->check(whole_in(0, 4294967295LL));
+  gen->add_option("--strength", ga.strength, "style strength (1 = as trained)")->capture_default_str()->check(number_in(-3.0, 3.0));
+  gen->add_option("--fps", ga.fps, "BVH frame rate (15 as generated, 30, 60)")->capture_default_str()->check(number_in(mg::kMinOutputFps, mg::kMaxOutputFps));
   gen->add_option("--backend", ga.backend, "auto (portable), portable or xnnpack")->capture_default_str();
   gen->add_option("--out", ga.out, "output .bvh or .json")->capture_default_str();
   gen->add_flag("--no-cleanup", ga.no_cleanup, "skip the foot-contact cleanup");
@@ -236,16 +279,23 @@ int main(int argc, char** argv) {
   CLI::App* bench = app.add_subcommand("bench", "generator speed per backend vs measured peak and LibTorch");
   bench->add_option("--model", bo.model, "weight file (default: models/default.safetensors unless --config)");
   bench->add_option("--config", bo.config, "benchmark a config with random weights instead (e.g. configs/paper.json)");
-  bench->add_option("--seconds", bo.seconds, "walk length in seconds")->capture_default_str()->check(CLI::Range(1.0, 600.0));
-  bench->add_option("--reps", bo.reps, "timed repetitions (median reported)")->capture_default_str()->check(CLI::Range(1, 10000));
-  bench->add_option("--threads", bo.threads, "threads for LibTorch and the core's backends alike (the eigen baseline uses one)")->capture_default_str()->check(CLI::Range(1, 256));
+  bench->add_option("--seconds", bo.seconds, "walk length in seconds")->capture_default_str()->check(number_in(1, 600));
+  bench->add_option("--reps", bo.reps, "timed repetitions (median reported)")->capture_default_str()->check(whole_in(1, 10000));
+  bench->add_option("--threads", bo.threads, "threads for LibTorch and the core's backends alike (the eigen baseline uses one; at most the machine's cores)")->capture_default_str()->check(whole_in(1, 256));
 
   bool train_step = false;
   int step_batch = 32;
   bench->add_flag("--train-step", train_step, "time one training iteration of --config instead (C++ side of the Python comparison)");
-  bench->add_option("--batch", step_batch, "batch for --train-step")->capture_default_str();
+  bench->add_option("--batch", step_batch, "batch for --train-step")->capture_default_str()->check(whole_in(1, 4096));
 
-  CLI11_PARSE(app, argc, argv);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    if (e.get_exit_code() == 0) return app.exit(e);  // --help
+    // One line, and not megabytes of an argument echoed back.
+    std::fprintf(stderr, "mg: error: %s\nRun with --help for more information.\n", mg::Status::error(e.what()).message().c_str());
+    return e.get_exit_code();
+  }
   if (ev->parsed()) {
 #ifdef MG_HAVE_TORCH
     mg::Status st = mg::eval_run(vo);
@@ -258,8 +308,8 @@ int main(int argc, char** argv) {
 #ifdef MG_HAVE_TORCH
     std::string text, skel_text;
     mg::Skeleton skel;
-    mg::Status st = mg::file_read(bo.config.empty() ? "configs/default.json" : bo.config, &text);
-    if (st) st = mg::file_read("data/skeletons/canonical.tsv", &skel_text);
+    mg::Status st = mg::file_read(bo.config.empty() ? "configs/default.json" : bo.config, &text, mg::kMaxConfigBytes);
+    if (st) st = mg::file_read("data/skeletons/canonical.tsv", &skel_text, mg::kMaxConfigBytes);
     if (st) st = mg::skeleton_parse(skel_text, &skel);
     double ms = 0;
     if (st) st = mg::train_bench_step(text, skel, step_batch, bo.reps, 16, &ms);

@@ -2,6 +2,7 @@
 
 #include <dlfcn.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <atomic>
@@ -15,6 +16,8 @@
 #include <nlohmann/json.hpp>
 #include <random>
 #include <sstream>
+#include <thread>
+#include <type_traits>
 
 #include "curve.h"
 #include "distributed.h"
@@ -30,13 +33,32 @@ namespace F = torch::nn::functional;
 namespace {
 
 std::atomic<int> g_signal{0};
-void on_signal(int sig) { g_signal = sig; }
+// The first SIGINT/SIGTERM asks for a checkpoint after this iteration; a
+// second one stops at once (the last checkpoint on disk is whole: it is
+// written by rename).
+void on_signal(int sig) {
+  if (g_signal.exchange(sig) != 0) {
+    static const char msg[] = "\ntrain: second signal: stopped without saving; the last checkpoint is intact\n";
+    if (::write(2, msg, sizeof msg - 1) < 0) {}
+    std::_Exit(128 + sig);
+  }
+}
+constexpr double kSignalGraceSeconds = 30;  // an iteration still running this long after a signal is abandoned
 
+// Checkpoint files: a line "mg-checkpoint 1 <bytes> <checksum64 hex>" and the
+// LibTorch archive, so a damaged file is refused instead of resumed.
+constexpr char kCheckpointMagic[] = "mg-checkpoint 1 ";
+
+// A number of the config within [lo, hi] (whole for integer fields), read as
+// double first so that no value converts out of range.
 template <class T>
-Status read_num(const json& j, const char* k, T* v) {
+Status read_num(const json& j, const char* k, T* v, double lo, double hi) {
   if (!j.contains(k)) return Status();
   if (!j[k].is_number()) return errorf("train config '%s' must be a number", k);
-  *v = j[k].get<T>();
+  const double x = j[k].get<double>();
+  if (!(x >= lo && x <= hi)) return errorf("train config '%s' = %g is outside [%g, %g]", k, x, lo, hi);
+  if (std::is_integral<T>::value && x != std::floor(x)) return errorf("train config '%s' must be a whole number", k);
+  *v = static_cast<T>(x);
   return Status();
 }
 
@@ -59,34 +81,34 @@ Status run_config_parse(const std::string& text, RunConfig* out) {
     const json& t = j["train"];
     if (!t.is_object()) return Status::error("config 'train' must be an object");
     TrainConfig& c = rc.train;
-    MG_TRY(read_num(t, "batch", &c.batch));
-    MG_TRY(read_num(t, "iters", &c.iters));
-    MG_TRY(read_num(t, "lr_g", &c.lr_g));
-    MG_TRY(read_num(t, "lr_d", &c.lr_d));
-    MG_TRY(read_num(t, "beta1", &c.beta1));
-    MG_TRY(read_num(t, "beta2", &c.beta2));
-    MG_TRY(read_num(t, "w_adv", &c.w_adv));
-    MG_TRY(read_num(t, "w_style", &c.w_style));
-    MG_TRY(read_num(t, "w_curve", &c.w_curve));
-    MG_TRY(read_num(t, "w_bone", &c.w_bone));
-    MG_TRY(read_num(t, "w_div", &c.w_div));
-    MG_TRY(read_num(t, "div_cap", &c.div_cap));
+    MG_TRY(read_num(t, "batch", &c.batch, 1, kMaxBatch));
+    MG_TRY(read_num(t, "iters", &c.iters, 0, 1e10));
+    MG_TRY(read_num(t, "lr_g", &c.lr_g, 0, 1));
+    MG_TRY(read_num(t, "lr_d", &c.lr_d, 0, 1));
+    MG_TRY(read_num(t, "beta1", &c.beta1, 0, 1));
+    MG_TRY(read_num(t, "beta2", &c.beta2, 0, 1));
+    MG_TRY(read_num(t, "w_adv", &c.w_adv, 0, 1e4));
+    MG_TRY(read_num(t, "w_style", &c.w_style, 0, 1e4));
+    MG_TRY(read_num(t, "w_curve", &c.w_curve, 0, 1e4));
+    MG_TRY(read_num(t, "w_bone", &c.w_bone, 0, 1e4));
+    MG_TRY(read_num(t, "w_div", &c.w_div, 0, 1e4));
+    MG_TRY(read_num(t, "div_cap", &c.div_cap, 1e-9, 1e4));
     if (c.w_div < 0 || c.div_cap <= 0) return Status::error("train 'w_div' must be >= 0 and 'div_cap' > 0");
-    MG_TRY(read_num(t, "w_d_style", &c.w_d_style));
-    MG_TRY(read_num(t, "real_target", &c.real_target));
-    MG_TRY(read_num(t, "fake_target", &c.fake_target));
-    MG_TRY(read_num(t, "smooth_sigma", &c.smooth_sigma));
-    MG_TRY(read_num(t, "w_foot", &c.w_foot));
+    MG_TRY(read_num(t, "w_d_style", &c.w_d_style, 0, 1e4));
+    MG_TRY(read_num(t, "real_target", &c.real_target, -10, 10));
+    MG_TRY(read_num(t, "fake_target", &c.fake_target, -10, 10));
+    MG_TRY(read_num(t, "smooth_sigma", &c.smooth_sigma, 0, 1000));
+    MG_TRY(read_num(t, "w_foot", &c.w_foot, 0, 1e4));
     if (t.contains("smooth_twice")) {
       if (!t["smooth_twice"].is_boolean()) return Status::error("train 'smooth_twice' must be true or false");
       c.smooth_twice = t["smooth_twice"].get<bool>();
     }
-    MG_TRY(read_num(t, "curve_pool", &c.curve_pool));
-    MG_TRY(read_num(t, "checkpoint_minutes", &c.checkpoint_minutes));
-    MG_TRY(read_num(t, "checkpoint_every", &c.checkpoint_every));
-    MG_TRY(read_num(t, "log_every", &c.log_every));
-    MG_TRY(read_num(t, "seed", &c.seed));
-    MG_TRY(read_num(t, "threads", &c.threads));
+    MG_TRY(read_num(t, "curve_pool", &c.curve_pool, 1, 1e6));
+    MG_TRY(read_num(t, "checkpoint_minutes", &c.checkpoint_minutes, 1e-3, 1e6));
+    MG_TRY(read_num(t, "checkpoint_every", &c.checkpoint_every, 0, 1e10));
+    MG_TRY(read_num(t, "log_every", &c.log_every, 1, 1e9));
+    MG_TRY(read_num(t, "seed", &c.seed, 0, 4294967295));
+    MG_TRY(read_num(t, "threads", &c.threads, 1, 256));
     if (t.contains("speed_factors")) {
       if (!t["speed_factors"].is_array() || t["speed_factors"].empty()) return Status::error("train 'speed_factors' must be a list");
       c.speed_factors.clear();
@@ -103,7 +125,7 @@ Status run_config_parse(const std::string& text, RunConfig* out) {
         c.disc.widths.push_back(w.get<int>());
       }
     }
-    if (c.batch < 1 || c.batch > 4096) return Status::error("train 'batch' must be in [1, 4096]");
+    if (c.batch < 1 || c.batch > kMaxBatch) return errorf("train 'batch' must be in [1, %d]", kMaxBatch);
     if (c.threads < 1 || c.threads > 256) return Status::error("train 'threads' must be in [1, 256]");
     if (c.log_every < 1) c.log_every = 1;
     if (c.curve_pool < 1) c.curve_pool = 1;
@@ -526,12 +548,44 @@ Status checkpoint_save(const std::string& run_dir, Trainer& t) {
     ar.write("pos_std", t.st.pos_std);
     ar.write("rng", c10::IValue(rng_to_string(t.rng)));
     ar.write("torch_rng", at::detail::getDefaultCPUGenerator().get_state());
-    std::string tmp = run_dir + "/checkpoint.pt.tmp";
-    ar.save_to(tmp);
-    if (std::rename(tmp.c_str(), (run_dir + "/checkpoint.pt").c_str()) != 0) return Status::error("cannot rename the checkpoint into place");
+    // Serialised in memory, so a full disk is an error of one write (the
+    // temporary file removed, the old checkpoint kept), not an exception
+    // thrown from LibTorch's file writer.
+    std::ostringstream body;
+    ar.save_to(body);
+    const std::string b = body.str();
+    char head[96];
+    std::snprintf(head, sizeof head, "%s%zu %016llx\n", kCheckpointMagic, b.size(), static_cast<unsigned long long>(checksum64(b.data(), b.size())));
+    Status st = file_write_atomic(run_dir + "/checkpoint.pt", head + b);
+    if (!st) return errorf("writing the checkpoint of iteration %lld failed (%s); the previous checkpoint is intact", t.st.iter, st.message().c_str());
   } catch (const std::exception& e) {
     return errorf("writing the checkpoint failed: %s", e.what());
   }
+  return Status();
+}
+
+// The LibTorch archive of run_dir/checkpoint.pt after checking its length and checksum.
+Status checkpoint_bytes(const std::string& run_dir, std::string* body) {
+  const std::string path = run_dir + "/checkpoint.pt";
+  std::string bytes;
+  MG_TRY(file_read(path, &bytes, kMaxDatasetBytes));
+  const size_t nl = bytes.find('\n');
+  const size_t m = sizeof kCheckpointMagic - 1;
+  if (bytes.compare(0, 4, "PK\x03\x04") == 0) {  // written before checksums: readable, unverified
+    std::fprintf(stderr, "warning: %s has no checksum (an older mg wrote it); it is read unverified\n", path.c_str());
+    *body = std::move(bytes);
+    return Status();
+  }
+  unsigned long long size = 0, sum = 0;
+  char extra = 0;
+  if (bytes.compare(0, m, kCheckpointMagic) != 0 || nl == std::string::npos || nl > 80 ||
+      std::sscanf(bytes.substr(m, nl - m).c_str(), "%llu %llx%c", &size, &sum, &extra) != 2)
+    return errorf("%s is not an mg checkpoint (its first line is not '%s<bytes> <checksum>')", path.c_str(), kCheckpointMagic);
+  if (bytes.size() - nl - 1 != size)
+    return errorf("%s is damaged: it holds %zu bytes after its first line, which says %llu (truncated?)", path.c_str(), bytes.size() - nl - 1, size);
+  if (checksum64(bytes.data() + nl + 1, size) != sum)
+    return errorf("%s is damaged: its checksum does not match (a changed or corrupted file); resume from a copy or start again", path.c_str());
+  *body = bytes.substr(nl + 1);
   return Status();
 }
 
@@ -550,7 +604,7 @@ Status meta_write(const std::string& run_dir, const Dataset& d, const RunState& 
 
 Status meta_read(const std::string& run_dir, RunState* s) {
   std::string text;
-  MG_TRY(file_read(run_dir + "/meta.json", &text));
+  MG_TRY(file_read(run_dir + "/meta.json", &text, kMaxConfigBytes));
   json m = json::parse(text, nullptr, false);
   if (m.is_discarded() || !m.is_object()) return Status::error(run_dir + "/meta.json is not JSON");
   try {
@@ -586,9 +640,12 @@ Status models_make(RunState* s) {
 }
 
 Status checkpoint_load(const std::string& run_dir, Trainer* t, bool with_opt) {
+  std::string body;
+  MG_TRY(checkpoint_bytes(run_dir, &body));
   try {
     torch::serialize::InputArchive ar, ag, ad;
-    ar.load_from(run_dir + "/checkpoint.pt");
+    std::istringstream in_body(body);
+    ar.load_from(in_body);
     ar.read("G", ag);
     ar.read("D", ad);
     t->st.g->load(ag);
@@ -624,7 +681,19 @@ Status checkpoint_load(const std::string& run_dir, Trainer* t, bool with_opt) {
 
 }  // namespace
 
+Status train_bench_step_impl(const std::string& config_text, const Skeleton& skeleton, int batch, int reps, int num_styles, double* ms);
+
 Status train_bench_step(const std::string& config_text, const Skeleton& skeleton, int batch, int reps, int num_styles, double* ms) {
+  if (batch < 1 || batch > kMaxBatch) return errorf("--batch %d is outside [1, %d]", batch, kMaxBatch);
+  if (reps < 1 || reps > 10000) return errorf("--reps %d is outside [1, 10000]", reps);
+  try {
+    return train_bench_step_impl(config_text, skeleton, batch, reps, num_styles, ms);
+  } catch (const std::exception& e) {
+    return errorf("the training step failed: %s", e.what());
+  }
+}
+
+Status train_bench_step_impl(const std::string& config_text, const Skeleton& skeleton, int batch, int reps, int num_styles, double* ms) {
   Trainer t;
   MG_TRY(run_config_parse(config_text, &t.st.cfg));
   Skeleton& sk = t.st.skeleton;
@@ -660,7 +729,7 @@ Status train_bench_step(const std::string& config_text, const Skeleton& skeleton
 
 Status run_load(const std::string& run_dir, RunState* out) {
   std::string text;
-  MG_TRY(file_read(run_dir + "/config.json", &text));
+  MG_TRY(file_read(run_dir + "/config.json", &text, kMaxConfigBytes));
   Trainer t;
   MG_TRY(run_config_parse(text, &t.st.cfg));
   MG_TRY(meta_read(run_dir, &t.st));
@@ -692,8 +761,8 @@ Status train_run_impl(const TrainOptions& o) {
   if (from) {
     // A second stage: the source run's state under the new training settings.
     std::string src_text;
-    MG_TRY(file_read(o.from + "/config.json", &src_text));
-    MG_TRY(file_read(o.config_path, &text));
+    MG_TRY(file_read(o.from + "/config.json", &src_text, kMaxConfigBytes));
+    MG_TRY(file_read(o.config_path, &text, kMaxConfigBytes));
     RunConfig src, dst;
     MG_TRY(run_config_parse(src_text, &src));
     MG_TRY(run_config_parse(text, &dst));
@@ -702,14 +771,15 @@ Status train_run_impl(const TrainOptions& o) {
     if (dst.train.disc.widths != src.train.disc.widths)
       return errorf("--from %s: its discriminator widths differ from %s's", o.from.c_str(), o.config_path.c_str());
   } else if (o.resume) {
-    MG_TRY(file_read(o.run_dir + "/config.json", &text));
+    MG_TRY(file_read(o.run_dir + "/config.json", &text, kMaxConfigBytes));
   } else {
-    MG_TRY(file_read(o.config_path, &text));
+    MG_TRY(file_read(o.config_path, &text, kMaxConfigBytes));
   }
   MG_TRY(run_config_parse(text, &t.st.cfg));
   TrainConfig& tc = t.st.cfg.train;
   if (o.iters >= 0) tc.iters = o.iters;
   if (o.batch > 0) tc.batch = o.batch;
+  if (tc.batch < 1 || tc.batch > kMaxBatch) return errorf("batch %d is outside [1, %d]", tc.batch, kMaxBatch);
   train_set_threads(tc.threads);
   Dist dist;
   MG_TRY(dist.init(o.world_size, o.rank, o.port));
@@ -719,7 +789,7 @@ Status train_run_impl(const TrainOptions& o) {
   auto slice = [&](const torch::Tensor& x) { return x.slice(0, o.rank * local, (o.rank + 1) * local); };
 
   std::string bytes;
-  MG_TRY(file_read(o.data_path, &bytes));
+  MG_TRY(file_read_safetensors(o.data_path, &bytes, kMaxDatasetBytes));
   Dataset data;
   Status ds = dataset_parse(bytes, &data);
   if (!ds) return Status::error(o.data_path + ": " + ds.message());
@@ -752,8 +822,8 @@ Status train_run_impl(const TrainOptions& o) {
     MG_TRY(checkpoint_load(from ? o.from : o.run_dir, &t, true));
     if (from && writer) {  // the new run folder: the new config, the source's metadata and log so far
       std::string meta, log;
-      MG_TRY(file_read(o.from + "/meta.json", &meta));
-      MG_TRY(file_read(o.from + "/log.csv", &log));
+      MG_TRY(file_read(o.from + "/meta.json", &meta, kMaxConfigBytes));
+      MG_TRY(file_read(o.from + "/log.csv", &log, kMaxLogBytes));
       MG_TRY(file_write_atomic(o.run_dir + "/config.json", text));
       MG_TRY(file_write_atomic(o.run_dir + "/meta.json", meta));
       MG_TRY(file_write_atomic(o.run_dir + "/log.csv", log));
@@ -775,7 +845,7 @@ Status train_run_impl(const TrainOptions& o) {
   // Keep the log consistent with the checkpoint: drop rows written after it.
   if (writer) {
     std::string log;
-    if (file_read(o.run_dir + "/log.csv", &log).ok()) {
+    if (file_read(o.run_dir + "/log.csv", &log, kMaxLogBytes).ok()) {
       std::istringstream in(log);
       std::string line, kept;
       while (std::getline(in, line)) {
@@ -806,6 +876,31 @@ Status train_run_impl(const TrainOptions& o) {
   g_signal = 0;
   auto old_int = std::signal(SIGINT, on_signal);
   auto old_term = std::signal(SIGTERM, on_signal);
+  // A signal is honoured between iterations; one that still runs
+  // kSignalGraceSeconds later (a huge batch) is abandoned, since the
+  // checkpoint on disk is whole. Not while a checkpoint is being written.
+  struct Watchdog {
+    std::atomic<bool> done{false}, saving{false};
+    std::atomic<long long> saved_iter{0};
+    std::thread thread;
+    ~Watchdog() {  // also on an exception out of the loop
+      done = true;
+      if (thread.joinable()) thread.join();
+    }
+  } dog;
+  dog.saved_iter = t.st.iter;
+  dog.thread = std::thread([&dog] {
+    double waited = 0;
+    while (!dog.done) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+      waited = g_signal && !dog.saving ? waited + 0.1 : 0;
+      if (waited > kSignalGraceSeconds) {
+        std::fprintf(stderr, "\ntrain: the iteration did not finish within %.0f s of the signal; stopped without saving; the checkpoint of iteration %lld is intact\n",
+                     kSignalGraceSeconds, dog.saved_iter.load());
+        std::_Exit(128 + g_signal);
+      }
+    }
+  });
   Progress bar("train", tc.iters);
   const long long start_iter = t.st.iter;
   auto last_ckpt = std::chrono::steady_clock::now();
@@ -859,15 +954,24 @@ Status train_run_impl(const TrainOptions& o) {
     } else if (time_ckpt || iter_ckpt || g_signal || t.st.iter == tc.iters) {
       t.seconds = secs;
       std::string log;
-      MG_TRY(file_read(o.run_dir + "/log.csv", &log));
-      MG_TRY(file_write_atomic(o.run_dir + "/log.csv", log + log_buf));
+      MG_TRY(file_read(o.run_dir + "/log.csv", &log, kMaxLogBytes));
+      dog.saving = true;
+      Status ss = file_write_atomic(o.run_dir + "/log.csv", log + log_buf);
       log_buf.clear();
-      MG_TRY(checkpoint_save(o.run_dir, t));
+      if (ss) ss = checkpoint_save(o.run_dir, t);
+      if (ss) dog.saved_iter = t.st.iter;
+      dog.saving = false;
+      if (!ss) {
+        result = ss;
+        break;
+      }
       t.seconds -= bar.elapsed_s();  // seconds is "before this process" plus elapsed
       last_ckpt = std::chrono::steady_clock::now();
       if (g_signal) break;
     }
   }
+  dog.done = true;
+  if (dog.thread.joinable()) dog.thread.join();
   std::signal(SIGINT, old_int);
   std::signal(SIGTERM, old_term);
   if (!o.quiet) std::fprintf(stderr, "\n");
@@ -877,7 +981,7 @@ Status train_run_impl(const TrainOptions& o) {
     return Status();
   }
   std::string log;
-  if (writer && file_read(o.run_dir + "/log.csv", &log).ok()) {
+  if (writer && file_read(o.run_dir + "/log.csv", &log, kMaxLogBytes).ok()) {
     std::string svg;
     if (plot_losses_svg(log, &svg).ok()) MG_TRY(file_write_atomic(o.run_dir + "/loss.svg", svg));
   }

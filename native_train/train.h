@@ -23,8 +23,11 @@
 
 namespace mg {
 
+constexpr int kMaxBatch = 4096;  // windows per iteration, over all ranks
+
+
 struct TrainConfig {
-  int batch = 32;
+  int batch = 32;  // [1, kMaxBatch]
   long long iters = 12000;
   double lr_g = 2e-4, lr_d = 1e-4, beta1 = 0.5, beta2 = 0.999;
   double w_adv = 1.0, w_style = 5.0, w_curve = 0.1, w_bone = 0.1, w_d_style = 1.0;

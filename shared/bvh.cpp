@@ -5,6 +5,8 @@
 #include <cstdlib>
 #include <cstring>
 
+#include "checked.h"
+
 namespace mg {
 namespace {
 
@@ -63,15 +65,9 @@ class Lexer {
   int line_ = 1;
 };
 
-std::string shown(std::string_view tok) {
-  if (tok.empty()) return "end of file";
-  std::string s = "'";
-  for (char c : tok.substr(0, 40)) s += (static_cast<unsigned char>(c) < 32 || static_cast<unsigned char>(c) > 126) ? '?' : c;
-  if (tok.size() > 40) s += "...";
-  return s + "'";
-}
+std::string shown(std::string_view tok) { return tok.empty() ? "end of file" : quote(tok, 40); }
 
-Status parse_number(std::string_view tok, int line, const char* what, double* out) {
+Status parse_number(std::string_view tok, int line, const char* what, double* out, double max_abs) {
   char buf[64];
   if (tok.empty()) return errorf("line %d: expected %s, found end of file", line, what);
   if (tok.size() >= sizeof buf) return errorf("line %d: expected %s, found %s", line, what, shown(tok).c_str());
@@ -81,6 +77,8 @@ Status parse_number(std::string_view tok, int line, const char* what, double* ou
   double v = std::strtod(buf, &end);
   if (end != buf + tok.size()) return errorf("line %d: expected %s, found %s", line, what, shown(tok).c_str());
   if (!std::isfinite(v)) return errorf("line %d: %s is %s; only finite numbers are allowed", line, what, shown(tok).c_str());
+  if (std::fabs(v) > max_abs)
+    return errorf("line %d: %s is %s; no capture has values beyond +-%g", line, what, shown(tok).c_str(), max_abs);
   *out = v;
   return Status();
 }
@@ -115,12 +113,12 @@ Status expect(Lexer& lx, std::string_view want) {
   return Status();
 }
 
-Status parse_vec3(Lexer& lx, const char* what, Vec3* v) {
+Status parse_vec3(Lexer& lx, const char* what, Vec3* v, double max_abs) {
   double xyz[3];
   for (double& d : xyz) {
     lx.skip_space();
     int line = lx.line();
-    MG_TRY(parse_number(lx.next(), line, what, &d));
+    MG_TRY(parse_number(lx.next(), line, what, &d, max_abs));
   }
   *v = {xyz[0], xyz[1], xyz[2]};
   return Status();
@@ -135,6 +133,7 @@ Status parse_hierarchy(Lexer& lx, Bvh* bvh, const BvhLimits& lim) {
     int line = lx.line();
     std::string_view name = lx.rest_of_line();
     if (name.empty()) return errorf("line %d: expected a joint name", line);
+    if (name.size() > 256) return errorf("line %d: joint name %s is longer than 256 bytes", line, quote(name).c_str());
     if (static_cast<int>(bvh->joints.size()) >= lim.max_joints)
       return errorf("line %d: more than %d joints; this is not a skeleton we can use", line, lim.max_joints);
     BvhJoint j;
@@ -155,16 +154,16 @@ Status parse_hierarchy(Lexer& lx, Bvh* bvh, const BvhLimits& lim) {
     int top = stack.back();
     if (t == "OFFSET") {
       Vec3 v;
-      MG_TRY(parse_vec3(lx, "an OFFSET number", &v));
+      MG_TRY(parse_vec3(lx, "an OFFSET number", &v, lim.max_abs_value));
       if (top >= 0) bvh->joints[top].offset = v;
       else bvh->joints[stack[stack.size() - 2]].end_site = v;
     } else if (t == "CHANNELS") {
       if (top < 0) return errorf("line %d: an End Site cannot have CHANNELS", line);
       BvhJoint& j = bvh->joints[top];
-      if (!j.channels.empty()) return errorf("line %d: joint '%s' has a second CHANNELS line", line, j.name.c_str());
+      if (!j.channels.empty()) return errorf("line %d: joint %s has a second CHANNELS line", line, quote(j.name).c_str());
       long long n = 0;
       MG_TRY(parse_int(lx.next(), line, "a channel count", &n));
-      if (n > 6) return errorf("line %d: joint '%s' declares %lld channels; at most 6 are allowed", line, j.name.c_str(), n);
+      if (n > 6) return errorf("line %d: joint %s declares %lld channels; at most 6 are allowed", line, quote(j.name).c_str(), n);
       unsigned seen = 0;
       for (long long k = 0; k < n; ++k) {
         lx.skip_space();
@@ -172,9 +171,9 @@ Status parse_hierarchy(Lexer& lx, Bvh* bvh, const BvhLimits& lim) {
         std::string_view cn = lx.next();
         BvhChannel c;
         if (!channel_from_name(cn, &c))
-          return errorf("line %d: joint '%s' declares %lld channels, but %s is not a channel name (Xposition ... Zrotation)",
-                        cl, j.name.c_str(), n, shown(cn).c_str());
-        if (seen & (1u << static_cast<int>(c))) return errorf("line %d: joint '%s' repeats channel %s", cl, j.name.c_str(), bvh_channel_name(c));
+          return errorf("line %d: joint %s declares %lld channels, but %s is not a channel name (Xposition ... Zrotation)",
+                        cl, quote(j.name).c_str(), n, shown(cn).c_str());
+        if (seen & (1u << static_cast<int>(c))) return errorf("line %d: joint %s repeats channel %s", cl, quote(j.name).c_str(), bvh_channel_name(c));
         seen |= 1u << static_cast<int>(c);
         j.channels.push_back(c);
       }
@@ -210,21 +209,23 @@ Status parse_motion(Lexer& lx, Bvh* bvh, const BvhLimits& lim) {
   MG_TRY(expect(lx, "Time:"));
   lx.skip_space();
   line = lx.line();
-  MG_TRY(parse_number(lx.next(), line, "the frame time in seconds", &bvh->frame_time));
-  if (!(bvh->frame_time > 0) || bvh->frame_time > 10)
-    return errorf("line %d: frame time %g s is not a usable frame time (0 < t <= 10)", line, bvh->frame_time);
+  MG_TRY(parse_number(lx.next(), line, "the frame time in seconds", &bvh->frame_time, 1e300));
+  if (!(bvh->frame_time >= lim.min_frame_time) || bvh->frame_time > lim.max_frame_time)
+    return errorf("line %d: frame time %g s is not a capture's frame time (%g to %g s)", line, bvh->frame_time, lim.min_frame_time,
+                  lim.max_frame_time);
 
   const long long nc = bvh->num_channels;
   // Every value takes at least two bytes (a digit and a separator), so a
   // declared size larger than that is rejected before anything is allocated.
-  if (frames * nc > lim.max_values)
+  long long values = 0;
+  if (!checked_mul(frames, nc, &values) || values > lim.max_values)
     return errorf("line %d: %lld frames of %lld channels is more than the limit of %lld values", line, frames, nc, lim.max_values);
-  if (frames * nc > static_cast<long long>(lx.remaining() / 2) + 1)
+  if (values > static_cast<long long>(lx.remaining() / 2) + 1)
     return errorf("line %d: header declares %lld frames of %lld channels, but only %zu bytes of data follow", line, frames,
                   nc, lx.remaining());
   bvh->num_frames = static_cast<int>(frames);
   bvh->motion.clear();
-  bvh->motion.reserve(static_cast<size_t>(frames * nc));
+  bvh->motion.reserve(static_cast<size_t>(values));
   for (long long f = 0; f < frames; ++f) {
     if (lx.at_end())
       return errorf("line %d: header declares %lld frames, but the data ends after %lld", lx.line(), frames, f);
@@ -235,7 +236,7 @@ Status parse_motion(Lexer& lx, Bvh* bvh, const BvhLimits& lim) {
         return errorf("line %d: frame %lld has %lld values; the hierarchy declares %lld channels", row_line, f + 1, c, nc);
       lx.skip_space();
       double v;
-      MG_TRY(parse_number(lx.next(), lx.line(), "a channel value", &v));
+      MG_TRY(parse_number(lx.next(), lx.line(), "a channel value", &v, lim.max_abs_value));
       bvh->motion.push_back(v);
     }
     if (!lx.at_line_end())
@@ -301,6 +302,17 @@ Status bvh_parse(std::string_view text, Bvh* out, const BvhLimits& limits) {
   MG_TRY(parse_hierarchy(lx, &b, limits));
   MG_TRY(parse_motion(lx, &b, limits));
   *out = std::move(b);
+  return Status();
+}
+
+Status bvh_check_start(std::string_view text) {
+  if (text.size() >= 3 && text.substr(0, 3) == "\xEF\xBB\xBF") text.remove_prefix(3);
+  Lexer lx(text);
+  lx.skip_space();
+  if (lx.remaining() == 0) return Status();  // all blanks so far (or empty): the parser will say what is missing
+  std::string_view t = lx.next();
+  if (std::string_view("HIERARCHY").substr(0, t.size()) == t && lx.remaining() == 0) return Status();  // cut inside the word
+  if (t != "HIERARCHY") return errorf("line %d: expected 'HIERARCHY', found %s (not a BVH file)", lx.line(), shown(t).c_str());
   return Status();
 }
 

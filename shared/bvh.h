@@ -50,9 +50,16 @@ struct BvhLimits {
   int max_joints = 1024;
   int max_depth = 256;
   long long max_values = 200'000'000;  // frames x channels
+  // Offsets and channel values beyond this are refused: 1e7 is 10 km in
+  // millimetres, or 27778 turns in degrees, more than any capture holds.
+  double max_abs_value = 1e7;
+  double min_frame_time = 1e-4, max_frame_time = 1;  // 10 kHz to 1 Hz
 };
 
 Status bvh_parse(std::string_view text, Bvh* out, const BvhLimits& limits = BvhLimits());
+// For readers that stream a file: an error unless these first bytes of it can
+// start a BVH file (an optional byte-order mark, blanks, "HIERARCHY").
+Status bvh_check_start(std::string_view first_bytes);
 
 // Writes HIERARCHY and MOTION with tabs and LF. Numbers are printed with the
 // fewest digits that read back to the same double.

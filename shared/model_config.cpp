@@ -50,8 +50,8 @@ Status model_config_parse(const std::string& text, ModelConfig* out) {
   MG_TRY(get_int("num_styles", &c.num_styles, 1, 1024));
   MG_TRY(get_int("window", &c.window, 8, 4096));
   if (j.contains("fps")) {
-    if (!j["fps"].is_number() || !(j["fps"].get<double>() > 0) || j["fps"].get<double>() > 240)
-      return Status::error("model config 'fps' must be a number in (0, 240]");
+    if (!j["fps"].is_number() || !(j["fps"].get<double>() >= 1) || j["fps"].get<double>() > 240)
+      return Status::error("model config 'fps' must be a number in [1, 240]");
     c.fps = j["fps"].get<double>();
   }
   if (j.contains("phase")) {

@@ -22,11 +22,13 @@ int Model::style_index(const std::string& name) const {
 
 namespace {
 
-Status float_list(const json& j, size_t n, const char* what, std::vector<float>* out) {
+// A list of n numbers, each within +-max_abs (so finite as float too).
+Status float_list(const json& j, size_t n, const char* what, std::vector<float>* out, double max_abs = 1e4) {
   if (!j.is_array() || j.size() != n) return errorf("metadata '%s' must be a list of %zu numbers", what, n);
   out->clear();
   for (const json& v : j) {
-    if (!v.is_number() || !std::isfinite(v.get<double>())) return errorf("metadata '%s' holds a non-number or non-finite value", what);
+    if (!v.is_number() || !(std::fabs(v.get<double>()) <= max_abs))
+      return errorf("metadata '%s' holds a non-number or a value beyond +-%g", what, max_abs);
     out->push_back(v.get<float>());
   }
   return Status();
@@ -46,10 +48,10 @@ Status model_load(const uint8_t* bytes, size_t size, Model* out) {
   const std::string *format = nullptr, *version = nullptr, *config = nullptr, *skel = nullptr, *styles = nullptr, *mean_w = nullptr,
                     *pmean = nullptr, *pstd = nullptr;
   MG_TRY(meta("format", &format));
-  if (*format != kModelFormat) return errorf("the weight file's format is '%s', not '%s'", format->substr(0, 64).c_str(), kModelFormat);
+  if (*format != kModelFormat) return errorf("the weight file's format is %s, not '%s'", quote(*format).c_str(), kModelFormat);
   MG_TRY(meta("version", &version));
   if (*version != std::to_string(kModelVersion))
-    return errorf("the weight file is version %s; this build reads version %d", version->substr(0, 16).c_str(), kModelVersion);
+    return errorf("the weight file is version %s; this build reads version %d", quote(*version, 16).c_str(), kModelVersion);
   MG_TRY(meta("config", &config));
   MG_TRY(meta("skeleton", &skel));
   MG_TRY(meta("styles", &styles));
@@ -82,6 +84,7 @@ Status model_load(const uint8_t* bytes, size_t size, Model* out) {
       *dd[k] = d[k].get<double>();
     }
     if (!std::isfinite(norm(dir)) || (j > 0 && norm(dir) < 1e-9)) return errorf("metadata skeleton joint %d has a bad rest direction", j);
+    if (n.get<std::string>().empty() || n.get<std::string>().size() > 256) return errorf("metadata skeleton joint %d has an empty name or one over 256 bytes", j);
     m.skeleton.names.push_back(n.get<std::string>());
     m.skeleton.parents.push_back(parent);
     m.skeleton.bone_length.push_back(len);
@@ -91,7 +94,8 @@ Status model_load(const uint8_t* bytes, size_t size, Model* out) {
   json sj = json::parse(*styles, nullptr, false);
   if (!sj.is_array() || sj.size() != static_cast<size_t>(c.num_styles)) return errorf("metadata 'styles' must list %d names", c.num_styles);
   for (const json& s : sj) {
-    if (!s.is_string() || s.get<std::string>().empty()) return Status::error("metadata 'styles' holds an empty or non-string name");
+    if (!s.is_string() || s.get<std::string>().empty() || s.get<std::string>().size() > 64)
+      return Status::error("metadata 'styles' holds an empty or non-string name, or one over 64 bytes");
     m.styles.push_back(s.get<std::string>());
   }
   json wj = json::parse(*mean_w, nullptr, false);
@@ -104,7 +108,7 @@ Status model_load(const uint8_t* bytes, size_t size, Model* out) {
   MG_TRY(float_list(json::parse(*pmean, nullptr, false), c.out_channels(), "pos_mean", &m.pos_mean));
   MG_TRY(float_list(json::parse(*pstd, nullptr, false), c.out_channels(), "pos_std", &m.pos_std));
   for (float s : m.pos_std)
-    if (!(s > 0)) return Status::error("metadata 'pos_std' must be positive");
+    if (!(s >= 1e-6f)) return Status::error("metadata 'pos_std' must be at least 1e-6");
   auto it = f.metadata.find("license");
   if (it != f.metadata.end()) m.license = it->second;
   it = f.metadata.find("iterations");
@@ -137,7 +141,7 @@ Status model_load(const uint8_t* bytes, size_t size, Model* out) {
       std::string want, got;
       for (int64_t d : s.shape) want += (want.empty() ? "" : ", ") + std::to_string(d);
       for (int64_t d : t->shape) got += (got.empty() ? "" : ", ") + std::to_string(d);
-      return errorf("tensor '%s' has shape [%s]; the config needs [%s]", s.name.c_str(), got.c_str(), want.c_str());
+      return errorf("tensor '%s' has shape [%s]; the config needs [%s]", s.name.c_str(), got.substr(0, 200).c_str(), want.c_str());
     }
     if (t->dtype != StDtype::F32 && t->dtype != StDtype::F16) return errorf("tensor '%s' is %s; weights must be F32 or F16", s.name.c_str(), st_dtype_name(t->dtype));
     if (t->dtype == StDtype::F16) m.f16 = true;

@@ -4,6 +4,8 @@
 #include <cstring>
 #include <nlohmann/json.hpp>
 
+#include "checked.h"
+
 namespace mg {
 
 using json = nlohmann::json;
@@ -30,9 +32,8 @@ size_t st_dtype_size(StDtype d) {
 }
 
 int64_t StTensor::numel() const {
-  int64_t n = 1;
-  for (int64_t d : shape) n *= d;
-  return n;
+  int64_t n = 0;
+  return checked_product(shape.data(), shape.size(), &n) ? n : -1;  // the parser admits only shapes that fit
 }
 
 const StTensor* StFile::find(const std::string& name) const {
@@ -41,13 +42,38 @@ const StTensor* StFile::find(const std::string& name) const {
   return nullptr;
 }
 
-Status safetensors_parse(const uint8_t* bytes, size_t size, StFile* out, const StLimits& lim) {
+Status safetensors_header_length(const uint8_t* bytes, size_t size, uint64_t* length, const StLimits& lim) {
   if (bytes == nullptr || size < 8) return errorf("file is %zu bytes; a safetensors file starts with an 8-byte header length", size);
   uint64_t n = 0;
   for (int i = 7; i >= 0; --i) n = (n << 8) | bytes[i];
   if (n > lim.max_header_bytes) return errorf("header length %llu is larger than the limit of %zu bytes (not a safetensors file?)", static_cast<unsigned long long>(n), lim.max_header_bytes);
+  if (n < 2) return Status::error("the JSON header is empty (not a safetensors file?)");
+  *length = n;
+  return Status();
+}
+
+Status safetensors_span(const uint8_t* bytes, size_t size, uint64_t* total, const StLimits& lim) {
+  uint64_t n = 0;
+  MG_TRY(safetensors_header_length(bytes, size, &n, lim));
   if (n > size - 8) return errorf("header length %llu runs past the end of the %zu-byte file (truncated?)", static_cast<unsigned long long>(n), size);
-  if (n < 2) return Status::error("the JSON header is empty");
+  const char* hb = reinterpret_cast<const char*>(bytes + 8);
+  json h = json::parse(hb, hb + n, nullptr, /*allow_exceptions=*/false);
+  if (h.is_discarded() || !h.is_object()) return Status::error("the header is not a JSON object (not a safetensors file?)");
+  uint64_t end = 0;
+  for (auto it = h.begin(); it != h.end(); ++it) {
+    auto off = it.value().is_object() ? it.value().find("data_offsets") : it.value().end();
+    if (it.key() == "__metadata__" || off == it.value().end() || !off->is_array() || off->size() != 2 || !(*off)[1].is_number_unsigned())
+      continue;  // safetensors_parse names what is wrong with such entries
+    end = std::max(end, (*off)[1].get<uint64_t>());
+  }
+  if (!checked_add(end, 8 + n, total)) return Status::error("the header's offsets are absurdly large");
+  return Status();
+}
+
+Status safetensors_parse(const uint8_t* bytes, size_t size, StFile* out, const StLimits& lim) {
+  uint64_t n = 0;
+  MG_TRY(safetensors_header_length(bytes, size, &n, lim));
+  if (n > size - 8) return errorf("header length %llu runs past the end of the %zu-byte file (truncated?)", static_cast<unsigned long long>(n), size);
   const char* hb = reinterpret_cast<const char*>(bytes + 8);
   json h = json::parse(hb, hb + n, nullptr, /*allow_exceptions=*/false);
   if (h.is_discarded()) return Status::error("the header is not valid JSON");
@@ -59,22 +85,23 @@ Status safetensors_parse(const uint8_t* bytes, size_t size, StFile* out, const S
   f.data_size = size - 8 - static_cast<size_t>(n);
   for (auto it = h.begin(); it != h.end(); ++it) {
     const std::string& name = it.key();
+    const std::string qn = quote(name);
     const json& v = it.value();
     if (name == "__metadata__") {
       if (!v.is_object()) return Status::error("__metadata__ is not a JSON object");
       for (auto m = v.begin(); m != v.end(); ++m) {
-        if (!m.value().is_string()) return errorf("__metadata__ entry '%s' is not a string", m.key().c_str());
+        if (!m.value().is_string()) return errorf("__metadata__ entry %s is not a string", quote(m.key()).c_str());
         f.metadata[m.key()] = m.value().get<std::string>();
       }
       continue;
     }
-    if (!v.is_object()) return errorf("tensor '%s': entry is not a JSON object", name.c_str());
+    if (!v.is_object()) return errorf("tensor %s: entry is not a JSON object", qn.c_str());
     auto dt = v.find("dtype");
     auto sh = v.find("shape");
     auto off = v.find("data_offsets");
-    if (dt == v.end() || !dt->is_string()) return errorf("tensor '%s': missing or non-string dtype", name.c_str());
-    if (sh == v.end() || !sh->is_array()) return errorf("tensor '%s': missing shape array", name.c_str());
-    if (off == v.end() || !off->is_array() || off->size() != 2) return errorf("tensor '%s': data_offsets must be [begin, end]", name.c_str());
+    if (dt == v.end() || !dt->is_string()) return errorf("tensor %s: missing or non-string dtype", qn.c_str());
+    if (sh == v.end() || !sh->is_array()) return errorf("tensor %s: missing shape array", qn.c_str());
+    if (off == v.end() || !off->is_array() || off->size() != 2) return errorf("tensor %s: data_offsets must be [begin, end]", qn.c_str());
     StTensor t;
     t.name = name;
     const std::string ds = dt->get<std::string>();
@@ -83,24 +110,23 @@ Status safetensors_parse(const uint8_t* bytes, size_t size, StFile* out, const S
     else if (ds == "I32") t.dtype = StDtype::I32;
     else if (ds == "I64") t.dtype = StDtype::I64;
     else if (ds == "U8") t.dtype = StDtype::U8;
-    else return errorf("tensor '%s': dtype '%s' is not supported (F32, F16, I32, I64, U8)", name.c_str(), ds.c_str());
-    if (static_cast<int>(sh->size()) > lim.max_rank) return errorf("tensor '%s': rank %zu is above the limit of %d", name.c_str(), sh->size(), lim.max_rank);
+    else return errorf("tensor %s: dtype %s is not supported (F32, F16, I32, I64, U8)", qn.c_str(), quote(ds).c_str());
+    if (static_cast<int>(sh->size()) > lim.max_rank) return errorf("tensor %s: rank %zu is above the limit of %d", qn.c_str(), sh->size(), lim.max_rank);
     uint64_t numel = 1;
     for (const json& d : *sh) {
-      if (!d.is_number_unsigned()) return errorf("tensor '%s': shape entries must be non-negative integers", name.c_str());
+      if (!d.is_number_unsigned()) return errorf("tensor %s: shape entries must be non-negative integers", qn.c_str());
       uint64_t dim = d.get<uint64_t>();
-      if (dim > (1ull << 40) || (dim && numel > (1ull << 40) / dim)) return errorf("tensor '%s': shape is absurdly large", name.c_str());
-      numel *= dim;
+      if (dim > (1ull << 40) || !checked_mul(numel, dim, &numel) || numel > (1ull << 40)) return errorf("tensor %s: shape is absurdly large", qn.c_str());
       t.shape.push_back(static_cast<int64_t>(dim));
     }
     for (const json& o : *off)
-      if (!o.is_number_unsigned()) return errorf("tensor '%s': data_offsets must be non-negative integers", name.c_str());
+      if (!o.is_number_unsigned()) return errorf("tensor %s: data_offsets must be non-negative integers", qn.c_str());
     uint64_t b = (*off)[0].get<uint64_t>(), e = (*off)[1].get<uint64_t>();
     if (b > e || e > f.data_size)
-      return errorf("tensor '%s': bytes [%llu, %llu) lie outside the %zu data bytes (truncated file?)", name.c_str(),
+      return errorf("tensor %s: bytes [%llu, %llu) lie outside the %zu data bytes (truncated file?)", qn.c_str(),
                     static_cast<unsigned long long>(b), static_cast<unsigned long long>(e), f.data_size);
     if (e - b != numel * st_dtype_size(t.dtype))
-      return errorf("tensor '%s': %llu bytes do not hold %llu %s values", name.c_str(), static_cast<unsigned long long>(e - b),
+      return errorf("tensor %s: %llu bytes do not hold %llu %s values", qn.c_str(), static_cast<unsigned long long>(e - b),
                     static_cast<unsigned long long>(numel), ds.c_str());
     t.begin = static_cast<size_t>(b);
     t.end = static_cast<size_t>(e);
@@ -109,7 +135,7 @@ Status safetensors_parse(const uint8_t* bytes, size_t size, StFile* out, const S
   std::sort(f.tensors.begin(), f.tensors.end(), [](const StTensor& a, const StTensor& b) { return a.begin < b.begin || (a.begin == b.begin && a.end < b.end); });
   for (size_t i = 1; i < f.tensors.size(); ++i)
     if (f.tensors[i].begin < f.tensors[i - 1].end)
-      return errorf("tensors '%s' and '%s' overlap", f.tensors[i - 1].name.c_str(), f.tensors[i].name.c_str());
+      return errorf("tensors %s and %s overlap", quote(f.tensors[i - 1].name).c_str(), quote(f.tensors[i].name).c_str());
   *out = std::move(f);
   return Status();
 }
@@ -181,7 +207,7 @@ Status safetensors_to_i64(const StFile& f, const StTensor& t, std::vector<int64_
       case StDtype::I64: std::memcpy(&(*out)[i], p + 8 * i, 8); break;
       case StDtype::I32: { int32_t v; std::memcpy(&v, p + 4 * i, 4); (*out)[i] = v; break; }
       case StDtype::U8: (*out)[i] = p[i]; break;
-      default: return errorf("tensor '%s' is %s, expected an integer type", t.name.c_str(), st_dtype_name(t.dtype));
+      default: return errorf("tensor %s is %s, expected an integer type", quote(t.name).c_str(), st_dtype_name(t.dtype));
     }
   }
   return Status();

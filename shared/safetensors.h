@@ -54,6 +54,12 @@ struct StLimits {
 
 Status safetensors_parse(const uint8_t* bytes, size_t size, StFile* out, const StLimits& limits = StLimits());
 
+// For readers that stream a file: the JSON header's length from the first 8
+// bytes (checked against the limit), and, given the first 8 + length bytes,
+// the whole file's size as its header describes it (the largest tensor end).
+Status safetensors_header_length(const uint8_t* bytes, size_t size, uint64_t* length, const StLimits& limits = StLimits());
+Status safetensors_span(const uint8_t* bytes, size_t size, uint64_t* total, const StLimits& limits = StLimits());
+
 // Converts a tensor's elements to float (F32, F16, I32, I64, U8 accepted).
 Status safetensors_to_f32(const StFile& f, const StTensor& t, std::vector<float>* out);
 Status safetensors_to_i64(const StFile& f, const StTensor& t, std::vector<int64_t>* out);

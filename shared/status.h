@@ -10,18 +10,17 @@
 
 #include <cstdarg>
 #include <string>
+#include <string_view>
 
 namespace mg {
 
 class Status {
  public:
   Status() = default;  // ok
-  static Status error(std::string message) {
-    Status s;
-    s.failed_ = true;
-    s.message_ = std::move(message);
-    return s;
-  }
+  // Messages are kept to kMaxMessage bytes (cut at a character boundary),
+  // a last guard against echoing megabytes of input.
+  static constexpr size_t kMaxMessage = 2000;
+  static Status error(std::string message);
   bool ok() const { return !failed_; }
   explicit operator bool() const { return !failed_; }
   const std::string& message() const { return message_; }
@@ -37,6 +36,11 @@ Status errorf(const char* fmt, ...)
     __attribute__((format(printf, 1, 2)))
 #endif
     ;
+
+// A piece of untrusted input for a message: in single quotes, at most
+// max_bytes of it, cut at a UTF-8 character boundary with "..." when longer;
+// control characters and invalid UTF-8 bytes become '?'.
+std::string quote(std::string_view input, size_t max_bytes = 60);
 
 }  // namespace mg
 

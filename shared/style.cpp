@@ -70,8 +70,9 @@ Status style_parse(const Model& m, const std::string& spec, std::vector<float>* 
       while (e < spec.size() && name_char(spec[e])) ++e;
       std::string known;
       for (const std::string& n : m.styles) known += (known.empty() ? "" : ", ") + n;
-      if (e == i) return errorf("style text, column %zu: expected a style name, found '%c'", i + 1, spec[i]);
-      return errorf("unknown style '%s' (this model knows: %s)", spec.substr(i, std::min<size_t>(e - i, 64)).c_str(), known.c_str());
+      if (i >= spec.size()) return errorf("style text, column %zu: the text ends where a style name should follow", i + 1);
+      if (e == i) return errorf("style text, column %zu: expected a style name, found %s", i + 1, quote(spec.substr(i), 4).c_str());
+      return errorf("unknown style %s (this model knows: %s)", quote(spec.substr(i, e - i)).c_str(), known.c_str());
     }
     i += best_len;
     ws();

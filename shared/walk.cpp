@@ -182,6 +182,9 @@ Status Walker::generate(const CurveSamples& curve, const float* w, const WalkOpt
         int ch = 3 * j + k;
         *lv[k] = acc[static_cast<size_t>(f + kLead) * C + ch] / wsum[f + kLead] * m.pos_std[ch] + m.pos_mean[ch];
       }
+      // A finite weight file can still overflow (weights of 1e38): say so, not write nan.
+      if (!std::isfinite(l.x) || !std::isfinite(l.y) || !std::isfinite(l.z) || norm(l) > 1e3)
+        return errorf("the network's output is not a pose (joint %d %g m from the root at frame %d): a damaged weight file?", j, norm(l), f);
       wk.raw[static_cast<size_t>(f) * J + j] = path_to_world(l, curve.position[f], heading[f]);
     }
   // Rigid skeleton: rest pose = the model's mean pose.
@@ -202,9 +205,10 @@ Status Walker::generate(const CurveSamples& curve, const float* w, const WalkOpt
   return Status();
 }
 
-void walk_resample(const Walk& w, const Skeleton& s, double out_fps, WalkFrames* out) {
+Status walk_resample(const Walk& w, const Skeleton& s, double out_fps, WalkFrames* out) {
   const int J = w.joints;
-  if (!(out_fps > 0)) out_fps = w.fps;
+  if (!(out_fps >= kMinOutputFps && out_fps <= kMaxOutputFps))
+    return errorf("output frame rate %g is outside [%g, %g] fps", out_fps, kMinOutputFps, kMaxOutputFps);
   WalkFrames r;
   r.fps = out_fps;
   r.frames = w.frames <= 1 ? w.frames : static_cast<int>(std::floor((w.frames - 1) * out_fps / w.fps + 1e-9)) + 1;
@@ -242,12 +246,14 @@ void walk_resample(const Walk& w, const Skeleton& s, double out_fps, WalkFrames*
   }
   for (int f = 0; f < r.frames; ++f) r.roots[f] = r.positions[static_cast<size_t>(f) * J];
   *out = std::move(r);
+  return Status();
 }
 
-Bvh walk_to_bvh(const Walk& w, const Skeleton& s, double out_fps) {
+Status walk_to_bvh(const Walk& w, const Skeleton& s, double out_fps, Bvh* out) {
   WalkFrames r;
-  walk_resample(w, s, out_fps, &r);
-  return skeleton_to_bvh(s, w.rest, r.roots.data(), r.globals.data(), r.frames, r.fps);
+  MG_TRY(walk_resample(w, s, out_fps, &r));
+  *out = skeleton_to_bvh(s, w.rest, r.roots.data(), r.globals.data(), r.frames, r.fps);
+  return Status();
 }
 
 std::string walk_to_json(const Walk& w, const Skeleton& s) {

@@ -5,7 +5,7 @@
 //   mg::CurveSamples c;  mg::curve_resample(xz, n, opts, &c);  // the drawn path
 //   mg::Walk walk;
 //   st = walker.generate(c, w, mg::WalkOptions(), &walk);      // w: see style.h
-//   std::string bvh = mg::bvh_write(mg::walk_to_bvh(walk, model.skeleton, 30));
+//   mg::Bvh b;  mg::walk_to_bvh(walk, model.skeleton, 30, &b);  std::string bvh = mg::bvh_write(b);
 //
 // Steps: path features -> generator (in overlapping windows when the path is
 // longer than one window, blended linearly) -> path-frame poses back to the
@@ -89,9 +89,10 @@ struct WalkFrames {
   std::vector<Vec3> positions;  // frames x J (FK of globals: exact bone lengths)
   std::vector<Quat> globals;    // frames x J
 };
-void walk_resample(const Walk& w, const Skeleton& s, double out_fps, WalkFrames* out);
+constexpr double kMinOutputFps = 1, kMaxOutputFps = 240;  // out_fps outside is an error
+Status walk_resample(const Walk& w, const Skeleton& s, double out_fps, WalkFrames* out);
 // BVH of the walk at out_fps (walk_resample), centimetres.
-Bvh walk_to_bvh(const Walk& w, const Skeleton& s, double out_fps);
+Status walk_to_bvh(const Walk& w, const Skeleton& s, double out_fps, Bvh* out);
 // JSON: {"fps", "joints", "parents", "frames", "positions": [x, y, z, ...] per frame, "contact"}.
 std::string walk_to_json(const Walk& w, const Skeleton& s);
 

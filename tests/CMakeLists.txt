@@ -14,6 +14,7 @@ add_executable(mg_tests
   test_style.cpp
   test_model_file.cpp
   test_shipped_model.cpp
+  test_io.cpp
 )
 target_link_libraries(mg_tests PRIVATE mg_data Catch2::Catch2)
 target_compile_definitions(mg_tests PRIVATE MG_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -142,3 +142,46 @@ TEST_CASE("bvh: hostile hierarchy sizes are refused", "[bvh][bad]") {
   REQUIRE_FALSE(st.ok());
   CHECK_THAT(st.message(), Catch::Contains("deeper than"));
 }
+
+// Issue 14 (1, 6, 12, 14): a frame count whose product with the channels
+// wraps int64, frame times no capture has, coordinates of absurd size, and
+// input echoed into messages without bound.
+TEST_CASE("bvh: hostile sizes, frame times, coordinates and names give short errors", "[bvh][bad][hostile]") {
+  mg::Bvh b;
+  auto err = [&](const std::string& text) {
+    mg::Status st = mg::bvh_parse(text, &b);
+    REQUIRE_FALSE(st.ok());
+    CHECK(st.message().size() < 400);
+    return st.message();
+  };
+  // 1e17 frames x 9 channels does not wrap into a small or negative size.
+  for (const char* frames : {"100000000000000000", "999999999999999999"})
+    CHECK_THAT(err(replace(kTiny, "Frames: 2", std::string("Frames: ") + frames)), Catch::Contains("frames") && Catch::Contains("limit"));
+  CHECK_THAT(err(replace(kTiny, "Frames: 2", "Frames: 20496382304121724020")), Catch::Contains("expected the frame count"));
+  // A real clip's hierarchy with such a header (what the hostile run used).
+  std::string real = read_src("tests/data/cmu_mb_07_01.bvh");
+  size_t p = real.find("Frames:");
+  REQUIRE(p != std::string::npos);
+  size_t e = real.find('\n', p);
+  CHECK_THAT(err(real.substr(0, p) + "Frames: 100000000000000000" + real.substr(e)), Catch::Contains("limit"));
+  for (const char* ft : {"10", "1.5", "0.00001", "1e-300"})
+    CHECK_THAT(err(replace(kTiny, "Frame Time: 0.0333333", std::string("Frame Time: ") + ft)), Catch::Contains("not a capture's frame time"));
+  for (const char* v : {"1e300", "1e38", "-2e7"}) {
+    CHECK_THAT(err(replace(kTiny, "1.5 90 2.5", std::string("1.5 ") + v + " 2.5")), Catch::Contains("no capture has values"));
+    CHECK_THAT(err(replace(kTiny, "OFFSET 0 -10 0\n    CHANNELS", std::string("OFFSET 0 ") + v + " 0\n    CHANNELS")), Catch::Contains("no capture"));
+  }
+  CHECK(mg::bvh_parse(replace(kTiny, "1.5 90 2.5", "1.5 9999999 2.5"), &b).ok());  // large but possible stays accepted
+  // A 5 MB joint name is cut in the message (and refused: no skeleton has one).
+  const std::string name(5 << 20, 'n');
+  CHECK_THAT(err(replace(kTiny, "JOINT Leg", "JOINT " + name)), Catch::Contains("longer than 256 bytes"));
+  CHECK_THAT(err(replace(kTiny, "CHANNELS 3 Xrotation", "CHANNELS 3 " + name)), Catch::Contains("..."));
+}
+
+TEST_CASE("bvh: the start check refuses what is plainly not a BVH file", "[bvh][bad][hostile]") {
+  CHECK(mg::bvh_check_start(kTiny).ok());
+  CHECK(mg::bvh_check_start("\xEF\xBB\xBF  \r\nHIERARCHY\nROOT").ok());
+  CHECK(mg::bvh_check_start("  HIER").ok());  // the first bytes of a file cut inside the word
+  CHECK(mg::bvh_check_start("").ok());
+  CHECK_THAT(mg::bvh_check_start(std::string(65536, '\0')).message(), Catch::Contains("not a BVH file"));
+  CHECK_THAT(mg::bvh_check_start("{\"json\": 1}").message(), Catch::Contains("not a BVH file"));
+}

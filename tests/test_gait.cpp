@@ -122,8 +122,8 @@ TEST_CASE("walk: export at a higher rate adds no acceleration kink", "[gait][wal
   mg::skeleton_solve(s, w.rest, w.positions.data(), w.globals.data(), w.frames);
   for (int f = 0; f < w.frames; ++f) mg::skeleton_fk(s, w.rest, w.positions[static_cast<size_t>(f) * s.size()], &w.globals[static_cast<size_t>(f) * s.size()], &w.positions[static_cast<size_t>(f) * s.size()]);
   mg::WalkFrames f30, f60;
-  mg::walk_resample(w, s, 30, &f30);
-  mg::walk_resample(w, s, 60, &f60);
+  REQUIRE(mg::walk_resample(w, s, 30, &f30).ok());
+  REQUIRE(mg::walk_resample(w, s, 60, &f60).ok());
   CHECK(f30.frames == 2 * w.frames - 1);
   const double a15 = mg::gait_measure(s, w.positions.data(), w.frames, 15, 8).accel_p99;
   const double a30 = mg::gait_measure(s, f30.positions.data(), f30.frames, 30, 16).accel_p99;
@@ -170,7 +170,8 @@ TEST_CASE("walk: toe End Sites point along the foot, level with the toe", "[walk
   std::vector<float> w = m.style_mean_w[0];
   mg::Walk walk;
   REQUIRE(walker.generate(c, w.data(), mg::WalkOptions(), &walk).ok());
-  mg::Bvh b = mg::walk_to_bvh(walk, m.skeleton, 30);
+  mg::Bvh b;
+  REQUIRE(mg::walk_to_bvh(walk, m.skeleton, 30, &b).ok());
   for (const mg::BvhJoint& j : b.joints) {
     if (!j.has_end_site) continue;
     INFO(j.name << " End Site " << j.end_site.x << " " << j.end_site.y << " " << j.end_site.z);
@@ -184,7 +185,7 @@ TEST_CASE("walk: toe End Sites point along the foot, level with the toe", "[walk
   // of a foot pitched at toe-off may dip a little (the old End Site, 8 cm
   // along the toe bone pointing 52 degrees down, sat 5-13 cm below it).
   mg::WalkFrames f30;
-  mg::walk_resample(walk, m.skeleton, 30, &f30);
+  REQUIRE(mg::walk_resample(walk, m.skeleton, 30, &f30).ok());
   double lowest = 1e9;
   for (const mg::BvhJoint& j : b.joints) {
     if (!j.has_end_site || j.name.find("Toe") == std::string::npos) continue;

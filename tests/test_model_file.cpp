@@ -11,19 +11,6 @@ mg::Status load(const std::string& b) {
   mg::Model m;
   return mg::model_load(reinterpret_cast<const uint8_t*>(b.data()), b.size(), &m);
 }
-
-// Rewrites the tiny model with one change to its header (JSON) or metadata.
-std::string edit_header(const std::string& bytes, const std::function<void(nlohmann::json&)>& f) {
-  uint64_t n;
-  std::memcpy(&n, bytes.data(), 8);
-  nlohmann::json h = nlohmann::json::parse(bytes.substr(8, n));
-  f(h);
-  std::string hs = h.dump();
-  std::string out(8, '\0');
-  uint64_t m = hs.size();
-  std::memcpy(&out[0], &m, 8);
-  return out + hs + bytes.substr(8 + n);
-}
 }  // namespace
 
 TEST_CASE("model file: the tiny model loads", "[model_file]") {
@@ -58,7 +45,7 @@ TEST_CASE("model file: wrong contents name the problem", "[model_file][bad]") {
   std::string b = read_src("models/tiny.safetensors");
   auto err = [&](const std::function<void(nlohmann::json&)>& f) { return load(edit_header(b, f)).message(); };
   CHECK_THAT(err([](nlohmann::json& h) { h["__metadata__"]["format"] = "gguf"; }), Catch::Contains("format"));
-  CHECK_THAT(err([](nlohmann::json& h) { h["__metadata__"]["version"] = "9"; }), Catch::Contains("version 9"));
+  CHECK_THAT(err([](nlohmann::json& h) { h["__metadata__"]["version"] = "9"; }), Catch::Contains("version '9'"));
   CHECK_THAT(err([](nlohmann::json& h) { h["__metadata__"].erase("styles"); }), Catch::Contains("lacks 'styles'"));
   CHECK_THAT(err([](nlohmann::json& h) { h["__metadata__"]["styles"] = "[\"a\"]"; }), Catch::Contains("styles"));
   CHECK_THAT(err([](nlohmann::json& h) { h["__metadata__"]["config"] = "{\"kernel\": 4}"; }), Catch::Contains("odd"));
@@ -125,4 +112,34 @@ TEST_CASE("model file: gait metadata is checked, and a phase model needs it", "[
   mg::Status st = load(phase);
   CHECK_FALSE(st.ok());
   CHECK(st.message().find("gait") != std::string::npos);
+}
+
+// Issue 14 (3, 4): metadata finite as double but not as float, and a frame
+// rate inside the old (0, 240] that made walk_to_bvh allocate without bound.
+TEST_CASE("model file: metadata beyond float range and absurd frame rates are refused", "[model_file][bad][hostile]") {
+  std::string b = read_src("models/tiny.safetensors");
+  auto set_first = [&](const char* key, double v) {
+    return load(edit_header(b, [&](nlohmann::json& h) {
+      nlohmann::json list = nlohmann::json::parse(h["__metadata__"][key].get<std::string>());
+      list[0] = v;
+      h["__metadata__"][key] = list.dump();
+    }));
+  };
+  for (const char* key : {"pos_mean", "pos_std"})
+    for (double v : {1e300, -1e300, 1e39}) {
+      mg::Status st = set_first(key, v);
+      INFO(key << " = " << v << ": " << st.message());
+      CHECK_FALSE(st.ok());
+      CHECK(st.message().find(key) != std::string::npos);
+    }
+  CHECK_FALSE(set_first("pos_std", 1e-30).ok());
+  for (double fps : {1e-300, 0.5, 241.0}) {
+    mg::Status st = load(edit_header(b, [&](nlohmann::json& h) {
+      nlohmann::json c = nlohmann::json::parse(h["__metadata__"]["config"].get<std::string>());
+      c["fps"] = fps;
+      h["__metadata__"]["config"] = c.dump();
+    }));
+    INFO(fps << ": " << st.message());
+    CHECK_THAT(st.message(), Catch::Contains("'fps' must be a number in [1, 240]"));
+  }
 }

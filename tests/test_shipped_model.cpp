@@ -137,7 +137,7 @@ TEST_CASE("shipped model: straight lines walk with the real style's cadence, no 
       mg::Walk walk;
       REQUIRE(walker.generate(c, w.data(), wo, &walk).ok());
       mg::WalkFrames f30;
-      mg::walk_resample(walk, m.skeleton, 30, &f30);
+      REQUIRE(mg::walk_resample(walk, m.skeleton, 30, &f30).ok());
       const mg::GaitMeasures g15 = mg::gait_measure(m.skeleton, walk.positions.data(), walk.frames, walk.fps, lag);
       const mg::GaitMeasures g30 = mg::gait_measure(m.skeleton, f30.positions.data(), f30.frames, f30.fps, 2 * lag);
       // The real cadence at the faster speed: cadence ~ speed^0.2 .. speed^1 covers what walking data shows.

@@ -123,3 +123,40 @@ TEST_CASE("url state: hostile input is refused with a message", "[style][url][ba
   for (int i = 0; i < 20; ++i) huge += "_____________8";
   CHECK_FALSE(mg::url_state_decode(huge, &d).ok());
 }
+
+// Issue 14 (19): a text that ends where a name should follow was reported
+// with the terminating NUL ("found '"), an emoji by its lone lead byte.
+TEST_CASE("style: messages for cut texts and non-ASCII names are whole", "[style][bad][hostile]") {
+  std::string keep;
+  mg::Model m = tiny(&keep);
+  std::vector<float> w;
+  for (const char* text : {"happy +", "3", "happy - 0.5", "-", "happy,"}) {
+    mg::Status st = mg::style_parse(m, text, &w);
+    INFO(text << ": " << st.message());
+    if (std::string(text) == "happy,") {
+      CHECK(st.ok());  // a trailing comma is harmless
+      continue;
+    }
+    CHECK_THAT(st.message(), Catch::Contains("ends where a style name should follow"));
+    CHECK(st.message().find('\0') == std::string::npos);
+  }
+  mg::Status st = mg::style_parse(m, "\xF0\x9F\x98\x80 happy", &w);  // U+1F600
+  INFO(st.message());
+  CHECK_THAT(st.message(), Catch::Contains("found '\xF0\x9F\x98\x80"));
+  st = mg::style_parse(m, "happy + \xF0\x9F", &w);  // a cut sequence
+  CHECK_THAT(st.message(), Catch::Contains("found '??'"));
+  st = mg::style_parse(m, std::string(4000, 'x'), &w);
+  CHECK(st.message().size() < 400);
+}
+
+TEST_CASE("status: quoted input is short, whole UTF-8 and printable", "[style][bad][hostile]") {
+  CHECK(mg::quote("abc") == "'abc'");
+  CHECK(mg::quote(std::string(100, 'a'), 10) == "'aaaaaaaaaa...'");
+  CHECK(mg::quote("a\nb\x01") == "'a?b?'");
+  CHECK(mg::quote("\xC3\xA9t\xC3\xA9") == "'\xC3\xA9t\xC3\xA9'");       // été kept
+  CHECK(mg::quote("\xC3\xA9\xC3\xA9", 3) == "'\xC3\xA9...'");          // cut between characters, not inside one
+  CHECK(mg::quote("\xFF\xC3") == "'??'");                               // invalid and cut bytes
+  CHECK(mg::quote("\xED\xA0\x80") == "'???'");                          // a UTF-16 surrogate is not UTF-8
+  const std::string big(1 << 20, 'x');
+  CHECK(mg::errorf("%s", big.c_str()).message().size() <= mg::Status::kMaxMessage + 3);
+}

@@ -93,7 +93,7 @@ TEST_CASE("trainer: tiny config trains 30 steps with finite losses, export round
   INFO(st.message());
   REQUIRE(st.ok());
   std::string log;
-  REQUIRE(mg::file_read(o.run_dir + "/log.csv", &log).ok());
+  REQUIRE(mg::file_read(o.run_dir + "/log.csv", &log, mg::kMaxTextBytes).ok());
   int rows = 0;
   size_t pos = log.find('\n');
   while ((pos = log.find('\n', pos + 1)) != std::string::npos) ++rows;
@@ -101,7 +101,7 @@ TEST_CASE("trainer: tiny config trains 30 steps with finite losses, export round
   CHECK(log.find("nan") == std::string::npos);
   CHECK(log.find("inf") == std::string::npos);
   std::string svg;
-  CHECK(mg::file_read(o.run_dir + "/loss.svg", &svg).ok());
+  CHECK(mg::file_read(o.run_dir + "/loss.svg", &svg, mg::kMaxTextBytes).ok());
   CHECK(svg.find("<polyline") != std::string::npos);
 
   mg::RunState rs;
@@ -153,8 +153,8 @@ TEST_CASE("trainer: resume after an interruption continues exactly", "[trainer]"
   INFO("max parameter difference " << worst);
   CHECK(worst < 1e-5);
   std::string la, lb;
-  REQUIRE(mg::file_read(a.run_dir + "/log.csv", &la).ok());
-  REQUIRE(mg::file_read(b.run_dir + "/log.csv", &lb).ok());
+  REQUIRE(mg::file_read(a.run_dir + "/log.csv", &la, mg::kMaxTextBytes).ok());
+  REQUIRE(mg::file_read(b.run_dir + "/log.csv", &lb, mg::kMaxTextBytes).ok());
   CHECK(la.substr(la.rfind("\n20,")).substr(0, 6) == lb.substr(lb.rfind("\n20,")).substr(0, 6));
 }
 
@@ -169,7 +169,7 @@ TEST_CASE("trainer: --from starts a second stage with new training settings, sam
   REQUIRE(mg::train_run(a).ok());
   // Stage 2: the tiny config plus the diversity term, to 16 iterations.
   std::string text;
-  REQUIRE(mg::file_read(a.config_path, &text).ok());
+  REQUIRE(mg::file_read(a.config_path, &text, mg::kMaxTextBytes).ok());
   const std::string key = "\"train\": {";
   REQUIRE(text.find(key) != std::string::npos);
   text.replace(text.find(key), key.size(), key + "\"w_div\": 1.0, \"div_cap\": 0.2, ");
@@ -188,12 +188,12 @@ TEST_CASE("trainer: --from starts a second stage with new training settings, sam
   CHECK(st.iter == 16);
   CHECK(st.cfg.train.w_div == 1.0);
   std::string log;
-  REQUIRE(mg::file_read(b.run_dir + "/log.csv", &log).ok());
+  REQUIRE(mg::file_read(b.run_dir + "/log.csv", &log, mg::kMaxTextBytes).ok());
   CHECK(log.find("\n10,") != std::string::npos);  // stage 1's rows carried over
   CHECK(log.find("\n16,") != std::string::npos);
   // A different model section is refused with a message.
   std::string other;
-  REQUIRE(mg::file_read(src_path("configs/default.json"), &other).ok());
+  REQUIRE(mg::file_read(src_path("configs/default.json"), &other, mg::kMaxTextBytes).ok());
   const std::string cfg3 = cdir + "/default.json";
   REQUIRE(mg::file_write_atomic(cfg3, other).ok());
   mg::TrainOptions c = b;
@@ -235,7 +235,7 @@ TEST_CASE("trainer: 2 processes on localhost match 1 process with the combined b
 // frame, so a clip turned by any yaw gives the same training windows.
 TEST_CASE("trainer: training windows are invariant to the clip's yaw", "[trainer]") {
   std::string bytes;
-  REQUIRE(mg::file_read(tiny_dataset(), &bytes).ok());
+  REQUIRE(mg::file_read(tiny_dataset(), &bytes, mg::kMaxTextBytes).ok());
   mg::Dataset d, r;
   REQUIRE(mg::dataset_parse(bytes, &d).ok());
   r = d;

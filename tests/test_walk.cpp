@@ -99,8 +99,9 @@ TEST_CASE("walk: BVH export reproduces the walk's positions by FK", "[walk][bvh]
     mg::Walk walk;
     REQUIRE(walker.generate(c, w.data(), o, &walk).ok());
     REQUIRE(walk.frames == c.num_frames());
-    mg::Bvh b;
-    mg::Status st = mg::bvh_parse(mg::bvh_write(mg::walk_to_bvh(walk, l.model.skeleton, walk.fps)), &b);
+    mg::Bvh b, b15;
+    REQUIRE(mg::walk_to_bvh(walk, l.model.skeleton, walk.fps, &b15).ok());
+    mg::Status st = mg::bvh_parse(mg::bvh_write(b15), &b);
     INFO(st.message());
     REQUIRE(st.ok());
     REQUIRE(b.num_frames == walk.frames);
@@ -117,8 +118,15 @@ TEST_CASE("walk: BVH export reproduces the walk's positions by FK", "[walk][bvh]
       for (int j = 1; j < walk.joints; ++j)
         CHECK(mg::norm(walk.at(f, j) - walk.at(f, l.model.skeleton.parents[j])) == Approx(l.model.skeleton.bone_length[j]).margin(1e-6));
     // 30 fps resampling keeps the duration.
-    mg::Bvh b30 = mg::walk_to_bvh(walk, l.model.skeleton, 30);
+    mg::Bvh b30;
+    REQUIRE(mg::walk_to_bvh(walk, l.model.skeleton, 30, &b30).ok());
     CHECK(b30.num_frames == 2 * walk.frames - 1);
+    // Output rates a user can type but no one can use are errors, not allocations.
+    for (double bad : {0.0, -30.0, 1e-300, 1e9, std::nan(""), HUGE_VAL}) {
+      mg::Status bs = mg::walk_to_bvh(walk, l.model.skeleton, bad, &b30);
+      INFO(bad << ": " << bs.message());
+      CHECK((!bs.ok() && bs.message().find("output frame rate") != std::string::npos));
+    }
   }
 }
 
@@ -176,4 +184,21 @@ TEST_CASE("walk: Euler export round-trips rotations", "[walk][bvh]") {
         double d = std::fabs(q.w * back.w + q.x * back.x + q.y * back.y + q.z * back.z);
         CHECK(d == Approx(1.0).margin(1e-9));
       }
+}
+
+// Issue 14 (3): a weight file of finite but huge weights made a BVH of nan
+// and inf with exit 0; the walker now says the output is not a pose.
+TEST_CASE("walk: a network output that is not a pose is an error, not nan in the file", "[walk][bad][hostile]") {
+  Loaded l = load("models/tiny.safetensors");
+  for (float big : {1e38f, 1e6f}) {
+    mg::Model m = l.model;
+    for (float& b : m.tensors["out.bias"]) b = big;
+    mg::Walker walker;
+    REQUIRE(walker.init(m, mg::Backend::Portable).ok());
+    std::vector<float> w = m.style_mean_w[0];
+    mg::Walk walk;
+    mg::Status st = walker.generate(circle(2, 16), w.data(), mg::WalkOptions(), &walk);
+    INFO(big << ": " << st.message());
+    CHECK_THAT(st.message(), Catch::Contains("not a pose"));
+  }
 }
