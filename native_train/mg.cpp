@@ -294,7 +294,7 @@ int main(int argc, char** argv) {
     if (e.get_exit_code() == 0) return app.exit(e);  // --help
     // One line, and not megabytes of an argument echoed back.
     std::fprintf(stderr, "mg: error: %s\nRun with --help for more information.\n", mg::Status::error(e.what()).message().c_str());
-    return e.get_exit_code();
+    return 2;  // a usage error, as getopt programs exit
   }
   if (ev->parsed()) {
 #ifdef MG_HAVE_TORCH

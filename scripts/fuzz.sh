@@ -8,6 +8,7 @@ targets=("${@:-bvh safetensors model url}")
 bash scripts/deps.sh --no-web >/dev/null
 cmake --preset fuzz >/dev/null && cmake --build build/fuzz
 mkdir -p tests/fuzz/artifacts
+export UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1  # the build also has -fno-sanitize-recover=undefined
 for t in ${targets[@]}; do
   mkdir -p "build/fuzz/corpus_$t"
   echo "fuzz: $t for ${secs}s"

@@ -31,6 +31,10 @@ if(TARGET mg_train)
     COMMAND ${CMAKE_COMMAND} -DMG=$<TARGET_FILE:mg> -DSRC=${PROJECT_SOURCE_DIR} -DOUT=${CMAKE_CURRENT_BINARY_DIR}
             -P ${CMAKE_CURRENT_SOURCE_DIR}/cli_eval.cmake)
   set_tests_properties(cli_eval_smoke PROPERTIES ENVIRONMENT "OPENBLAS_NUM_THREADS=1" TIMEOUT 300)
+  # A table of hostile arguments and files (issue 14), each under a time and an address-space limit.
+  add_test(NAME cli_hostile COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_hostile.sh $<TARGET_FILE:mg> ${PROJECT_SOURCE_DIR}
+                                    ${CMAKE_CURRENT_BINARY_DIR}/cli_hostile)
+  set_tests_properties(cli_hostile PROPERTIES ENVIRONMENT "OPENBLAS_NUM_THREADS=1" TIMEOUT 900)
 endif()
 
 add_test(NAME cli_data_build

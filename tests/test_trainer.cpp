@@ -264,3 +264,61 @@ TEST_CASE("trainer: training windows are invariant to the clip's yaw", "[trainer
     CHECK(worst < 1e-4);
   }
 }
+
+// Issue 14 (16): 4 flipped bytes at 60 % of checkpoint.pt resumed silently;
+// 64 loaded and then diverged; `mg export` of the damaged run succeeded.
+TEST_CASE("trainer: a damaged checkpoint is refused by resume and export", "[trainer][hostile]") {
+  mg::TrainOptions a;
+  a.config_path = src_path("configs/tiny.json");
+  a.data_path = tiny_dataset();
+  a.quiet = true;
+  a.run_dir = tmp_dir("damaged");
+  a.iters = 4;
+  REQUIRE(mg::train_run(a).ok());
+  const std::string ck = a.run_dir + "/checkpoint.pt";
+  std::string good;
+  REQUIRE(mg::file_read(ck, &good, mg::kMaxDatasetBytes).ok());
+  CHECK(good.compare(0, 16, "mg-checkpoint 1 ") == 0);
+  for (size_t flips : {size_t(4), size_t(64)}) {
+    std::string bad = good;
+    for (size_t k = 0; k < flips; ++k) bad[bad.size() * 6 / 10 + k] = static_cast<char>(bad[bad.size() * 6 / 10 + k] ^ 0x10);
+    REQUIRE(mg::file_write_atomic(ck, bad).ok());
+    mg::TrainOptions r = a;
+    r.resume = true;
+    r.iters = 6;
+    mg::Status st = mg::train_run(r);
+    INFO(flips << " flipped: " << st.message());
+    CHECK_THAT(st.message(), Catch::Contains("damaged") && Catch::Contains("checksum"));
+    mg::ExportOptions e;
+    e.run_dir = a.run_dir;
+    e.out = a.run_dir + "/export.safetensors";
+    CHECK_THAT(mg::model_export(e).message(), Catch::Contains("damaged"));
+  }
+  REQUIRE(mg::file_write_atomic(ck, good.substr(0, good.size() - 100)).ok());
+  mg::RunState rs;
+  CHECK_THAT(mg::run_load(a.run_dir, &rs).message(), Catch::Contains("truncated"));
+  REQUIRE(mg::file_write_atomic(ck, good).ok());
+  CHECK(mg::run_load(a.run_dir, &rs).ok());
+}
+
+// Issue 14 (8, 9): --batch bypassed the config's range (2e9 reached 15 GB);
+// the bench's training step aborted on a negative batch.
+TEST_CASE("trainer: batch sizes outside [1, 4096] are refused before anything is allocated", "[trainer][hostile]") {
+  mg::TrainOptions o;
+  o.config_path = src_path("configs/tiny.json");
+  o.data_path = tiny_dataset();
+  o.quiet = true;
+  o.run_dir = tmp_dir("batch");
+  o.batch = 2000000000;
+  CHECK_THAT(mg::train_run(o).message(), Catch::Contains("outside [1, 4096]"));
+  mg::Skeleton skel;
+  REQUIRE(mg::skeleton_parse(read_src("data/skeletons/canonical.tsv"), &skel).ok());
+  double ms = 0;
+  for (int b : {-4, 0, 4097})
+    CHECK_THAT(mg::train_bench_step(read_src("configs/tiny.json"), skel, b, 1, 4, &ms).message(), Catch::Contains("--batch"));
+  mg::RunConfig rc;
+  std::string cfg = read_src("configs/tiny.json");
+  REQUIRE(cfg.find("\"seed\": 3") != std::string::npos);
+  cfg.replace(cfg.find("\"seed\": 3"), 9, "\"seed\": 1e300");
+  CHECK_THAT(mg::run_config_parse(cfg, &rc).message(), Catch::Contains("'seed'"));
+}

@@ -261,13 +261,14 @@ function loop(t) {
 }
 
 // ---- generate + URL ------------------------------------------------------
+// Generates the walk of the current state; false (the message shown) when it cannot.
 function regenerate() {
   pending = false;
-  if (state.path.length < 4) return;
+  if (state.path.length < 4) return false;
   const t0 = performance.now();
   const n = mg.generate(state.path, state.style, state.speed, state.seed, state.strength, true);
   const ms = performance.now() - t0;
-  if (n < 0) { showMessage(mg.lastError()); hook.error = mg.lastError(); return; }
+  if (n < 0) { showMessage(mg.lastError()); hook.error = mg.lastError(); return false; }
   showMessage('');
   hook.error = null;
   frames = n;
@@ -283,6 +284,7 @@ function regenerate() {
   poseFrame(frame);
   drawPath();
   drawMap();
+  return true;
 }
 function writeUrl() {
   const hash = '#' + mg.urlEncode({ model: MODEL_ID, path: state.path, style: state.style, speed: state.speed, seed: state.seed, strength: state.strength });
@@ -310,6 +312,30 @@ function readUrl() {
   if (s.model !== MODEL_ID) note(`This link was made with model '${s.model}'; this page has '${MODEL_ID}', so the motion may differ.`);
   Object.assign(state, { path: Array.from(s.path), speed: s.speed, seed: s.seed, strength: s.strength });
   return true;
+}
+function useDefault() {
+  Object.assign(state, { path: flat(presets['figure eight']()), speed: 0, seed: 1, strength: 1 });
+  setWeightsFromText(styles.includes('normal') ? 'normal' : styles[0]);
+}
+// Shows what the link holds (at start and on every hashchange). A link that
+// cannot be read, or whose walk cannot be made (a path longer than the
+// frame limit), gives the default walk, so "showing the default walk
+// instead" is always what the page then does.
+function openLink() {
+  linkNote = '';
+  let ok = readUrl();
+  if (ok) {
+    syncSliders();
+    writeUrl();
+    ok = regenerate();
+    if (!ok) linkNote = `This link's walk could not be made (${mg.lastError()}); showing the default walk instead.`;
+  }
+  if (!ok) {
+    useDefault();
+    syncSliders();
+    writeUrl();
+    regenerate();
+  }
 }
 
 // ---- controls ---------------------------------------------------------------
@@ -352,13 +378,14 @@ function wire() {
   };
   $('download').onclick = () => {
     const bvh = mg.bvh(30);
+    if (bvh === null) { showMessage(mg.lastError()); return; }
     hook.lastBvh = bvh;
     const a = document.createElement('a');
     a.href = URL.createObjectURL(new Blob([bvh], { type: 'text/plain' }));
     a.download = `walk_${state.style.replace(/[^a-z0-9]+/gi, '_').slice(0, 40)}.bvh`;
     document.body.appendChild(a); a.click(); a.remove();
   };
-  window.addEventListener('hashchange', () => { if (readUrl()) { syncSliders(); regenerate(); } });
+  window.addEventListener('hashchange', openLink);
 }
 
 async function main() {
@@ -372,13 +399,7 @@ async function main() {
     buildSliders();
     mapPts = pca2(Array.from(mg.styleVectors(), (v) => Array.from(v)));
     wire();
-    if (!readUrl()) {
-      Object.assign(state, { path: flat(presets['figure eight']()), speed: 0, seed: 1, strength: 1 });
-      setWeightsFromText(styles.includes('normal') ? 'normal' : styles[0]);
-    }
-    syncSliders();
-    writeUrl();
-    regenerate();
+    openLink();
     $('status').textContent = `model ${MODEL_ID}: ${styles.length} styles, ${parents.length} joints, ${fps} fps`;
     hook.ready = true;
     requestAnimationFrame(loop);

@@ -107,6 +107,35 @@ test('hostile URLs show a message and a working default page', async () => {
   }
 });
 
+// Issue 14 (13): a readable link whose walk cannot be made (3 km at 5 m/s,
+// past the frame limit) showed the error and no skeleton; a bad link opened
+// by hashchange said "showing the default walk instead" while the previous
+// walk played on.
+test('a link whose walk cannot be made, and a bad link by hashchange, show the default walk as they say', async () => {
+  const { page: ref } = await openPage(browser, srv.url);
+  const def = await ref.evaluate(() => ({ hash: location.hash, pos: Array.from(window.__mg.positions) }));
+  await ref.close();
+  const { page, errors } = await openPage(browser, srv.url + '#v=1&sp=5&p=AADAzyQA');
+  assert.match(await page.locator('#message').textContent(), /could not be made.*default walk instead/);
+  assert.deepEqual(await page.evaluate(() => Array.from(window.__mg.positions)), def.pos);
+  assert.equal(await page.evaluate(() => location.hash), def.hash);
+  // Now a good, different walk, then a bad link by hashchange.
+  await page.selectOption('#preset', 'zigzag');
+  await page.waitForFunction(() => window.__mg.generatedFor === location.hash, null, { timeout: 30000 });
+  assert.notDeepEqual(await page.evaluate(() => Array.from(window.__mg.positions)), def.pos);
+  for (const bad of ['#v=9&p=AA', '#v=1&sp=5&p=AADAzyQA']) {
+    await page.evaluate((h) => { location.hash = h; }, bad);
+    await page.waitForFunction((d) => window.__mg.generatedFor === d, def.hash, { timeout: 30000 });
+    assert.match(await page.locator('#message').textContent(), /default walk instead/);
+    assert.deepEqual(await page.evaluate(() => Array.from(window.__mg.positions)), def.pos, `after ${bad} the default walk plays`);
+    await page.selectOption('#preset', 'zigzag');  // a change by the user clears the note
+    await page.waitForFunction(() => window.__mg.generatedFor === location.hash, null, { timeout: 30000 });
+    assert.equal(await page.locator('#message').isVisible(), false);
+  }
+  assert.deepEqual(errors, []);
+  await page.close();
+});
+
 test('the downloaded BVH parses with three.js BVHLoader', async () => {
   const { page } = await openPage(browser, srv.url);
   const [dl] = await Promise.all([page.waitForEvent('download'), page.click('#download')]);

@@ -1,5 +1,6 @@
 // libFuzzer target: the BVH parser, then write -> parse of whatever parsed.
 #include <cstdint>
+#include <algorithm>
 #include <cstdlib>
 #include <string_view>
 
@@ -9,7 +10,11 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   mg::Bvh b;
   mg::BvhLimits lim;
   lim.max_values = 1 << 22;
-  mg::Status st = mg::bvh_parse(std::string_view(reinterpret_cast<const char*>(data), size), &b, lim);
+  const std::string_view text(reinterpret_cast<const char*>(data), size);
+  mg::Status st = mg::bvh_parse(text, &b, lim);
+  if (st.message().size() > mg::Status::kMaxMessage + 3) std::abort();
+  // Readers refuse files by their first bytes: never one the parser accepts.
+  if (st.ok() && !mg::bvh_check_start(text.substr(0, std::min<size_t>(size, 65536))).ok()) std::abort();
   if (st.ok()) {
     std::vector<mg::Vec3> p;
     mg::bvh_forward_kinematics(b, &p);

@@ -79,6 +79,53 @@ test('generates a walk along a path, exports BVH, round-trips URL state', () => 
   assert.match(mg.lastError(), /escape/);
 });
 
+// Issue 14 (15): bvh(1e9), bvh(Infinity) and benchBackends(-64, 1) threw a
+// bare number across the boundary (leaking the exception); bvh(1e4) took 4.9 s.
+test('bad arguments are errors returned as values, never throws', () => {
+  assert.equal(mg.load(bytes('models/tiny.safetensors')), true, mg.lastError());
+  const path = [0, 0, 3, 0, 3, 3];
+  assert.ok(mg.generate(path, 'happy', 1.3, 1, 1, true) > 10, mg.lastError());
+  const cases = [
+    ['bvh(1e9)', () => mg.bvh(1e9), null, /fps/],
+    ['bvh(Infinity)', () => mg.bvh(Infinity), null, /fps/],
+    ['bvh(1e4)', () => mg.bvh(1e4), null, /fps/],
+    ['bvh(NaN)', () => mg.bvh(NaN), null, /fps/],
+    ['bvh("30")', () => mg.bvh('30'), null, /fps/],
+    ['benchBackends(-64, 1)', () => mg.benchBackends(-64, 1), null, /frames/],
+    ['benchBackends(1e9, 1)', () => mg.benchBackends(1e9, 1), null, /frames/],
+    ['benchBackends(64, 1e9)', () => mg.benchBackends(64, 1e9), null, /reps/],
+    ['benchGemm(-1, 2, 2, 1)', () => mg.benchGemm(-1, 2, 2, 1), null, /M, N and K/],
+    ['forward([], -8, [])', () => mg.forward([], -8, []), null, /frames/],
+    ['forward(bad lengths)', () => mg.forward([1, 2, 3], 64, [1]), null, /features/],
+    ['passFrames(-5)', () => mg.passFrames(-5), -1, /path frames/],
+    ['macs(1e12)', () => mg.macs(1e12), -1, /frames/],
+    ['generate(path "abc")', () => mg.generate('abc', 'happy', 1.3, 1, 1, true), -1, /path/],
+    ['generate(path of NaN)', () => mg.generate([0, 0, NaN, 1], 'happy', 1.3, 1, 1, true), -1, /path/],
+    ['generate(a million points)', () => mg.generate(new Float64Array(2e6), 'happy', 1.3, 1, 1, true), -1, /path/],
+    ['generate(style 5)', () => mg.generate(path, 5, 1.3, 1, 1, true), -1, /style/],
+    ['generate(speed 1e9)', () => mg.generate(path, 'happy', 1e9, 1, 1, true), -1, /speed/],
+    ['generate(seed -1)', () => mg.generate(path, 'happy', 1.3, -1, 1, true), -1, /seed/],
+    ['generate(strength NaN)', () => mg.generate(path, 'happy', 1.3, 1, NaN, true), -1, /strength/],
+    ['naturalSpeed(null)', () => mg.naturalSpeed(null, 1, 1), -1, /style/],
+    ['styleParse({})', () => mg.styleParse({}), null, /style/],
+    ['urlDecode(7)', () => mg.urlDecode(7), null, /link state/],
+    ['urlEncode({})', () => mg.urlEncode({}), null, /model/],
+    ['urlEncode(null)', () => mg.urlEncode(null), null, /state object/],
+    ['urlEncode(seed 1.5)', () => mg.urlEncode({ model: 'tiny', path, style: 'happy', speed: 1, seed: 1.5, strength: 1 }), null, /seed/],
+    ['load(42)', () => mg.load(42), false, /Uint8Array/],
+  ];
+  for (const [name, call, want, msg] of cases) {
+    let got;
+    assert.doesNotThrow(() => { got = call(); }, name);
+    assert.equal(got, want, name);
+    assert.match(mg.lastError(), msg, name);
+  }
+  // The model stays usable after all of them, except the failed load.
+  assert.equal(mg.load(bytes('models/tiny.safetensors')), true, mg.lastError());
+  assert.ok(mg.generate(path, 'happy', 1.3, 1, 1, true) > 10, mg.lastError());
+  assert.match(mg.bvh(30), /^HIERARCHY/);
+});
+
 test('the shipped model matches its golden vectors in WebAssembly (Winograd layers included)', () => {
   // F16 weights against the trainer's F32 outputs: the tolerance of the
   // native shipped-model test, 1e-2 of the output range.
