@@ -11,6 +11,7 @@
 #include <thread>
 #include <vector>
 
+#include "bvh.h"
 #include "curve.h"
 #include "gemm.h"
 #include "generator.h"
@@ -243,6 +244,35 @@ Status bench_run(const BenchOptions& o) {
     if (gens[k]->winograd_m() > 0)
       std::printf(", and its stride-1 convs with enough input channels as Winograd F(%d, %d) (shared/winograd.h)", gens[k]->winograd_m(), c.kernel);
     std::printf(".\n");
+  }
+  {  // BVH text of a walk this long at 30 fps: the writer against its printf definition, interleaved
+    Walker walker;
+    MG_TRY(walker.init(m, Backend::Portable, walk_pass_frames(c, cs.num_frames()), 1));
+    Walk walk;
+    MG_TRY(walker.generate(cs, w.data(), WalkOptions(), &walk));
+    Bvh b;
+    MG_TRY(walk_to_bvh(walk, m.skeleton, 30, &b));
+    std::vector<double> fast, ref;
+    size_t bytes = 0;
+    for (int i = 0; i < std::max(3, o.reps / 3); ++i) {
+      auto t0 = Clock::now();
+      bytes = bvh_write(b).size();
+      fast.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+      t0 = Clock::now();
+      std::string s;
+      s.reserve(bytes);
+      for (int f = 0; f < b.num_frames; ++f)
+        for (int k = 0; k < b.num_channels; ++k) {
+          bvh_append_number_printf(s, b.value(f, k));
+          s += ' ';
+        }
+      ref.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+    }
+    std::sort(fast.begin(), fast.end());
+    std::sort(ref.begin(), ref.end());
+    const double fm = fast[fast.size() / 2], rm = ref[ref.size() / 2];
+    std::printf("BVH text of the %.0f s walk at 30 fps (%d frames, %.1f MB): %.1f ms; its numbers through snprintf + strtod: %.1f ms (%.1fx)\n",
+                o.seconds, b.num_frames, bytes / 1e6, fm, rm, rm / fm);
   }
   if (torch_ms > 0)
     std::printf("ratio to LibTorch forward (same weights, same run, interleaved, ours and LibTorch on %d thread%s): portable %.2fx, fastest backend %.2fx\n", o.threads, o.threads > 1 ? "s" : "", torch_ms / portable_ms,

@@ -170,5 +170,26 @@ else
 fi
 run "17 ... and --resume works once it can write again" ok "" -- train --data data.safetensors --out run --resume --iters 4
 
+echo "== signals"
+# 8: SIGTERM was honoured only between iterations, so one huge iteration
+# (batch 4096: 10-40 s here) ignored it. A second signal now stops at once;
+# the first is honoured within 30 s (kSignalGraceSeconds, native_train/train.cpp).
+total=$((total + 1))
+"$MG" train --config tiny.json --data data.safetensors --out sig --iters 5 --batch 4096 > sig.out 2> sig.err & pid=$!
+for i in $(seq 300); do [ -s sig/checkpoint.pt ] && break; sleep 0.1; done  # in the loop once its first checkpoint exists
+sleep 1
+kill -TERM $pid; sleep 1; t0=$(date +%s.%N); kill -TERM $pid
+for i in $(seq 100); do kill -0 $pid 2> /dev/null || break; sleep 0.1; done
+dt=$(awk -v a="$t0" -v b="$(date +%s.%N)" 'BEGIN { printf "%.2f", b - a }')
+kill -KILL $pid 2> /dev/null
+wait $pid; rc=$?
+if [ $rc -eq 143 ] && grep -q "second signal: stopped without saving" sig.err && awk -v d="$dt" 'BEGIN { exit !(d < 5) }'; then
+  printf 'ok   %-58s %6ss  rc %d  %s\n' "8 a second SIGTERM during a batch-4096 iteration stops at once" "$dt" $rc "$(grep -m1 'second signal' sig.err | head -c 100)"
+else
+  fails=$((fails + 1))
+  printf 'FAIL %-58s %6ss  rc %d  %s\n' "8 a second SIGTERM during a batch-4096 iteration stops at once" "$dt" $rc "$(tail -c 300 sig.err)"
+fi
+[ -z "$(ls sig | grep tmp)" ] || { echo "FAIL a temporary file was left in sig/"; fails=$((fails + 1)); }
+
 echo "$((total - fails)) of $total hostile cases passed"
 [ $fails -eq 0 ]

@@ -1,5 +1,8 @@
 #include <catch2/catch.hpp>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
 
 #include "bvh.h"
 #include "test_util.h"
@@ -184,4 +187,34 @@ TEST_CASE("bvh: the start check refuses what is plainly not a BVH file", "[bvh][
   CHECK(mg::bvh_check_start("").ok());
   CHECK_THAT(mg::bvh_check_start(std::string(65536, '\0')).message(), Catch::Contains("not a BVH file"));
   CHECK_THAT(mg::bvh_check_start("{\"json\": 1}").message(), Catch::Contains("not a BVH file"));
+}
+
+// The fast number writer against the definition it replaces: "%.*g" with
+// the first of 15, 16, 17 digits that reads back (issue 16, item 2).
+TEST_CASE("bvh: numbers are written byte for byte as the shortest %g of 15 to 17 digits", "[bvh]") {
+  auto reference = [](double v) {
+    std::string s;
+    mg::bvh_append_number_printf(s, v);
+    return s;
+  };
+  std::vector<double> vals = {0.0, -0.0, 1, -1, 0.1, 0.2, 0.3, 1.0 / 3, 2.0 / 3, 1e-4, 9.9999e-5, 1e-5, 123456789012345.0, 1e15, 1e16,
+                              1e17, 1e21, 1e22, 1e100, 1e-100, 1e300, 5e-324, 2.2250738585072014e-308, 1.7976931348623157e308,
+                              0.0333333, 33.3333333333333, 90, -180, 359.999999, 1e7, 123.456, 0.000123456, 4.35e-5};
+  uint64_t x = 0x9E3779B97F4A7C15ull;
+  for (int i = 0; i < 200000; ++i) {
+    x ^= x << 13; x ^= x >> 7; x ^= x << 17;
+    double d;
+    std::memcpy(&d, &x, 8);
+    if (std::isfinite(d)) vals.push_back(d);                             // any bit pattern
+    vals.push_back(static_cast<double>(static_cast<int64_t>(x % 2000001) - 1000000) / 10000);  // file-like: 4 decimals
+    vals.push_back(std::ldexp(static_cast<double>(x >> 11), -53) * std::pow(10.0, static_cast<int>(x % 40) - 20));
+    vals.push_back(static_cast<float>(vals.back()));                  // float-valued doubles (the wasm path)
+  }
+  size_t bad = 0;
+  for (double v : vals) {
+    std::string s;
+    mg::bvh_append_number(s, v);
+    if (s != reference(v) && ++bad <= 5) FAIL_CHECK(v << ": " << s << " vs " << reference(v));
+  }
+  CHECK(bad == 0);
 }

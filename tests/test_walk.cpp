@@ -202,3 +202,23 @@ TEST_CASE("walk: a network output that is not a pose is an error, not nan in the
     CHECK_THAT(st.message(), Catch::Contains("not a pose"));
   }
 }
+
+// walk_to_json writes "%.4f" through std::to_chars: the same bytes as snprintf.
+TEST_CASE("walk: JSON positions are printf's %.4f byte for byte", "[walk]") {
+  Loaded l = load("models/tiny.safetensors");
+  mg::Walker walker;
+  REQUIRE(walker.init(l.model, mg::Backend::Portable).ok());
+  std::vector<float> w = l.model.style_mean_w[0];
+  mg::Walk walk;
+  REQUIRE(walker.generate(circle(2, 16), w.data(), mg::WalkOptions(), &walk).ok());
+  walk.positions[0] = {-0.00004, 0.00005, 123456.78905};  // rounding and sign edge cases
+  walk.positions[1] = {-0.0, 1e-9, -999.99995};
+  std::string ref = "\"positions\":[";
+  char buf[64];
+  for (size_t i = 0; i < walk.positions.size(); ++i) {
+    std::snprintf(buf, sizeof buf, "%s%.4f,%.4f,%.4f", i ? "," : "", walk.positions[i].x, walk.positions[i].y, walk.positions[i].z);
+    ref += buf;
+  }
+  ref += "]";
+  CHECK(mg::walk_to_json(walk, l.model.skeleton).find(ref) != std::string::npos);
+}
