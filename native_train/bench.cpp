@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "bvh.h"
+#include "number_text.h"
 #include "curve.h"
 #include "gemm.h"
 #include "generator.h"
@@ -263,7 +264,7 @@ Status bench_run(const BenchOptions& o) {
       s.reserve(bytes);
       for (int f = 0; f < b.num_frames; ++f)
         for (int k = 0; k < b.num_channels; ++k) {
-          bvh_append_number_printf(s, b.value(f, k));
+          number_append_g_printf(s, b.value(f, k));
           s += ' ';
         }
       ref.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());

@@ -3,6 +3,7 @@
 add_library(mg_core STATIC
   status.cpp
   bvh.cpp
+  number_text.cpp
   skeleton.cpp
   curve.cpp
   gait.cpp

@@ -3,11 +3,10 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <cfloat>
-#include <charconv>
 #include <cstring>
 
 #include "checked.h"
+#include "number_text.h"
 
 namespace mg {
 namespace {
@@ -249,79 +248,7 @@ Status parse_motion(Lexer& lx, Bvh* bvh, const BvhLimits& lim) {
   return Status();
 }
 
-}  // namespace
-
-void bvh_append_number_printf(std::string& s, double v) {
-  char buf[40];
-  for (int prec = 15; prec <= 17; ++prec) {
-    std::snprintf(buf, sizeof buf, "%.*g", prec, v);
-    if (std::strtod(buf, nullptr) == v) break;
-  }
-  s += buf;
-}
-
-// The fewest of 15, 16 or 17 significant digits that read back to v, in
-// printf's %g layout ("%.*g" with that precision): that is the shortest
-// round-trip digits (std::to_chars, Ryu) padded to at least 15, because a
-// double lies within half an ulp of its shortest digits, and closer than
-// half a step of any grid of 15 to 17 digits that holds them. 8-12 times
-// faster than trying snprintf and strtod, and byte for byte the same.
-void bvh_append_number(std::string& s, double v) {
-  char sci[40];
-  const std::to_chars_result r = std::to_chars(sci, sci + sizeof sci, v, std::chars_format::scientific);
-  if (r.ec != std::errc() || !std::isfinite(v) || (v != 0 && std::fabs(v) < DBL_MIN)) {
-    // Subnormals hold fewer digits than the argument above needs: the old
-    // way (never reached for motion data, whose values the parser bounds).
-    bvh_append_number_printf(s, v);
-    return;
-  }
-  *r.ptr = '\0';
-  // sci: [-]d[.ddd]e(+|-)XX
-  const char* p = sci;
-  const bool neg = *p == '-';
-  if (neg) ++p;
-  char digits[20];
-  int n = 0;
-  for (; *p != 'e'; ++p)
-    if (*p != '.') digits[n++] = *p;
-  const int exp = std::atoi(p + 1);
-  if (n == 1 && digits[0] == '0') {  // zero: %g prints "0" or "-0"
-    s += neg ? "-0" : "0";
-    return;
-  }
-  const int prec = std::max(15, n);
-  char out[48];
-  int k = 0;
-  if (neg) out[k++] = '-';
-  if (exp < -4 || exp >= prec) {
-    out[k++] = digits[0];
-    if (n > 1) {
-      out[k++] = '.';
-      for (int i = 1; i < n; ++i) out[k++] = digits[i];
-    }
-    out[k++] = 'e';
-    out[k++] = exp < 0 ? '-' : '+';
-    const int a = exp < 0 ? -exp : exp;
-    if (a >= 100) out[k++] = static_cast<char>('0' + a / 100);
-    out[k++] = static_cast<char>('0' + a / 10 % 10);
-    out[k++] = static_cast<char>('0' + a % 10);
-  } else if (exp < 0) {
-    out[k++] = '0';
-    out[k++] = '.';
-    for (int i = 0; i < -exp - 1; ++i) out[k++] = '0';
-    for (int i = 0; i < n; ++i) out[k++] = digits[i];
-  } else {
-    for (int i = 0; i <= exp || i < n; ++i) {
-      if (i == exp + 1) out[k++] = '.';
-      out[k++] = i < n ? digits[i] : '0';
-    }
-  }
-  s.append(out, static_cast<size_t>(k));
-}
-
-namespace {
-
-void append_number(std::string& s, double v) { bvh_append_number(s, v); }
+void append_number(std::string& s, double v) { number_append_g(s, v); }
 
 void write_joint(const Bvh& b, int j, int depth, std::string& s) {
   const BvhJoint& jt = b.joints[j];

@@ -62,14 +62,8 @@ Status bvh_parse(std::string_view text, Bvh* out, const BvhLimits& limits = BvhL
 Status bvh_check_start(std::string_view first_bytes);
 
 // Writes HIERARCHY and MOTION with tabs and LF. Numbers are printed with the
-// fewest digits that read back to the same double.
+// fewest digits that read back to the same double (number_append_g).
 std::string bvh_write(const Bvh& bvh);
-// Appends one number as bvh_write prints it: "%.*g" with the fewest of 15,
-// 16 or 17 digits that reads back to v (shortest round-trip digits, fast).
-void bvh_append_number(std::string& s, double v);
-// The same by its definition (snprintf at 15, 16, 17 digits and strtod back):
-// the reference of the tests and of `mg bench`, 8 to 12 times slower.
-void bvh_append_number_printf(std::string& s, double v);
 
 // Local rotation of a joint in a frame: the product of its rotation channels
 // in file order (BVH's intrinsic convention).

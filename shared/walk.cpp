@@ -1,9 +1,10 @@
 #include "walk.h"
 
 #include <algorithm>
-#include <charconv>
 #include <cmath>
 #include <cstdio>
+
+#include "number_text.h"
 
 namespace mg {
 
@@ -264,16 +265,13 @@ std::string walk_to_json(const Walk& w, const Skeleton& s) {
   for (int j = 0; j < s.size(); ++j) o += (j ? "," : "") + std::to_string(s.parents[j]);
   o += "],\"positions\":[";
   o.reserve(o.size() + w.positions.size() * 24 + w.contact.size() * 2 + 64);
-  char buf[96];
-  for (size_t i = 0; i < w.positions.size(); ++i) {  // "%.4f" each, through std::to_chars (the same bytes, faster)
-    const double xyz[3] = {w.positions[i].x, w.positions[i].y, w.positions[i].z};
-    char* p = buf;
-    if (i) *p++ = ',';
-    for (int k = 0; k < 3; ++k) {
-      if (k) *p++ = ',';
-      p = std::to_chars(p, buf + sizeof buf, xyz[k], std::chars_format::fixed, 4).ptr;
-    }
-    o.append(buf, static_cast<size_t>(p - buf));
+  for (size_t i = 0; i < w.positions.size(); ++i) {  // "%.4f" each
+    if (i) o += ',';
+    number_append_fixed(o, w.positions[i].x, 4);
+    o += ',';
+    number_append_fixed(o, w.positions[i].y, 4);
+    o += ',';
+    number_append_fixed(o, w.positions[i].z, 4);
   }
   o += "],\"contact\":[";
   for (size_t i = 0; i < w.contact.size(); ++i) o += (i ? "," : "") + std::to_string(w.contact[i]);

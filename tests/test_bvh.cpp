@@ -5,6 +5,7 @@
 #include <cstring>
 
 #include "bvh.h"
+#include "number_text.h"
 #include "test_util.h"
 
 namespace {
@@ -191,10 +192,10 @@ TEST_CASE("bvh: the start check refuses what is plainly not a BVH file", "[bvh][
 
 // The fast number writer against the definition it replaces: "%.*g" with
 // the first of 15, 16, 17 digits that reads back (issue 16, item 2).
-TEST_CASE("bvh: numbers are written byte for byte as the shortest %g of 15 to 17 digits", "[bvh]") {
+TEST_CASE("number text: BVH numbers are written byte for byte as the shortest %g of 15 to 17 digits", "[bvh]") {
   auto reference = [](double v) {
     std::string s;
-    mg::bvh_append_number_printf(s, v);
+    mg::number_append_g_printf(s, v);
     return s;
   };
   std::vector<double> vals = {0.0, -0.0, 1, -1, 0.1, 0.2, 0.3, 1.0 / 3, 2.0 / 3, 1e-4, 9.9999e-5, 1e-5, 123456789012345.0, 1e15, 1e16,
@@ -213,7 +214,7 @@ TEST_CASE("bvh: numbers are written byte for byte as the shortest %g of 15 to 17
   size_t bad = 0;
   for (double v : vals) {
     std::string s;
-    mg::bvh_append_number(s, v);
+    mg::number_append_g(s, v);
     if (s != reference(v) && ++bad <= 5) FAIL_CHECK(v << ": " << s << " vs " << reference(v));
   }
   CHECK(bad == 0);
