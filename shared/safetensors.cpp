@@ -52,13 +52,25 @@ Status safetensors_header_length(const uint8_t* bytes, size_t size, uint64_t* le
   return Status();
 }
 
+namespace {
+
+// The JSON header object of the first 8 + n bytes, and n.
+Status header_json(const uint8_t* bytes, size_t size, const StLimits& lim, json* h, uint64_t* n) {
+  MG_TRY(safetensors_header_length(bytes, size, n, lim));
+  if (*n > size - 8) return errorf("header length %llu runs past the end of the %zu-byte file (truncated?)", static_cast<unsigned long long>(*n), size);
+  const char* hb = reinterpret_cast<const char*>(bytes + 8);
+  *h = json::parse(hb, hb + *n, nullptr, /*allow_exceptions=*/false);
+  if (h->is_discarded()) return Status::error("the header is not valid JSON (not a safetensors file?)");
+  if (!h->is_object()) return Status::error("the header is not a JSON object");
+  return Status();
+}
+
+}  // namespace
+
 Status safetensors_span(const uint8_t* bytes, size_t size, uint64_t* total, const StLimits& lim) {
   uint64_t n = 0;
-  MG_TRY(safetensors_header_length(bytes, size, &n, lim));
-  if (n > size - 8) return errorf("header length %llu runs past the end of the %zu-byte file (truncated?)", static_cast<unsigned long long>(n), size);
-  const char* hb = reinterpret_cast<const char*>(bytes + 8);
-  json h = json::parse(hb, hb + n, nullptr, /*allow_exceptions=*/false);
-  if (h.is_discarded() || !h.is_object()) return Status::error("the header is not a JSON object (not a safetensors file?)");
+  json h;
+  MG_TRY(header_json(bytes, size, lim, &h, &n));
   uint64_t end = 0;
   for (auto it = h.begin(); it != h.end(); ++it) {
     auto off = it.value().is_object() ? it.value().find("data_offsets") : it.value().end();
@@ -72,12 +84,8 @@ Status safetensors_span(const uint8_t* bytes, size_t size, uint64_t* total, cons
 
 Status safetensors_parse(const uint8_t* bytes, size_t size, StFile* out, const StLimits& lim) {
   uint64_t n = 0;
-  MG_TRY(safetensors_header_length(bytes, size, &n, lim));
-  if (n > size - 8) return errorf("header length %llu runs past the end of the %zu-byte file (truncated?)", static_cast<unsigned long long>(n), size);
-  const char* hb = reinterpret_cast<const char*>(bytes + 8);
-  json h = json::parse(hb, hb + n, nullptr, /*allow_exceptions=*/false);
-  if (h.is_discarded()) return Status::error("the header is not valid JSON");
-  if (!h.is_object()) return Status::error("the header is not a JSON object");
+  json h;
+  MG_TRY(header_json(bytes, size, lim, &h, &n));
   if (h.size() > lim.max_tensors + 1) return errorf("the header lists %zu entries; the limit is %zu", h.size(), lim.max_tensors);
 
   StFile f;

@@ -37,6 +37,17 @@ std::string tiny_dataset() {
   return path;
 }
 
+// A quiet run of configs/tiny.json on the tiny dataset into a fresh folder.
+mg::TrainOptions tiny_run(const std::string& name, long long iters) {
+  mg::TrainOptions o;
+  o.config_path = src_path("configs/tiny.json");
+  o.data_path = tiny_dataset();
+  o.quiet = true;
+  o.run_dir = tmp_dir(name);
+  o.iters = iters;
+  return o;
+}
+
 std::vector<torch::Tensor> params(const std::string& run) {
   mg::RunState st;
   mg::Status s = mg::run_load(run, &st);
@@ -268,12 +279,7 @@ TEST_CASE("trainer: training windows are invariant to the clip's yaw", "[trainer
 // Issue 14 (16): 4 flipped bytes at 60 % of checkpoint.pt resumed silently;
 // 64 loaded and then diverged; `mg export` of the damaged run succeeded.
 TEST_CASE("trainer: a damaged checkpoint is refused by resume and export", "[trainer][hostile]") {
-  mg::TrainOptions a;
-  a.config_path = src_path("configs/tiny.json");
-  a.data_path = tiny_dataset();
-  a.quiet = true;
-  a.run_dir = tmp_dir("damaged");
-  a.iters = 4;
+  mg::TrainOptions a = tiny_run("damaged", 4);
   REQUIRE(mg::train_run(a).ok());
   const std::string ck = a.run_dir + "/checkpoint.pt";
   std::string good;
@@ -304,11 +310,7 @@ TEST_CASE("trainer: a damaged checkpoint is refused by resume and export", "[tra
 // Issue 14 (8, 9): --batch bypassed the config's range (2e9 reached 15 GB);
 // the bench's training step aborted on a negative batch.
 TEST_CASE("trainer: batch sizes outside [1, 4096] are refused before anything is allocated", "[trainer][hostile]") {
-  mg::TrainOptions o;
-  o.config_path = src_path("configs/tiny.json");
-  o.data_path = tiny_dataset();
-  o.quiet = true;
-  o.run_dir = tmp_dir("batch");
+  mg::TrainOptions o = tiny_run("batch", -1);
   o.batch = 2000000000;
   CHECK_THAT(mg::train_run(o).message(), Catch::Contains("outside [1, 4096]"));
   mg::Skeleton skel;
