@@ -1,7 +1,15 @@
-// mg: the native command line. Subcommands: data build | data info.
-// (generate, train, export, eval and bench join as their parts land.)
+// mg: the native command line: data build | data info | generate | bench |
+// train | export | eval. Built twice from this file: `mg` without LibTorch
+// (generate, data, bench of the core: fast to start) and, where LibTorch is
+// installed, `mg-torch` with it; `mg` hands train, export, eval and the
+// LibTorch baseline of bench to `mg-torch` (execv, same arguments).
 #include <CLI/CLI.hpp>
+#include <unistd.h>
+
+#include <cerrno>
+#include <climits>
 #include <cstdio>
+#include <cstring>
 
 #include <cmath>
 #include <nlohmann/json.hpp>
@@ -26,6 +34,35 @@ int fail(const mg::Status& st) {
   std::fprintf(stderr, "mg: error: %s\n", st.message().c_str());
   return 1;
 }
+
+#ifndef MG_HAVE_TORCH
+// The LibTorch build of this CLI beside this binary, or "" when there is none.
+std::string torch_tool() {
+#ifdef MG_TORCH_TOOL
+  char self[PATH_MAX];
+  const ssize_t n = ::readlink("/proc/self/exe", self, sizeof self - 1);
+  if (n <= 0) return "";
+  self[n] = 0;
+  std::string path = std::string(self, n);
+  path = path.substr(0, path.find_last_of('/') + 1) + MG_TORCH_TOOL;
+  return ::access(path.c_str(), X_OK) == 0 ? path : "";
+#else
+  return "";
+#endif
+}
+
+// Runs the same command line in mg-torch (returns only on failure).
+int run_in_torch_tool(int argc, char** argv, const char* what) {
+  const std::string tool = torch_tool();
+  if (tool.empty())
+    return fail(mg::errorf("%s needs LibTorch: install libtorch-dev (scripts/deps.sh) and rebuild, which also builds mg-torch beside mg", what));
+  std::vector<char*> args(argv, argv + argc);
+  args[0] = const_cast<char*>(tool.c_str());
+  args.push_back(nullptr);
+  ::execv(tool.c_str(), args.data());
+  return fail(mg::errorf("cannot run %s: %s", tool.c_str(), std::strerror(errno)));
+}
+#endif
 
 // CLI11's Range lets NaN through (it tests v < lo || v > hi); these do not,
 // and they refuse an empty value instead of reading it as 0.
@@ -283,7 +320,8 @@ int main(int argc, char** argv) {
   bench->add_option("--reps", bo.reps, "timed repetitions (median reported)")->capture_default_str()->check(whole_in(1, 10000));
   bench->add_option("--threads", bo.threads, "threads for LibTorch and the core's backends alike (the eigen baseline uses one; at most the machine's cores)")->capture_default_str()->check(whole_in(1, 256));
 
-  bool train_step = false;
+  bool train_step = false, no_libtorch = false;
+  bench->add_flag("--no-libtorch", no_libtorch, "only the core's backends, in this process (no LibTorch baseline row)");
   int step_batch = 32;
   bench->add_flag("--train-step", train_step, "time one training iteration of --config instead (C++ side of the Python comparison)");
   bench->add_option("--batch", step_batch, "batch for --train-step")->capture_default_str()->check(whole_in(1, 4096));
@@ -301,7 +339,7 @@ int main(int argc, char** argv) {
     mg::Status st = mg::eval_run(vo);
     return st ? 0 : fail(st);
 #else
-    return fail(mg::Status::error("mg eval needs a build with LibTorch"));
+    return run_in_torch_tool(argc, argv, "mg eval");
 #endif
   }
   if (bench->parsed() && train_step) {
@@ -317,10 +355,17 @@ int main(int argc, char** argv) {
     std::printf("C++ (LibTorch %s) training step, batch %d: %.1f ms (median of %d)\n", TORCH_VERSION, step_batch, ms, bo.reps);
     return 0;
 #else
-    return fail(mg::Status::error("--train-step needs a build with LibTorch"));
+    return run_in_torch_tool(argc, argv, "mg bench --train-step");
 #endif
   }
   if (bench->parsed()) {
+#ifndef MG_HAVE_TORCH
+    // The LibTorch baseline row, and a config's random weights, come from mg-torch.
+    if (!bo.config.empty()) return run_in_torch_tool(argc, argv, "mg bench --config (random weights from the trainer)");
+    if (!no_libtorch && !torch_tool().empty()) return run_in_torch_tool(argc, argv, "mg bench");
+#else
+    if (no_libtorch) return fail(mg::Status::error("--no-libtorch: run it with mg, the build without LibTorch, beside this one"));
+#endif
     if (bo.model.empty() && bo.config.empty()) bo.model = "models/default.safetensors";
     mg::Status st = mg::bench_run(bo);
     return st ? 0 : fail(st);
@@ -331,7 +376,7 @@ int main(int argc, char** argv) {
     mg::Status st = mg::model_export(eopt);
     return st ? 0 : fail(st);
 #else
-    return fail(mg::Status::error("this mg was built without LibTorch; install libtorch-dev (scripts/deps.sh) and rebuild"));
+    return run_in_torch_tool(argc, argv, "mg export");
 #endif
   }
   if (train->parsed()) {
@@ -342,7 +387,7 @@ int main(int argc, char** argv) {
     mg::Status st = mg::train_run(topt);
     return st ? 0 : fail(st);
 #else
-    return fail(mg::Status::error("this mg was built without LibTorch; install libtorch-dev (scripts/deps.sh) and rebuild"));
+    return run_in_torch_tool(argc, argv, "mg train");
 #endif
   }
   if (build->parsed()) return cmd_data_build(manifest, out, skel_dir, fps);

@@ -170,6 +170,15 @@ else
 fi
 run "17 ... and --resume works once it can write again" ok "" -- train --data data.safetensors --out run --resume --iters 4
 
+echo "== the split (issue 16): mg links no LibTorch and hands training to mg-torch"
+total=$((total + 1))
+if ldd "$MG" | grep -q torch; then
+  fails=$((fails + 1)); echo "FAIL mg links LibTorch: $(ldd "$MG" | grep torch | head -2 | tr '\n' ' ')"
+else
+  printf 'ok   %-58s         %s shared libraries, none of them LibTorch\n' "mg links only the core" "$(ldd "$MG" | wc -l)"
+fi
+run "   mg train runs in mg-torch" ok "train: done, 6 iterations" -- train --data data.safetensors --out run --resume --iters 6
+
 echo "== signals"
 # 8: SIGTERM was honoured only between iterations, so one huge iteration
 # (batch 4096: 10-40 s here) ignored it. A second signal now stops at once;
