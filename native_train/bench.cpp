@@ -1,7 +1,10 @@
 #include "bench.h"
 
+#include <malloc.h>
+
 #include <algorithm>
 #include <chrono>
+#include <climits>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -143,6 +146,8 @@ Status bench_run(const BenchOptions& o) {
     Backend backend = Backend::Auto;
     double nominal = 1;  // 1: the GFLOP/s of this row count the graph's nominal MACs
     bool walk = true;    // also time a whole walk (the default settings of the backend)
+    Generator* gen = nullptr;  // the core's rows: also the conv layers alone, in the same rounds
+    std::vector<double> conv_ms;
   };
   std::vector<Row> rows;
   std::vector<std::unique_ptr<Generator>> gens;
@@ -153,16 +158,22 @@ Status bench_run(const BenchOptions& o) {
     MG_TRY(g->init(m, frames, b, o.threads));  // as many threads as LibTorch below (eigen: one)
     std::string name = backend_name(b);
     if (b != Backend::Eigen) name += " (" + std::to_string(o.threads) + (o.threads > 1 ? " threads)" : " thread)");
-    rows.push_back({name, [g, &feat, &w, frames] { return g->forward(feat.data(), frames, w.data()); }, {}, b, 0});
+    rows.push_back({name, [g, &feat, &w, frames] { return g->forward(feat.data(), frames, w.data()); }, {}, b, 0, true, g, {}});
     if (b == Backend::Portable && g->winograd_m() > 0) {  // Winograd: the same without it
       gens.emplace_back(new Generator);
       Generator* d = gens.back().get();
       MG_TRY(d->init(m, frames, b, o.threads, 0));
-      rows.push_back({name + ", direct convs", [d, &feat, &w, frames] { return d->forward(feat.data(), frames, w.data()); }, {}, b, 0, false});
+      rows.push_back({name + ", direct convs", [d, &feat, &w, frames] { return d->forward(feat.data(), frames, w.data()); }, {}, b, 0, false, d, {}});
     }
   }
 #ifdef MG_HAVE_TORCH
-  // LibTorch forward of the same weights.
+  // LibTorch forward of the same weights, with its best allocator settings:
+  // glibc keeps freed memory instead of trimming it back to the kernel, so
+  // its passes do not page-fault their buffers in again each time (the core
+  // plans its buffers once and is not affected).
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);  // glibc's largest
+  mallopt(M_TRIM_THRESHOLD, INT_MAX);
+  mallopt(M_TOP_PAD, 256 << 20);
   train_set_threads(o.threads);
   torch::NoGradGuard ng;
   GenNet net(c);
@@ -175,7 +186,7 @@ Status bench_run(const BenchOptions& o) {
   auto tw = torch::from_blob(w.data(), {1, c.style_dim}).clone();
   char tname[64];
   std::snprintf(tname, sizeof tname, "libtorch %s (%d thread%s)", TORCH_VERSION, o.threads, o.threads > 1 ? "s" : "");
-  rows.push_back({tname, [&] { net->forward(tf, tw); return Status(); }, {}, Backend::Auto, 1});
+  rows.push_back({tname, [&] { net->forward(tf, tw); return Status(); }, {}, Backend::Auto, 1, true, nullptr, {}});
 #endif
   for (Row& r : rows) MG_TRY(r.pass());  // warm
   for (int i = 0; i < o.reps; ++i)
@@ -193,6 +204,12 @@ Status bench_run(const BenchOptions& o) {
       auto t0 = Clock::now();
       MG_TRY(r.pass());
       r.ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+      if (r.gen) {  // the conv layers alone: a profiled pass, in the same round
+        r.gen->profile(true);
+        MG_TRY(r.gen->forward(feat.data(), frames, w.data()));
+        r.conv_ms.push_back(r.gen->conv_seconds() * 1e3);
+        r.gen->profile(false);
+      }
     }
   auto median = [](std::vector<double> v) {
     std::sort(v.begin(), v.end());
@@ -214,11 +231,7 @@ Status bench_run(const BenchOptions& o) {
       std::printf(" - | - |\n");
       continue;
     }
-    Generator& g = *gens[k];
-    g.profile(true);  // the conv layers alone, over as many passes
-    for (int i = 0; i < o.reps; ++i) MG_TRY(g.forward(feat.data(), frames, w.data()));
-    const double conv_ms = g.conv_seconds() * 1e3 / o.reps, cgf = row_gflop / (conv_ms / 1e3);
-    g.profile(false);
+    const double conv_ms = median(r.conv_ms), cgf = row_gflop / (conv_ms / 1e3);
     if (!r.walk) {
       std::printf(" - | %.2f ms, %.1f GFLOP/s, %.0f%% / %.0f%% |\n", conv_ms, cgf, 100 * cgf / peak1, 100 * cgf / (peak1 * cores));
       continue;
@@ -275,6 +288,9 @@ Status bench_run(const BenchOptions& o) {
     std::printf("BVH text of the %.0f s walk at 30 fps (%d frames, %.1f MB): %.1f ms; its numbers through snprintf + strtod: %.1f ms (%.1fx)\n",
                 o.seconds, b.num_frames, bytes / 1e6, fm, rm, rm / fm);
   }
+  if (torch_ms > 0)
+    std::printf("LibTorch's settings: glibc keeps freed memory (mallopt: trim threshold INT_MAX, top pad 256 MiB, mmap threshold 32 MiB), "
+                "torch::set_num_threads(%d), an untimed pass before each timed one, rows interleaved (conv-only rows too)\n", o.threads);
   if (torch_ms > 0)
     std::printf("ratio to LibTorch forward (same weights, same run, interleaved, ours and LibTorch on %d thread%s): portable %.2fx, fastest backend %.2fx\n", o.threads, o.threads > 1 ? "s" : "", torch_ms / portable_ms,
                 torch_ms / best_ms);

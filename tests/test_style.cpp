@@ -144,7 +144,7 @@ TEST_CASE("style: messages for cut texts and non-ASCII names are whole", "[style
   INFO(st.message());
   CHECK_THAT(st.message(), Catch::Contains("found '\xF0\x9F\x98\x80"));
   st = mg::style_parse(m, "happy + \xF0\x9F", &w);  // a cut sequence
-  CHECK_THAT(st.message(), Catch::Contains("found '??'"));
+  CHECK_THAT(st.message(), Catch::Contains("found '?\?'"));
   st = mg::style_parse(m, std::string(4000, 'x'), &w);
   CHECK(st.message().size() < 400);
 }
@@ -155,8 +155,8 @@ TEST_CASE("status: quoted input is short, whole UTF-8 and printable", "[style][b
   CHECK(mg::quote("a\nb\x01") == "'a?b?'");
   CHECK(mg::quote("\xC3\xA9t\xC3\xA9") == "'\xC3\xA9t\xC3\xA9'");       // été kept
   CHECK(mg::quote("\xC3\xA9\xC3\xA9", 3) == "'\xC3\xA9...'");          // cut between characters, not inside one
-  CHECK(mg::quote("\xFF\xC3") == "'??'");                               // invalid and cut bytes
-  CHECK(mg::quote("\xED\xA0\x80") == "'???'");                          // a UTF-16 surrogate is not UTF-8
+  CHECK(mg::quote("\xFF\xC3") == "'?\?'");                               // invalid and cut bytes
+  CHECK(mg::quote("\xED\xA0\x80") == "'?\?\?'");                          // a UTF-16 surrogate is not UTF-8
   const std::string big(1 << 20, 'x');
   CHECK(mg::errorf("%s", big.c_str()).message().size() <= mg::Status::kMaxMessage + 3);
 }
