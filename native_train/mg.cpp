@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <chrono>
 #include <climits>
 #include <cstdio>
 #include <cstring>
@@ -139,7 +140,7 @@ struct GenerateArgs {
   std::string model = "models/default.safetensors", style = "normal", path = "0,0;4,0", path_file, out = "walk.bvh", backend = "auto";
   double speed = 0, fps = 30, strength = 1.0;  // speed 0: the mix's natural speed
   uint32_t seed = 1;
-  bool list_styles = false, no_cleanup = false;
+  bool list_styles = false, no_cleanup = false, timings = false;
 };
 
 mg::Status parse_path(const std::string& text, std::vector<double>* xz) {
@@ -186,12 +187,16 @@ mg::Status read_path_file(const std::string& path, std::vector<double>* xz) {
 }
 
 int cmd_generate(const GenerateArgs& a) {
+  using Clock = std::chrono::steady_clock;
+  std::vector<std::pair<const char*, Clock::time_point>> marks = {{"", Clock::now()}};
+  auto mark = [&](const char* stage) { marks.push_back({stage, Clock::now()}); };
   std::string bytes;
   mg::Status st = mg::file_read_safetensors(a.model, &bytes, mg::kMaxModelBytes);
   if (!st) return fail(st);
   mg::Model model;
   st = mg::model_load(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size(), &model);
   if (!st) return fail(mg::Status::error(a.model + ": " + st.message()));
+  mark("model read and load");
   if (a.list_styles) {
     for (const std::string& s : model.styles) std::printf("%s\n", s.c_str());
     return 0;
@@ -211,11 +216,14 @@ int cmd_generate(const GenerateArgs& a) {
   co.fps = model.config.fps;
   mg::CurveSamples curve;
   if (!(st = mg::curve_resample(xz.data(), xz.size() / 2, co, &curve))) return fail(st);
-  mg::Walker walker;
-  if (!(st = walker.init(model, backend))) return fail(st);
+  mg::Walker walker;  // buffers planned for this path (one window up to 512 frames: the same walk as a 512 plan)
+  mark("path");
+  if (!(st = walker.init(model, backend, std::min(512, mg::walk_pass_frames(model.config, curve.num_frames()))))) return fail(st);
+  mark("buffer planning");
   mg::style_w(walker.generator(), model, mix, a.seed, static_cast<float>(a.strength), w.data());
   mg::Walk walk;
   if (!(st = walker.generate(curve, w.data(), wo, &walk))) return fail(st);
+  mark("generation");
   std::string out;
   const bool json = a.out.size() > 5 && a.out.compare(a.out.size() - 5, 5, ".json") == 0;
   if (json) {
@@ -225,13 +233,21 @@ int cmd_generate(const GenerateArgs& a) {
     if (!(st = mg::walk_to_bvh(walk, model.skeleton, a.fps, &bvh))) return fail(st);
     out = mg::bvh_write(bvh);
   }
+  mark(json ? "JSON text" : "resampling and BVH text");
   if (!(st = mg::file_write_atomic(a.out, out))) return fail(st);
+  mark("write");
   std::printf("wrote %s: %d frames (%.1f s along a %.1f m path), style %s, seed %u, backend %s\n", a.out.c_str(), walk.frames,
               (walk.frames - 1) / model.config.fps, curve.length, mg::style_format(model, mix).c_str(), a.seed,
               mg::backend_name(walker.generator().backend()));
   std::printf("speed %.2f m/s (%s)", co.speed, a.speed > 0 ? "--speed" : natural ? "the mix's natural speed" : "default; the model stores no natural speed");
   if (model.config.phase) std::printf(", cadence %.2f steps/s", mg::gait_cadence(wo.gait.gait, wo.gait.exponent, co.speed));
   std::printf("\n");
+  if (a.timings) {
+    std::printf("timings:");
+    for (size_t i = 1; i < marks.size(); ++i)
+      std::printf(" %s %.1f ms%s", marks[i].first, std::chrono::duration<double, std::milli>(marks[i].second - marks[i - 1].second).count(),
+                  i + 1 < marks.size() ? "," : "\n");
+  }
   return 0;
 }
 
@@ -296,6 +312,7 @@ int main(int argc, char** argv) {
   gen->add_option("--out", ga.out, "output .bvh or .json")->capture_default_str();
   gen->add_flag("--no-cleanup", ga.no_cleanup, "skip the foot-contact cleanup");
   gen->add_flag("--list-styles", ga.list_styles, "print the model's styles and exit");
+  gen->add_flag("--timings", ga.timings, "print the time of each stage (set-up, generation, text, write)");
 
 #ifdef MG_HAVE_TORCH
   mg::EvalOptions vo;

@@ -976,11 +976,13 @@ Generator::~Generator() = default;
 
 Status Generator::init(const Model& model, int max_frames, Backend backend, int threads, int winograd_m) {
   if (threads < 0 || threads > 256) return errorf("%d threads: use 0 (one per core) to 256", threads);
-  // Auto: portable, the fastest as measured by mg bench on this kind of
-  // machine for every model we ship or benchmark: the tiny model 0.14 ms
-  // against XNNPACK's 0.56 (one thread), the default model 1.41 to 1.48 ms
-  // against 1.75 to 1.80 (one thread) and 1.28 to 1.35 against 1.31 to 1.47
-  // (two), the paper config about 0.55 of XNNPACK's time.
+  // Auto: portable. mg bench on this 2-core machine (2026-12-15): one
+  // thread, portable is faster on every model (tiny 0.14 ms against
+  // XNNPACK's 0.56; default 1.05 to 1.07 against 1.15 to 1.16; paper config
+  // 0.61 of XNNPACK's time); two threads, the default model is a tie here
+  // (0.76 against 0.76 to 0.79 ms) while an outside run found XNNPACK 6 to
+  // 20 % faster in 14 of 14 pairs, and the paper config is portable's (0.71
+  // of XNNPACK's time). Choosing by a calibration at init is still to do.
   if (backend == Backend::Auto) backend = Backend::Portable;
   if (!backend_available(backend)) return errorf("backend '%s' is not built into this binary", backend_name(backend));
   // A fresh plan each time; on failure the generator is left uninitialised
