@@ -11,7 +11,7 @@ const VIEW_M = 7;  // the path canvas shows [-VIEW_M, VIEW_M] metres
 
 const state = { path: [], style: 'normal', speed: 0, seed: 1, strength: 1 };  // speed 0: the mix's natural speed
 let mg, styles = [], weights = [], frames = 0, fps = 15, positions = null, parents = [];
-let undoStack = [], frame = 0, playing = true, lastTime = 0, pending = false;
+let undoStack = [], frame = 0, playing = true, pending = false;  // frame: fractional while playing
 const hook = window.__mg = { ready: false, error: null, generateMs: 0, state, frames: 0 };
 
 let linkNote = '';  // a problem with the opened link: stays until the user changes something
@@ -136,11 +136,14 @@ function mapPick(ev) {
 
 // ---- path canvas ------------------------------------------------------------
 const pathCanvas = $('path');
-const toPx = ([x, z]) => [(x / VIEW_M + 1) / 2 * pathCanvas.width, (1 - (z / VIEW_M + 1) / 2) * pathCanvas.height];
+// The canvas is the ground seen from above as the 3-D view (three.js, y up,
+// right-handed) shows it: +x to the right and +z down the canvas, so a right
+// turn drawn here is a right turn of the skeleton.
+const toPx = ([x, z]) => [(x / VIEW_M + 1) / 2 * pathCanvas.width, (z / VIEW_M + 1) / 2 * pathCanvas.height];
 const toM = (ev) => {
   const r = pathCanvas.getBoundingClientRect();
   const px = (ev.clientX - r.left) / r.width, py = (ev.clientY - r.top) / r.height;
-  return [+(((px * 2) - 1) * VIEW_M).toFixed(2), +((1 - py * 2) * VIEW_M).toFixed(2)];
+  return [+(((px * 2) - 1) * VIEW_M).toFixed(2), +(((py * 2) - 1) * VIEW_M).toFixed(2)];
 };
 function drawPath() {
   const g = pathCanvas.getContext('2d'), W = pathCanvas.width, H = pathCanvas.height;
@@ -160,7 +163,7 @@ function drawPath() {
       f ? g.lineTo(x, y) : g.moveTo(x, y);
     }
     g.stroke();
-    const [x, y] = toPx([positions[frame * J * 3], positions[frame * J * 3 + 2]]);
+    const root = posesAt(frame), [x, y] = toPx([root[0], root[2]]);
     g.fillStyle = '#ff7f0e'; g.beginPath(); g.arc(x, y, 6, 0, 7); g.fill();
   }
   g.strokeStyle = '#1f77b4'; g.lineWidth = 1.5; g.beginPath();
@@ -189,7 +192,12 @@ pathCanvas.addEventListener('pointermove', (ev) => {
   }
   drawPath();
 });
-const endDrag = () => { if (drag) { drag = null; if (state.path.length >= 4) changed(); else drawPath(); } };
+const endDrag = () => {
+  if (!drag) return;
+  if (drag.kind === 'draw') { frame = 0; playStart = null; }  // a new stroke: its walk from the start
+  drag = null;
+  if (state.path.length >= 4) changed(); else drawPath();
+};
 pathCanvas.addEventListener('pointerup', endDrag);
 pathCanvas.addEventListener('pointercancel', endDrag);
 
@@ -209,6 +217,7 @@ const boneGeom = new THREE.BufferGeometry();
 const bones = new THREE.LineSegments(boneGeom, new THREE.LineBasicMaterial({ color: 0x1d2430 }));
 scene.add(bones);
 const jointMesh = new THREE.InstancedMesh(new THREE.SphereGeometry(0.035, 10, 8), new THREE.MeshStandardMaterial({ color: 0x1f77b4 }), 64);
+jointMesh.frustumCulled = false;  // its bounding sphere would stay at the first pose, and the walker leave it
 scene.add(jointMesh);
 const pathLine = new THREE.Line(new THREE.BufferGeometry(), new THREE.LineBasicMaterial({ color: 0x1f77b4 }));
 scene.add(pathLine);
@@ -222,39 +231,57 @@ function resize() {
     camera.updateProjectionMatrix();
   }
 }
-function poseFrame(f) {
+// Positions at a fractional frame: linear between the two model frames.
+let poseBuf = new Float32Array(0);
+function posesAt(f) {
+  const J = parents.length, a = Math.min(Math.floor(f), frames - 1), b = Math.min(a + 1, frames - 1), t = f - a;
+  if (poseBuf.length !== J * 3) poseBuf = new Float32Array(J * 3);
+  for (let k = 0; k < J * 3; k++) poseBuf[k] = positions[a * J * 3 + k] * (1 - t) + positions[b * J * 3 + k] * t;
+  return poseBuf;
+}
+function poseFrame(fr) {
   if (!positions) return;
-  const J = parents.length, o = f * J * 3;
+  const J = parents.length, pose = posesAt(fr);
   const seg = new Float32Array((J - 1) * 6);
   for (let j = 1; j < J; j++) {
     const p = parents[j];
-    seg.set(positions.subarray(o + 3 * j, o + 3 * j + 3), (j - 1) * 6);
-    seg.set(positions.subarray(o + 3 * p, o + 3 * p + 3), (j - 1) * 6 + 3);
+    seg.set(pose.subarray(3 * j, 3 * j + 3), (j - 1) * 6);
+    seg.set(pose.subarray(3 * p, 3 * p + 3), (j - 1) * 6 + 3);
   }
   boneGeom.setAttribute('position', new THREE.BufferAttribute(seg, 3));
   boneGeom.computeBoundingSphere();
   jointMesh.count = J;
   for (let j = 0; j < J; j++) {
-    dummy.position.set(positions[o + 3 * j], positions[o + 3 * j + 1], positions[o + 3 * j + 2]);
+    dummy.position.set(pose[3 * j], pose[3 * j + 1], pose[3 * j + 2]);
     dummy.updateMatrix();
     jointMesh.setMatrixAt(j, dummy.matrix);
   }
   jointMesh.instanceMatrix.needsUpdate = true;
   if ($('follow').checked) {
-    const root = new THREE.Vector3(positions[o], 0.8, positions[o + 2]);
+    const root = new THREE.Vector3(pose[0], 0.8, pose[2]);
     camera.position.add(root.clone().sub(controls.target));
     controls.target.copy(root);
   }
 }
+// Playback in real time: the frame follows the clock (fractional frames are
+// interpolated), whatever the display's refresh rate.
+let playStart = null;  // [clock ms, frame] when playing (re)started
 function loop(t) {
   requestAnimationFrame(loop);
   resize();
-  if (playing && frames > 1 && t - lastTime > 1000 / fps) {
-    lastTime = t;
-    frame = frame + 1 >= frames ? ($('loop').checked ? 0 : frames - 1) : frame + 1;
-    $('scrub').value = frame;
-    poseFrame(frame);
+  if (playing && frames > 1) {
+    if (playStart === null) playStart = [t, frame];
+    let f = playStart[1] + (t - playStart[0]) * fps / 1000;
+    if (f > frames - 1) {
+      if ($('loop').checked) { f %= frames - 1; playStart = [t, f]; } else f = frames - 1;
+    }
+    frame = f;
+    hook.frame = f; hook.frameClock = t;  // the frame shown and the clock it was drawn for
+    $('scrub').value = Math.round(f);
+    poseFrame(f);
     drawPath();
+  } else {
+    playStart = null;
   }
   controls.update();
   renderer.render(scene, camera);
@@ -278,6 +305,7 @@ function regenerate() {
   $('ms').textContent = `${n} frames (${((n - 1) / fps).toFixed(1)} s) generated in ${ms.toFixed(1)} ms`;
   $('scrub').max = n - 1;
   frame = Math.min(frame, n - 1);
+  playStart = null;  // the clock restarts at this frame of the new walk
   const pl = [];
   for (let f = 0; f < n; f++) pl.push(positions[f * parents.length * 3], 0.005, positions[f * parents.length * 3 + 2]);
   pathLine.geometry.setAttribute('position', new THREE.Float32BufferAttribute(pl, 3));
@@ -395,6 +423,7 @@ async function main() {
     if (!res.ok) throw new Error(`cannot fetch ${MODEL_URL} (${res.status})`);
     if (!mg.load(new Uint8Array(await res.arrayBuffer()))) throw new Error(mg.lastError());
     styles = Array.from(mg.styles()); parents = Array.from(mg.parents()); fps = mg.fps();
+    hook.fps = fps;
     weights = new Array(styles.length).fill(0);
     buildSliders();
     mapPts = pca2(Array.from(mg.styleVectors(), (v) => Array.from(v)));

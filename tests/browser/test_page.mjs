@@ -43,7 +43,8 @@ test('a path drawn with the mouse is followed by the skeleton', async () => {
   const { page } = await openPage(browser, srv.url);
   await page.click('#clear');
   const box = await page.locator('#path').boundingBox();
-  const VIEW = 7, toPx = (x, z) => [box.x + (x / VIEW + 1) / 2 * box.width, box.y + (1 - (z / VIEW + 1) / 2) * box.height];
+  // +x right, +z down: the ground as a top view of the 3-D scene shows it.
+  const VIEW = 7, toPx = (x, z) => [box.x + (x / VIEW + 1) / 2 * box.width, box.y + (z / VIEW + 1) / 2 * box.height];
   const poly = [];
   for (let i = 0; i <= 40; i++) { const t = i / 40; poly.push([-4 + 8 * t, 2.5 * Math.sin(t * Math.PI)]); }
   await page.mouse.move(...toPx(...poly[0]));
@@ -54,6 +55,54 @@ test('a path drawn with the mouse is followed by the skeleton', async () => {
   const { positions, frames, joints } = await page.evaluate(() => ({ positions: Array.from(window.__mg.positions), frames: window.__mg.frames, joints: 21 }));
   const d = meanDistance(positions, frames, joints, poly);
   assert.ok(d < 0.25, `mean root distance to the drawn path ${d.toFixed(3)} m`);
+  // Issue 12: a new stroke's walk starts at its beginning, not at the old frame.
+  assert.ok(await page.evaluate(() => window.__mg.frame) < 20, 'the walk restarts at the new stroke');
+  await page.close();
+});
+
+// Issue 12: the path canvas was the mirror image of the 3-D world (+z up on
+// the canvas, down in a top view of three.js's right-handed y-up scene), so
+// a right turn drawn became a left turn.
+test('the path canvas shows the ground as the 3-D view does: a stroke to the upper right is +x, -z', async () => {
+  const { page } = await openPage(browser, srv.url);
+  await page.click('#clear');
+  const box = await page.locator('#path').boundingBox();
+  const at = (fx, fy) => [box.x + fx * box.width, box.y + fy * box.height];
+  await page.mouse.move(...at(0.5, 0.5));
+  await page.mouse.down();
+  for (let i = 1; i <= 10; i++) await page.mouse.move(...at(0.5 + 0.03 * i, 0.5 - 0.03 * i), { steps: 2 });
+  await page.mouse.up();
+  await page.waitForFunction(() => window.__mg.frames > 5 && !window.__mg.error, null, { timeout: 10000 });
+  const p = await page.evaluate(() => { const pos = window.__mg.positions, J = 21, f = window.__mg.frames - 1; return [pos[f * J * 3], pos[f * J * 3 + 2]]; });
+  assert.ok(p[0] > 1 && p[1] < -1, `the walk ends at x ${p[0].toFixed(2)}, z ${p[1].toFixed(2)}; wanted x > 1, z < -1`);
+  // Seen from above in three.js (camera over the origin, screen-up = -z), that point is up and to the right.
+  const s = await page.evaluate(async ([x, z]) => {
+    const THREE = await import('./vendor/three.module.js');
+    const cam = new THREE.PerspectiveCamera(45, 1, 0.1, 100);
+    cam.position.set(0, 20, 0); cam.up.set(0, 0, -1); cam.lookAt(0, 0, 0); cam.updateMatrixWorld();
+    const v = new THREE.Vector3(x, 0, z).project(cam);
+    return [v.x, v.y];
+  }, p);
+  assert.ok(s[0] > 0 && s[1] > 0, `top-view screen position ${s}`);
+  await page.close();
+});
+
+// Issue 12: playback advanced one model frame per rendered frame once 1/fps
+// had passed (0.56-0.76x real time) and stepped at 15 fps.
+test('playback runs in real time', async () => {
+  const { page } = await openPage(browser, srv.url);
+  const r = await page.evaluate(async () => {
+    // The frame against the clock of the rendered frame that showed it
+    // (headless rendering is slow: sampling performance.now() would add a
+    // render interval of error at each end).
+    const h = window.__mg, a = [h.frameClock, h.frame];
+    await new Promise((res) => setTimeout(res, 3000));
+    const b = [h.frameClock, h.frame];
+    let df = b[1] - a[1];
+    if (df < 0) df += h.frames - 1;  // looped
+    return { rate: df / ((b[0] - a[0]) / 1000), fps: h.fps };
+  });
+  assert.ok(Math.abs(r.rate / r.fps - 1) < 0.15, `playback at ${(r.rate / r.fps).toFixed(2)}x real time`);
   await page.close();
 });
 
