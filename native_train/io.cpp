@@ -8,6 +8,7 @@
 #include <climits>
 #include <cstdlib>
 #include <cstring>
+#include <memory>
 
 #include "safetensors.h"
 
@@ -18,7 +19,7 @@ std::string errno_text(int e) { return e == ENOSPC ? "disk full" : e == EDQUOT ?
 
 class Fd {
  public:
-  explicit Fd(int fd) : fd_(fd) {}
+  explicit Fd(int fd = -1) : fd_(fd) {}
   ~Fd() { if (fd_ >= 0) ::close(fd_); }
   Fd(const Fd&) = delete;
   Fd& operator=(const Fd&) = delete;
@@ -29,17 +30,23 @@ class Fd {
   int fd_;
 };
 
-Status open_for_read(const std::string& path, size_t max_bytes, int* fd_out, bool* regular, size_t* size) {
-  int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-  if (fd < 0) return errorf("cannot open %s: %s", quote(path, 200).c_str(), std::strerror(errno));
-  Fd guard(fd);
+// A file opened for reading, with its size when it is a regular file.
+struct InFile {
+  std::unique_ptr<Fd> fd;
+  bool regular = false;
+  size_t size = 0;
+};
+
+Status open_for_read(const std::string& path, size_t max_bytes, InFile* f) {
+  auto fd = std::make_unique<Fd>(::open(path.c_str(), O_RDONLY | O_CLOEXEC));
+  if (fd->get() < 0) return errorf("cannot open %s: %s", quote(path, 200).c_str(), std::strerror(errno));
   struct stat st;
-  if (::fstat(fd, &st) != 0) return errorf("cannot read %s: %s", quote(path, 200).c_str(), std::strerror(errno));
+  if (::fstat(fd->get(), &st) != 0) return errorf("cannot read %s: %s", quote(path, 200).c_str(), std::strerror(errno));
   if (S_ISDIR(st.st_mode)) return errorf("%s is a folder, not a file", quote(path, 200).c_str());
-  *regular = S_ISREG(st.st_mode);
-  *size = *regular ? static_cast<size_t>(st.st_size) : 0;
-  if (*regular && *size > max_bytes) return errorf("%s is %zu bytes, larger than the %zu this input can be", quote(path, 200).c_str(), *size, max_bytes);
-  *fd_out = guard.release();
+  f->regular = S_ISREG(st.st_mode);
+  f->size = f->regular ? static_cast<size_t>(st.st_size) : 0;
+  if (f->regular && f->size > max_bytes) return errorf("%s is %zu bytes, larger than the %zu this input can be", quote(path, 200).c_str(), f->size, max_bytes);
+  f->fd = std::move(fd);
   return Status();
 }
 
@@ -66,13 +73,11 @@ Status read_some(int fd, const std::string& path, size_t n, std::string* s, size
 }  // namespace
 
 Status file_read(const std::string& path, std::string* out, size_t max_bytes, const std::function<Status(std::string_view)>& check_start) {
-  int fd = -1;
-  bool regular = false;
-  size_t size = 0;
-  MG_TRY(open_for_read(path, max_bytes, &fd, &regular, &size));
-  Fd guard(fd);
+  InFile f;
+  MG_TRY(open_for_read(path, max_bytes, &f));
+  const int fd = f.fd->get();
   std::string s;
-  if (regular) s.reserve(size);
+  if (f.regular) s.reserve(f.size);
   const size_t chunk = size_t(1) << 16;
   bool checked = !check_start;
   while (true) {
@@ -91,11 +96,9 @@ Status file_read(const std::string& path, std::string* out, size_t max_bytes, co
 }
 
 Status file_read_safetensors(const std::string& path, std::string* out, size_t max_bytes) {
-  int fd = -1;
-  bool regular = false;
-  size_t size = 0;
-  MG_TRY(open_for_read(path, max_bytes, &fd, &regular, &size));
-  Fd guard(fd);
+  InFile f;
+  MG_TRY(open_for_read(path, max_bytes, &f));
+  const int fd = f.fd->get();
   std::string s;
   size_t got = 0;
   MG_TRY(read_some(fd, path, 8, &s, &got));
@@ -105,7 +108,7 @@ Status file_read_safetensors(const std::string& path, std::string* out, size_t m
   if (st) st = read_some(fd, path, static_cast<size_t>(header), &s, &got);
   if (st) st = safetensors_span(reinterpret_cast<const uint8_t*>(s.data()), s.size(), &total);
   if (st && total > max_bytes) st = errorf("its header describes %llu bytes, more than the %zu this input can be", static_cast<unsigned long long>(total), max_bytes);
-  if (st && regular && total > size) st = errorf("its header describes %llu bytes but the file has %zu (truncated?)", static_cast<unsigned long long>(total), size);
+  if (st && f.regular && total > f.size) st = errorf("its header describes %llu bytes but the file has %zu (truncated?)", static_cast<unsigned long long>(total), f.size);
   if (st) {
     s.reserve(static_cast<size_t>(total));
     st = read_some(fd, path, static_cast<size_t>(total) - s.size(), &s, &got);
