@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "curve.h"
+#include "noise.h"
 
 namespace mg {
 
@@ -103,9 +104,24 @@ double gait_cadence(const GaitStyle& g, double exponent, double v) {
   return g.cadence * std::pow(std::clamp(v, 0.05, 5.0) / ref, exponent);
 }
 
-void gait_plan_phase(const GaitStyle& g, double exponent, const double* speed, int T, double fps, double phase0, std::vector<double>* phase) {
+void gait_plan_phase(const GaitStyle& g, double exponent, const double* speed, int T, double fps, double phase0, std::vector<double>* phase,
+                     double step_sd, uint32_t step_seed) {
   phase->assign(static_cast<size_t>(std::max(T, 0)), phase0);
   for (int t = 1; t < T; ++t) (*phase)[t] = (*phase)[t - 1] + gait_cadence(g, exponent, speed[t - 1]) / 2 / fps;
+  if (!(step_sd > 0) || T < 2) return;
+  // Steps of the plain plan, with room for the faster ones (n is clamped to +-3).
+  const double sd = std::min(step_sd, 0.2);
+  const int steps = static_cast<int>(std::ceil(((*phase)[T - 1] - phase0) * 2 * std::exp(3 * sd))) + 3;
+  std::vector<float> n(static_cast<size_t>(steps));
+  normal_noise(step_seed, steps, n.data());
+  for (float& x : n) x = std::clamp(x, -3.f, 3.f);
+  for (int t = 1; t < T; ++t) {
+    const double s = ((*phase)[t - 1] - phase0) * 2;  // steps so far
+    const int k = std::clamp(static_cast<int>(s), 0, steps - 2);
+    const double f = std::clamp(s - k, 0.0, 1.0), e = f * f * (3 - 2 * f);
+    const double rate = gait_cadence(g, exponent, speed[t - 1]) / 2 / fps * std::exp(sd * (n[k] + (n[k + 1] - n[k]) * e));
+    (*phase)[t] = (*phase)[t - 1] + rate;
+  }
 }
 
 GaitMeasures gait_measure(const Skeleton& sk, const Vec3* p, int T, double fps, int lag) {

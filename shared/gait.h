@@ -16,6 +16,7 @@
 // comes from the phase, not from wiggles of the path.
 #pragma once
 
+#include <cstdint>
 #include <vector>
 
 #include "math3.h"
@@ -55,17 +56,28 @@ struct GaitStyle {
 };
 double gait_cadence(const GaitStyle& g, double exponent, double v);
 
-// How a walk's phase is driven: a gait, the exponent, the starting phase.
+// How a walk's phase is driven: a gait, the exponent, the starting phase,
+// and how much one step's duration differs from the next.
 struct GaitPlan {
   GaitStyle gait;
   double exponent = 0.5;
-  double phase0 = 0;  // cycles
+  double phase0 = 0;      // cycles
+  double step_sd = 0;     // standard deviation of log step rate, step to step
+  uint32_t step_seed = 0; // its noise
 };
+// Step-to-step variation of a walk's rate: real stride times vary by a
+// coefficient of variation of about 1-3 % in healthy adults and more in
+// older ones (Hausdorff, "Gait variability: methods, modeling and meaning",
+// J. NeuroEng. Rehab. 2:19, 2005); a walk whose every stride takes the same
+// time repeats itself exactly once per stride.
+constexpr double kGaitStepSd = 0.03;
 
 // Phase of a walk along sampled path speeds (m/s per frame): it advances by
-// cadence(speed) / 2 / fps cycles per frame from phase0.
+// cadence(speed) / 2 / fps cycles per frame from phase0, times
+// exp(step_sd n) with n a standard normal drawn per step (from step_seed)
+// and eased (smoothstep) from one step's value to the next.
 void gait_plan_phase(const GaitStyle& g, double exponent, const double* speed, int frames, double fps, double phase0,
-                     std::vector<double>* phase);
+                     std::vector<double>* phase, double step_sd = 0, uint32_t step_seed = 0);
 
 // What a user sees, from world positions (frames x J, metres, y up, floor at
 // y = 0). Heading comes from the root's ground path smoothed over 0.4 s, so

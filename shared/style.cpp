@@ -7,6 +7,8 @@
 #include <cstdlib>
 #include <cstring>
 
+#include "noise.h"
+
 namespace mg {
 
 namespace {
@@ -111,23 +113,9 @@ std::string style_format(const Model& m, const std::vector<float>& weights) {
   return s;
 }
 
-void style_noise(uint32_t seed, int n, float* z) {
-  uint64_t x = 0x9E3779B97F4A7C15ull * (seed + 1);
-  auto next = [&]() {  // splitmix64
-    uint64_t r = (x += 0x9E3779B97F4A7C15ull);
-    r = (r ^ (r >> 30)) * 0xBF58476D1CE4E5B9ull;
-    r = (r ^ (r >> 27)) * 0x94D049BB133111EBull;
-    return r ^ (r >> 31);
-  };
-  for (int i = 0; i < n; i += 2) {  // Box-Muller
-    double u1 = ((next() >> 11) + 1.0) / 9007199254740993.0, u2 = (next() >> 11) / 9007199254740992.0;
-    double r = std::sqrt(-2 * std::log(u1));
-    z[i] = static_cast<float>(r * std::cos(2 * kPi * u2));
-    if (i + 1 < n) z[i + 1] = static_cast<float>(r * std::sin(2 * kPi * u2));
-  }
-}
+void style_noise(uint32_t seed, int n, float* z) { normal_noise(seed, n, z); }
 
-void style_w(const Generator& g, const Model& m, const std::vector<float>& a, uint32_t seed, float strength, float* w) {
+void style_w(const Generator& g, const Model& m, const std::vector<float>& a, uint32_t seed, float strength, float* w, float variation) {
   const int D = m.config.style_dim, S = static_cast<int>(m.styles.size());
   std::vector<float> z(m.config.z_dim), wi(D), mix(D, 0.f), bar(D, 0.f);
   if (seed) style_noise(seed, m.config.z_dim, z.data());
@@ -135,8 +123,12 @@ void style_w(const Generator& g, const Model& m, const std::vector<float>& a, ui
     for (int k = 0; k < D; ++k) bar[k] += m.style_mean_w[s][k] / S;
   for (int s = 0; s < S && s < static_cast<int>(a.size()); ++s) {
     if (a[s] == 0) continue;
-    if (seed) g.style_w(s, z.data(), wi.data());
-    else wi = m.style_mean_w[s];
+    wi = m.style_mean_w[s];
+    if (seed) {
+      std::vector<float> ws(D);
+      g.style_w(s, z.data(), ws.data());
+      for (int k = 0; k < D; ++k) wi[k] += variation * (ws[k] - wi[k]);
+    }
     for (int k = 0; k < D; ++k) mix[k] += a[s] * wi[k];
   }
   for (int k = 0; k < D; ++k) w[k] = bar[k] + strength * (mix[k] - bar[k]);
@@ -172,6 +164,8 @@ bool style_gait(const Model& m, const std::vector<float>& a, uint32_t seed, floa
     style_noise(seed ^ 0x6A09E667u, 2, n);  // a stream apart from the seed's z
     r.phase0 = 0.5 * (1 + std::erf(n[0] / std::sqrt(2.0)));
     r.gait.cadence *= std::exp(r.gait.spread * std::clamp(static_cast<double>(n[1]), -2.0, 2.0));
+    r.step_sd = kGaitStepSd;
+    r.step_seed = seed ^ 0xBB67AE85u;
   }
   *out = r;
   return true;

@@ -32,14 +32,25 @@ Status style_parse(const Model& m, const std::string& spec, std::vector<float>* 
 std::string style_format(const Model& m, const std::vector<float>& weights);
 // Deterministic standard-normal noise for a seed (identical natively and in wasm).
 void style_noise(uint32_t seed, int n, float* z);
-void style_w(const Generator& g, const Model& m, const std::vector<float>& weights, uint32_t seed, float strength, float* w);
+// The style vector of a mix: each style's w for the seed's noise z (seed 0:
+// the style's mean w), mixed by weight, then strengthened away from the mean
+// over styles. `variation` scales how far a seed's w lies from its style's
+// mean w (psi in StyleGAN's truncation, Karras et al. 2019, taken above 1):
+// the trained mapping varies w over z less than real takes vary (seeds gave
+// 2-10x less spread of lean and arm swing than takes at 1). 2 brings the
+// styles with many takes near take-like spread; 3 went further but cost
+// style accuracy and knee range (measured, docs/results).
+constexpr float kTakeVariation = 2.0f;
+void style_w(const Generator& g, const Model& m, const std::vector<float>& weights, uint32_t seed, float strength, float* w,
+             float variation = kTakeVariation);
 
 // The gait a mix walks with (models that store one: Model::gait): its natural
 // speed and cadence are weighted geometric means of its styles', mixed and
 // strengthened as w is (missing weight goes to the mean over styles), then
 // clamped to 0.3-2.2 m/s and 0.8-3 steps/s. A seed also picks how this take
-// differs: its cadence times exp(spread * n) and its starting phase (seed 0:
-// the mean take, phase 0). Returns false, leaving out as it is, when the
+// differs: its cadence times exp(spread * n), its starting phase and its
+// step-to-step variation (kGaitStepSd; seed 0: the mean take, phase 0, every
+// step alike). Returns false, leaving out as it is, when the
 // model stores no gait.
 bool style_gait(const Model& m, const std::vector<float>& weights, uint32_t seed, float strength, GaitPlan* out);
 // The speed a walk goes at: `requested` when positive, else the plan's

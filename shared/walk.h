@@ -79,9 +79,8 @@ class Walker {
 void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w);
 
 // The walk at out_fps: at the generated rate as it is; at any other, every
-// joint follows a uniform cubic B-spline over the generated frames (C2: no
-// jump in velocity or acceleration; see walk.cpp), solved again on the
-// rigid skeleton.
+// joint follows a cubic B-spline close to the generated frames (C2: no jump in velocity or acceleration; see walk.cpp),
+// solved again on the rigid skeleton.
 struct WalkFrames {
   int frames = 0;
   double fps = 15;

@@ -90,6 +90,41 @@ TEST_CASE("gait: the planned phase follows the cadence model", "[gait]") {
   CHECK(f[2] == Approx(10.0f / 15));
 }
 
+TEST_CASE("gait: steps vary in duration from step to step, by the seed", "[gait]") {
+  mg::GaitStyle g{1.0, 2.0, 0.05};
+  const int T = 15 * 120;  // 2 min: 240 steps
+  std::vector<double> speed(T, 1.0), plain, a, b, c;
+  mg::gait_plan_phase(g, 0.5, speed.data(), T, 15, 0, &plain);
+  mg::gait_plan_phase(g, 0.5, speed.data(), T, 15, 0, &a, 0.03, 7);
+  mg::gait_plan_phase(g, 0.5, speed.data(), T, 15, 0, &b, 0.03, 7);
+  mg::gait_plan_phase(g, 0.5, speed.data(), T, 15, 0, &c, 0.03, 8);
+  CHECK(a == b);
+  CHECK(a != c);
+  // Step durations: frames between half-cycle crossings, to a fraction of a frame.
+  auto durations = [](const std::vector<double>& ph) {
+    std::vector<double> t, d;
+    for (size_t i = 1; i < ph.size(); ++i)
+      for (double k = std::ceil(ph[i - 1] * 2); k <= ph[i] * 2 && k > ph[i - 1] * 2; k += 1) t.push_back(i - 1 + (k / 2 - ph[i - 1]) / (ph[i] - ph[i - 1]));
+    for (size_t i = 1; i < t.size(); ++i) d.push_back(t[i] - t[i - 1]);
+    return d;
+  };
+  auto cv = [](const std::vector<double>& d) {
+    double m = 0, v = 0;
+    for (double x : d) m += x;
+    m /= d.size();
+    for (double x : d) v += (x - m) * (x - m);
+    return std::sqrt(v / (d.size() - 1)) / m;
+  };
+  const std::vector<double> dp = durations(plain), da = durations(a);
+  REQUIRE(dp.size() > 200);
+  REQUIRE(da.size() > 200);
+  INFO("step time CV: plain " << cv(dp) << ", varied " << cv(da));
+  CHECK(cv(dp) < 1e-6);
+  CHECK(cv(da) > 0.01);
+  CHECK(cv(da) < 0.05);
+  CHECK(a.back() / plain.back() == Approx(1.0).epsilon(0.02));  // the mean cadence is kept
+}
+
 TEST_CASE("gait: measures see sliding, spikes and loops", "[gait]") {
   mg::Skeleton s = canonical();
   const double fps = 30;
@@ -131,6 +166,16 @@ TEST_CASE("walk: export at a higher rate adds no acceleration kink", "[gait][wal
   INFO("acceleration p99: 15 fps " << a15 << ", 30 fps " << a30 << ", 60 fps " << a60);
   CHECK(a30 <= 1.3 * a15);
   CHECK(a60 <= 1.3 * a15);
+  // It passes closer to the generated frames than a plain B-spline (the
+  // frames as control points: it missed them by up to a sixth of their
+  // second difference, 6.8 mm here, 15-20 % of the knee range at 30 fps on
+  // the shipped model), so the motion keeps more of its range.
+  double miss = 0;
+  for (int f = 0; f < w.frames; ++f)
+    for (int j = 0; j < s.size(); ++j)
+      miss = std::max(miss, mg::norm(f30.positions[static_cast<size_t>(2 * f) * s.size() + j] - w.positions[static_cast<size_t>(f) * s.size() + j]));
+  INFO("largest distance of a 30 fps frame from its generated frame: " << miss * 100 << " cm");
+  CHECK(miss < 0.004);
 }
 
 TEST_CASE("walk: foot locks next to each other blend without a jump", "[gait][walk]") {

@@ -156,3 +156,87 @@ TEST_CASE("shipped model: straight lines walk with the real style's cadence, no 
     }
   }
 }
+
+namespace {
+// The smallest self-repetition over lags of a quarter stride to about three
+// strides (4-39 frames at 15 fps): a walk whose strides are all alike repeats
+// closely at one of them.
+double best_repetition(const mg::Skeleton& s, const std::vector<mg::Vec3>& p, int frames, double fps) {
+  double best = 1e9;
+  for (int lag = 4; lag <= 39; ++lag) best = std::min(best, mg::gait_measure(s, p.data(), frames, fps, lag).repetition);
+  return best;
+}
+double sd(const std::vector<double>& v) {
+  double m = 0, q = 0;
+  for (double x : v) m += x;
+  m /= v.size();
+  for (double x : v) q += (x - m) * (x - m);
+  return v.size() > 1 ? std::sqrt(q / (v.size() - 1)) : 0;
+}
+double mean(const std::vector<double>& v) {
+  double m = 0;
+  for (double x : v) m += x;
+  return m / v.size();
+}
+}  // namespace
+
+TEST_CASE("shipped model: strides and seeds vary like real steps and takes", "[shipped][gait]") {
+  const mg::Model& m = shipped().model;
+  mg::Skeleton canon;
+  REQUIRE(mg::skeleton_parse(read_src("data/skeletons/canonical.tsv"), &canon).ok());
+  mg::JointMap map;
+  REQUIRE(mg::jointmap_parse(read_src("data/skeletons/bandai.tsv"), canon, &map).ok());
+  mg::Walker walker;
+  REQUIRE(walker.init(m).ok());
+  const std::string manifest = read_src("data/manifest.tsv");
+  for (const char* style : {"normal", "old"}) {
+    // The real straight takes of the style (Bandai-Namco "walk" clips).
+    std::vector<double> lean_r, arm_r, rep_r;
+    size_t pos = 0;
+    while (pos < manifest.size()) {
+      size_t e = manifest.find('\n', pos);
+      if (e == std::string::npos) e = manifest.size();
+      const std::string line = manifest.substr(pos, e - pos);
+      pos = e + 1;
+      const size_t t1 = line.find('\t'), t2 = line.find('\t', t1 + 1);
+      if (line.empty() || line[0] == '#' || t1 == std::string::npos || t2 == std::string::npos) continue;
+      const std::string file = line.substr(0, t1);
+      if (line.substr(t1 + 1, t2 - t1 - 1) != style || file.find("_walk_") == std::string::npos) continue;
+      mg::Bvh bvh;
+      REQUIRE(mg::bvh_parse(read_src("data/" + file), &bvh).ok());
+      mg::Motion mo;
+      REQUIRE(mg::motion_from_bvh(bvh, canon, map, &mo).ok());
+      mg::Motion rs = mg::motion_resample(mo, mo.fps, m.config.fps);
+      const mg::GaitMeasures g = mg::gait_measure(canon, rs.positions.data(), rs.num_frames, rs.fps, 8);
+      lean_r.push_back(g.lean);
+      arm_r.push_back(g.arm_swing);
+      rep_r.push_back(best_repetition(canon, rs.positions, rs.num_frames, rs.fps));
+    }
+    REQUIRE(lean_r.size() >= 5);
+    std::vector<double> lean_g, arm_g, rep_g;
+    std::vector<float> mix, w(m.config.style_dim);
+    REQUIRE(mg::style_parse(m, style, &mix).ok());
+    for (uint32_t seed = 1; seed <= 5; ++seed) {
+      mg::style_w(walker.generator(), m, mix, seed, 1.0f, w.data());
+      mg::WalkOptions wo;
+      REQUIRE(mg::style_gait(m, mix, seed, 1.0f, &wo.gait));
+      std::vector<double> xz = {0, 0, 0, 12};
+      mg::CurveOptions co;
+      co.speed = wo.gait.gait.speed;
+      co.fps = m.config.fps;
+      mg::CurveSamples c;
+      REQUIRE(mg::curve_resample(xz.data(), 2, co, &c).ok());
+      mg::Walk walk;
+      REQUIRE(walker.generate(c, w.data(), wo, &walk).ok());
+      const mg::GaitMeasures g = mg::gait_measure(m.skeleton, walk.positions.data(), walk.frames, walk.fps, 8);
+      lean_g.push_back(g.lean);
+      arm_g.push_back(g.arm_swing);
+      rep_g.push_back(best_repetition(m.skeleton, walk.positions, walk.frames, walk.fps));
+    }
+    INFO(style << ": lean sd " << sd(lean_g) << " over seeds, " << sd(lean_r) << " over " << lean_r.size() << " real takes; arm swing sd "
+               << sd(arm_g) << " / " << sd(arm_r) << " cm; closest self-repetition " << mean(rep_g) << " / " << mean(rep_r) << " cm");
+    CHECK(sd(lean_g) >= 0.5 * sd(lean_r));
+    CHECK(sd(arm_g) >= 0.5 * sd(arm_r));
+    CHECK(mean(rep_g) >= 0.7 * mean(rep_r));  // strides differ: no metronome
+  }
+}
