@@ -1,36 +1,73 @@
-// distributed.h: data-parallel training over processes with LibTorch's c10d
-// and the Gloo backend (Debian's libtorch has both; headers need libgloo-dev).
+// distributed.h: data-parallel training over processes and machines with
+// LibTorch's c10d (TCPStore rendezvous) and the Gloo backend (Debian's
+// libtorch has both; headers need libgloo-dev).
 //
+//   mg::DistOptions o;
+//   mg::Status st = mg::dist_options_resolve(cli, &o);   // environment, then the command line
 //   mg::Dist dist;
-//   mg::Status st = dist.init(world_size, rank, port);   // rendezvous on 127.0.0.1:port
+//   st = dist.init(o);                                   // rendezvous at o.master_addr:o.master_port
 //   dist.average_gradients(module.parameters());         // after backward, before step
 //
-// Every rank draws the same full batch and trains on its slice, so averaged
-// gradients equal the gradients of the combined batch on one process.
+// Every rank draws the same full batch (same seed) and trains on its slice,
+// so ranks train on different windows and the averaged gradients equal the
+// gradients of the combined batch on one process, at any world size.
 #pragma once
 
 #include <torch/torch.h>
 
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "status.h"
 
 namespace mg {
 
+struct DistOptions {
+  int world_size = 1, rank = 0, local_rank = 0;
+  std::string master_addr = "127.0.0.1";
+  int master_port = 29500;
+  double timeout_s = 300;    // rendezvous, and any one collective (a dead or stuck peer)
+  bool agent_store = false;  // torchrun's agent serves the store (TORCHELASTIC_USE_AGENT_STORE)
+  std::string ifname;        // GLOO_SOCKET_IFNAME: the interface Gloo binds to
+  std::string source;        // where world size and rank came from ("torchrun", "SLURM", "command line")
+};
+
+// What the command line gave (unset: -1 / empty / 0). Settings come from the
+// environment as torchrun sets it (RANK, WORLD_SIZE, LOCAL_RANK,
+// MASTER_ADDR, MASTER_PORT), else from SLURM's (SLURM_PROCID, SLURM_NTASKS,
+// SLURM_LOCALID, the first host of SLURM_JOB_NODELIST), and the command
+// line overrides either.
+struct DistCli {
+  int world_size = -1, rank = -1, master_port = -1;
+  std::string master_addr;
+  double timeout_s = 0;
+};
+Status dist_options_resolve(const DistCli& cli, DistOptions* out);
+// The first host of a SLURM node list: "node[03-05,9],gpu1" -> "node03".
+std::string slurm_first_host(const std::string& nodelist);
+// The local address a socket to host would leave from (the interface that
+// reaches it), as text; an error when host does not resolve or has no route.
+Status local_address_towards(const std::string& host, int port, std::string* out);
+
 class Dist {
  public:
   Dist();
   ~Dist();
-  Status init(int world_size, int rank, int port);
+  Status init(const DistOptions& o);
+  // Throws (c10::Error) when a peer died or did not answer within the timeout.
   void average_gradients(const std::vector<torch::Tensor>& params);
   int world() const { return world_; }
   int rank() const { return rank_; }
+  double allreduce_ms() const { return allreduce_ms_; }  // total time in all-reduce
+  long long allreduce_bytes() const { return allreduce_bytes_; }
 
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
   int world_ = 1, rank_ = 0;
+  double allreduce_ms_ = 0;
+  long long allreduce_bytes_ = 0;
 };
 
 }  // namespace mg

@@ -273,8 +273,9 @@ int main(int argc, char** argv) {
 #ifdef MG_HAVE_TORCH
   mg::TrainOptions topt;
 #else
-  struct { std::string config_path, data_path, run_dir, from; long long iters = -1; bool resume = false; int batch = -1, world_size = 1, rank = 0, port = 29500; } topt;
+  struct { std::string config_path, data_path, run_dir, from; long long iters = -1; bool resume = false; int batch = -1; } topt;
 #endif
+  struct { int world_size = -1, rank = -1, master_port = -1; std::string master_addr; double timeout_s = 0; } dcli;
   CLI::App* train = app.add_subcommand("train", "train a MotionGAN model (LibTorch, CPU)");
   train->add_option("--config", topt.config_path, "model + training config (configs/*.json)");
   train->add_option("--data", topt.data_path, "dataset file from `mg data build`")->required();
@@ -283,9 +284,13 @@ int main(int argc, char** argv) {
   train->add_flag("--resume", topt.resume, "continue the run in --out from its checkpoint");
   train->add_option("--from", topt.from, "start --out from this run's checkpoint with --config's training settings (same model)");
   train->add_option("--batch", topt.batch, "batch size (overrides the config; with --world-size, the combined batch)")->check(whole_in(1, 4096));
-  train->add_option("--world-size", topt.world_size, "data-parallel processes (c10d + Gloo, rendezvous on 127.0.0.1)")->check(CLI::Range(1, 64));
-  train->add_option("--rank", topt.rank, "this process's rank (0 writes the run folder)")->check(CLI::Range(0, 63));
-  train->add_option("--port", topt.port, "rendezvous port on 127.0.0.1")->check(CLI::Range(1, 65535));
+  train->add_option("--world-size", dcli.world_size, "data-parallel processes (c10d + Gloo; default: WORLD_SIZE, else SLURM_NTASKS, else 1)")
+      ->check(whole_in(1, 4096));
+  train->add_option("--rank", dcli.rank, "this process's rank, 0 writes the run folder (default: RANK, else SLURM_PROCID, else 0)")->check(whole_in(0, 4095));
+  train->add_option("--master-addr", dcli.master_addr, "rank 0's address (default: MASTER_ADDR, else SLURM's first node, else 127.0.0.1)");
+  train->add_option("--master-port,--port", dcli.master_port, "rendezvous port (default: MASTER_PORT, else 29500)")->check(whole_in(1, 65535));
+  train->add_option("--dist-timeout", dcli.timeout_s, "seconds to wait for the rendezvous and for any peer in a step (default 300)")
+      ->check(number_in(1, 86400));
 
 #ifdef MG_HAVE_TORCH
   mg::ExportOptions eopt;
@@ -401,7 +406,14 @@ int main(int argc, char** argv) {
     if (!topt.resume && topt.config_path.empty()) return fail(mg::Status::error("--config is required unless --resume"));
     if (!topt.from.empty() && (topt.resume || topt.config_path.empty()))
       return fail(mg::Status::error("--from needs --config and cannot go with --resume"));
-    mg::Status st = mg::train_run(topt);
+    mg::DistCli dc;
+    dc.world_size = dcli.world_size;
+    dc.rank = dcli.rank;
+    dc.master_addr = dcli.master_addr;
+    dc.master_port = dcli.master_port;
+    dc.timeout_s = dcli.timeout_s;
+    mg::Status st = mg::dist_options_resolve(dc, &topt.dist);
+    if (st) st = mg::train_run(topt);
     return st ? 0 : fail(st);
 #else
     return run_in_torch_tool(argc, argv, "mg train");

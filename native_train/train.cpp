@@ -756,7 +756,8 @@ Status train_run(const TrainOptions& o) {
 Status train_run_impl(const TrainOptions& o) {
   Trainer t;
   std::string text;
-  if (o.rank == 0) MG_TRY(mkdir_p(o.run_dir));
+  const int world = o.dist.world_size, rank = o.dist.rank;
+  if (rank == 0) MG_TRY(mkdir_p(o.run_dir));
   const bool from = !o.from.empty();
   if (from) {
     // A second stage: the source run's state under the new training settings.
@@ -781,12 +782,15 @@ Status train_run_impl(const TrainOptions& o) {
   if (o.batch > 0) tc.batch = o.batch;
   if (tc.batch < 1 || tc.batch > kMaxBatch) return errorf("batch %d is outside [1, %d]", tc.batch, kMaxBatch);
   train_set_threads(tc.threads);
+  if (tc.batch % world != 0) return errorf("batch %d does not split over %d processes", tc.batch, world);
   Dist dist;
-  MG_TRY(dist.init(o.world_size, o.rank, o.port));
-  if (tc.batch % o.world_size != 0) return errorf("batch %d does not split over %d processes", tc.batch, o.world_size);
-  const bool writer = o.rank == 0;
-  const int local = tc.batch / o.world_size;
-  auto slice = [&](const torch::Tensor& x) { return x.slice(0, o.rank * local, (o.rank + 1) * local); };
+  MG_TRY(dist.init(o.dist));
+  const bool writer = rank == 0;
+  if (world > 1 && writer && !o.quiet)
+    std::fprintf(stderr, "train: world size %d, rank %d, master %s:%d (%s)\n", world, rank, o.dist.master_addr.c_str(), o.dist.master_port,
+                 o.dist.source.c_str());
+  const int local = tc.batch / world;
+  auto slice = [&](const torch::Tensor& x) { return x.slice(0, rank * local, (rank + 1) * local); };
 
   std::string bytes;
   MG_TRY(file_read_safetensors(o.data_path, &bytes, kMaxDatasetBytes));
@@ -866,7 +870,7 @@ Status train_run_impl(const TrainOptions& o) {
                  static_cast<int>(mc.fps * 10), model_macs(mc, window) / 1e6, window,
                  d_params,
                  td.entries.size(), sampler.styles_available(), data.styles.size(), tc.batch, tc.threads);
-    if (o.world_size > 1) std::fprintf(stderr, "train: data parallel over %d processes, %d windows each\n", o.world_size, local);
+    if (world > 1) std::fprintf(stderr, "train: data parallel over %d processes, %d windows each\n", world, local);
   }
 
   // A fresh run (or a new stage) has a checkpoint from its start, so even an
@@ -918,14 +922,24 @@ Status train_run_impl(const TrainOptions& o) {
     auto style_fake = torch::randint(static_cast<int64_t>(data.styles.size()), {B}, torch::kLong);
     if (mc.phase) train_fake_phase(t.st, style_fake, &cond.feat, t.rng);
     auto z = torch::randn({B, mc.z_dim});
-    if (o.world_size > 1) {
+    if (world > 1) {
       real = {slice(real.pose), slice(real.feat), slice(real.style)};
       cond = {slice(cond.pose), slice(cond.feat), slice(cond.style)};
       style_fake = slice(style_fake);
       z = slice(z);
     }
 
-    Losses l = train_step(t.st, opt_g, opt_d, dist, real, cond, style_fake, z, tc, t.lengths);
+    Losses l;
+    try {
+      l = train_step(t.st, opt_g, opt_d, dist, real, cond, style_fake, z, tc, t.lengths);
+    } catch (const std::exception& e) {
+      if (world == 1) throw;
+      std::string m = e.what();
+      if (size_t nl = m.find('\n'); nl != std::string::npos) m.resize(nl);
+      result = errorf("rank %d: iteration %lld: a peer stopped or did not answer within %g s (%s)%s", rank, t.st.iter + 1, o.dist.timeout_s,
+                      m.c_str(), writer ? "; the last checkpoint is kept" : "");
+      break;
+    }
     if (!std::isfinite(l.g_total) || !std::isfinite(l.d_total)) {
       result = errorf("losses became non-finite at iteration %lld (G %g, D %g); the last checkpoint is kept", t.st.iter + 1, l.g_total, l.d_total);
       break;
@@ -986,6 +1000,9 @@ Status train_run_impl(const TrainOptions& o) {
     if (plot_losses_svg(log, &svg).ok()) MG_TRY(file_write_atomic(o.run_dir + "/loss.svg", svg));
   }
   if (!o.quiet && writer) std::fprintf(stderr, "train: done, %lld iterations, %s of training\n", t.st.iter, format_duration(t.seconds + bar.elapsed_s()).c_str());
+  if (!o.quiet && writer && world > 1 && t.st.iter > start_iter)
+    std::fprintf(stderr, "train: all-reduce: %.2f MB of gradients per iteration, %.2f ms per iteration (mean over %lld)\n",
+                 dist.allreduce_bytes() / 1e6 / (t.st.iter - start_iter), dist.allreduce_ms() / (t.st.iter - start_iter), t.st.iter - start_iter);
   return Status();
 }
 

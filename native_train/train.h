@@ -19,6 +19,7 @@
 #include "gait.h"
 #include "model.h"
 #include "model_config.h"
+#include "distributed.h"
 #include "status.h"
 
 namespace mg {
@@ -76,9 +77,9 @@ struct TrainOptions {
   std::string from;
   bool quiet = false;
   int batch = -1;        // overrides the config when > 0 (the combined batch of all ranks)
-  int world_size = 1;    // data-parallel processes (c10d + Gloo on 127.0.0.1)
-  int rank = 0;          // only rank 0 writes the run folder
-  int port = 29500;
+  // Data-parallel processes (see distributed.h). Only rank 0 writes the run
+  // folder; with --resume every rank reads it, so it must be shared.
+  DistOptions dist;
 };
 
 Status train_run(const TrainOptions& opt);

@@ -1,9 +1,15 @@
 // Trainer tests (built only with LibTorch).
-#include <cmath>
-#include <cstdlib>
+#include <sys/wait.h>
 #include <unistd.h>
 
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <functional>
+
 #include "dataset.h"
+#include "distributed.h"
 #include "export.h"
 #include "io.h"
 #include "model.h"
@@ -215,31 +221,213 @@ TEST_CASE("trainer: --from starts a second stage with new training settings, sam
   CHECK_THAT(st3.message(), Catch::Matchers::Contains("model section differs"));
 }
 
-TEST_CASE("trainer: 2 processes on localhost match 1 process with the combined batch", "[trainer][distributed]") {
-  const std::string data = tiny_dataset(), mg = MG_BIN, cfg = src_path("configs/tiny.json");
-  const std::string one = tmp_dir("dist_one"), two = tmp_dir("dist_two");
-  const int port = 20000 + static_cast<int>(getpid() % 20000);
-  const std::string common = " train --config '" + cfg + "' --data '" + data + "' --iters 20 --batch 8 ";
-  REQUIRE(std::system(("OPENBLAS_NUM_THREADS=1 '" + mg + "'" + common + "--out '" + one + "' > /dev/null 2>&1").c_str()) == 0);
-  const std::string ranks = "OPENBLAS_NUM_THREADS=1 timeout 120 '" + mg + "'" + common + "--out '" + two + "' --world-size 2 --port " +
-                            std::to_string(port);
-  REQUIRE(std::system(("(" + ranks + " --rank 1 > /dev/null 2>&1 &) ; " + ranks + " --rank 0 > /dev/null 2>&1").c_str()) == 0);
-  const std::string init = tmp_dir("dist_init");
-  REQUIRE(std::system(("OPENBLAS_NUM_THREADS=1 '" + mg + "'" + " train --config '" + cfg + "' --data '" + data + "' --iters 0 --out '" + init +
-                       "' > /dev/null 2>&1").c_str()) == 0);
-  auto p0 = params(init), pa = params(one), pb = params(two);
+namespace {
+
+const std::string kCommon = " train --config '" + src_path("configs/tiny.json") + "' --batch 8 ";
+
+std::string train_cmd(const std::string& env, const std::string& out, const std::string& extra, const std::string& iters = "20") {
+  return "OPENBLAS_NUM_THREADS=1 " + env + " timeout 120 '" + std::string(MG_BIN) + "'" + kCommon + "--iters " + iters + " --data '" + tiny_dataset() +
+         "' --out '" + out + "' " + extra;
+}
+
+// |update(run) - update(one process, combined batch)| / |update|. Adam turns
+// float-rounding noise in near-zero gradients into full-size steps, so the
+// whole update is compared, not single weights.
+double update_difference(const std::string& run) {
+  static std::string one, init;
+  if (one.empty()) {
+    one = tmp_dir("dist_one");
+    init = tmp_dir("dist_init");
+    REQUIRE(std::system((train_cmd("", one, "") + " > /dev/null 2>&1").c_str()) == 0);
+    REQUIRE(std::system((train_cmd("", init, "", "0") + " > /dev/null 2>&1").c_str()) == 0);
+  }
+  auto p0 = params(init), pa = params(one), pb = params(run);
   REQUIRE(pa.size() == pb.size());
-  // Adam turns float-rounding noise in near-zero gradients into full-size
-  // steps, so compare the whole update, not single weights.
   double diff = 0, upd = 0;
   for (size_t i = 0; i < pa.size(); ++i) {
     diff += (pa[i] - pb[i]).pow(2).sum().item<double>();
     upd += (pa[i] - p0[i]).pow(2).sum().item<double>();
   }
-  const double rel = std::sqrt(diff / upd);
+  REQUIRE(upd > 0);
+  return std::sqrt(diff / upd);
+}
+
+int test_port(int k) { return 20000 + static_cast<int>((getpid() * 7 + k * 131) % 20000); }
+
+// Runs `a` in the background and `b` in the foreground; both exit codes.
+std::pair<int, int> run_pair(const std::string& a, const std::string& b) {
+  const std::string rc = std::string(MG_BINARY_DIR) + "/trainer_pair_rc";
+  std::remove(rc.c_str());
+  int fg = std::system(("({ " + a + "; } > /dev/null 2>&1; echo $? > '" + rc + "') & { " + b + "; } > /dev/null 2>&1; st=$?; wait; exit $st").c_str());
+  std::string text;
+  mg::file_read(rc, &text, 100);
+  return {std::atoi(text.c_str()), WEXITSTATUS(fg)};
+}
+
+}  // namespace
+
+TEST_CASE("trainer: 2 processes on localhost match 1 process with the combined batch", "[trainer][distributed]") {
+  const std::string two = tmp_dir("dist_two"), port = std::to_string(test_port(1));
+  const std::string cmd = train_cmd("", two, "--world-size 2 --master-port " + port);
+  auto [r1, r0] = run_pair(cmd + " --rank 1", cmd + " --rank 0");
+  CHECK(r1 == 0);
+  REQUIRE(r0 == 0);
+  const double rel = update_difference(two);
   INFO("|update(2 processes) - update(1 process)| / |update| = " << rel);
-  CHECK(upd > 0);
   CHECK(rel < 0.05);
+}
+
+TEST_CASE("trainer: ranks from the environment meet at MASTER_ADDR 127.0.0.2", "[trainer][distributed]") {
+  // Nothing in the test sets --master-addr: both ranks take it from the
+  // environment. (rank 0's store listens on every local address, so only the
+  // namespace test below proves that no rank dials 127.0.0.1 regardless.)
+  const std::string two = tmp_dir("dist_env"), env = "MASTER_ADDR=127.0.0.2 MASTER_PORT=" + std::to_string(test_port(2)) + " WORLD_SIZE=2";
+  const std::string log = two + ".log";
+  auto [r1, r0] = run_pair(train_cmd(env + " RANK=1", two, ""), train_cmd(env + " RANK=0", two, "2> '" + log + "'"));
+  CHECK(r1 == 0);
+  REQUIRE(r0 == 0);
+  std::string err;
+  mg::file_read(log, &err, 1 << 20);
+  INFO(err);
+  CHECK(err.find("train: world size 2, rank 0, master 127.0.0.2:") != std::string::npos);
+  const double rel = update_difference(two);
+  INFO("relative update difference " << rel);
+  CHECK(rel < 0.05);
+}
+
+TEST_CASE("trainer: torchrun launches mg train as 2 ranks that match 1 process", "[trainer][distributed]") {
+  if (std::system("/usr/bin/python3 -c 'import torch.distributed.run' > /dev/null 2>&1") != 0) {
+    WARN("skipped: /usr/bin/python3 with torch.distributed.run (python3-torch) is not installed");
+    return;
+  }
+  const std::string run = tmp_dir("dist_torchrun"), logs = tmp_dir("dist_torchrun_logs");
+  // Debian's torch 1.13 under Python 3.11 crashes with the default --redirects 0.
+  const std::string cmd = "OPENBLAS_NUM_THREADS=1 timeout 120 /usr/bin/python3 -m torch.distributed.run --no_python --nproc_per_node 2 "
+                          "--redirects 1 --tee 2 --log_dir '" + logs + "' --master_addr 127.0.0.1 --master_port " + std::to_string(test_port(3)) +
+                          " '" + std::string(MG_BIN) + "'" + kCommon + "--iters 20 --data '" + tiny_dataset() + "' --out '" + run + "' > '" + logs + ".out' 2>&1";
+  const int rc = std::system(cmd.c_str());
+  std::string out;
+  mg::file_read(logs + ".out", &out, 1 << 20);
+  INFO(out);
+  REQUIRE(rc == 0);
+  CHECK(out.find("world size 2, rank 0, master 127.0.0.1:") != std::string::npos);
+  const double rel = update_difference(run);
+  INFO("relative update difference " << rel);
+  CHECK(rel < 0.05);
+}
+
+TEST_CASE("trainer: ranks in two network namespaces meet over a veth pair", "[trainer][distributed]") {
+  const std::string tag = std::to_string(getpid() % 100000), a = "mgA" + tag, b = "mgB" + tag, va = "mgva" + tag, vb = "mgvb" + tag;
+  auto sh = [](const std::string& c) { return std::system((c + " > /dev/null 2>&1").c_str()); };
+  if (geteuid() != 0 || sh("ip netns add " + a) != 0) {
+    WARN("skipped: needs root and `ip netns` (the loopback tests above still run)");
+    return;
+  }
+  struct Cleanup {
+    std::function<void()> f;
+    ~Cleanup() { f(); }
+  } cleanup{[&] { sh("ip netns del " + a + "; ip netns del " + b); }};
+  REQUIRE(sh("ip netns add " + b) == 0);
+  REQUIRE(sh("ip link add " + va + " type veth peer name " + vb) == 0);
+  REQUIRE(sh("ip link set " + va + " netns " + a + " && ip link set " + vb + " netns " + b) == 0);
+  REQUIRE(sh("ip -n " + a + " addr add 10.213.7.1/24 dev " + va + " && ip -n " + a + " link set " + va + " up && ip -n " + a + " link set lo up") == 0);
+  REQUIRE(sh("ip -n " + b + " addr add 10.213.7.2/24 dev " + vb + " && ip -n " + b + " link set " + vb + " up && ip -n " + b + " link set lo up") == 0);
+  // Rank 1's namespace has its own loopback: rank 0's store is only at 10.213.7.1.
+  const std::string two = tmp_dir("dist_netns"), env = "MASTER_ADDR=10.213.7.1 MASTER_PORT=" + std::to_string(test_port(4)) + " WORLD_SIZE=2";
+  auto [r1, r0] = run_pair("ip netns exec " + b + " env " + train_cmd(env + " RANK=1", two, "--dist-timeout 30"),
+                           "ip netns exec " + a + " env " + train_cmd(env + " RANK=0", two, "--dist-timeout 30"));
+  CHECK(r1 == 0);
+  REQUIRE(r0 == 0);
+  const double rel = update_difference(two);
+  INFO("relative update difference " << rel);
+  CHECK(rel < 0.05);
+}
+
+TEST_CASE("trainer: a rank that dies or never comes stops the others with an error", "[trainer][distributed]") {
+  const std::string run = tmp_dir("dist_dead"), port = std::to_string(test_port(5));
+  const std::string cmd = "'" + std::string(MG_BIN) + "' train --config '" + src_path("configs/tiny.json") + "' --data '" +
+                          tiny_dataset() + "' --iters 100000000 --batch 8 --world-size 2 --master-port " + port + " --dist-timeout 20 --out '";
+  const std::string log = run + ".log";
+  // Rank 1 is killed 3 s in (mid-run: the tiny config runs about 50 it/s).
+  const auto t0 = std::chrono::steady_clock::now();
+  // (mg execs mg-torch in the same process, so $p is the training process.)
+  auto [r1, r0] = run_pair("{ OPENBLAS_NUM_THREADS=1 " + cmd + run + "_1' --rank 1 & p=$!; sleep 3; kill -9 $p; wait $p; }",
+                           "OPENBLAS_NUM_THREADS=1 timeout 100 " + cmd + run + "' --rank 0 2> '" + log + "'");
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::string err;
+  mg::file_read(log, &err, 1 << 20);
+  INFO(err);
+  CHECK(r0 == 1);  // an error, not the 124 of timeout
+  CHECK(secs < 30);
+  CHECK(err.find("rank 0: iteration") != std::string::npos);
+  CHECK(err.find("a peer stopped") != std::string::npos);
+  // A peer that never arrives: rank 0 alone gives up after the timeout.
+  const auto t1 = std::chrono::steady_clock::now();
+  const int rc = std::system(("OPENBLAS_NUM_THREADS=1 timeout 60 '" + std::string(MG_BIN) + "' train --config '" + src_path("configs/tiny.json") + "' --data '" +
+                              tiny_dataset() + "' --iters 5 --world-size 2 --rank 0 --master-port " + std::to_string(test_port(6)) + " --dist-timeout 3 --out '" +
+                              run + "_alone' 2> '" + log + "'").c_str());
+  mg::file_read(log, &err, 1 << 20);
+  INFO(err);
+  CHECK(WEXITSTATUS(rc) == 1);
+  CHECK(std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count() < 20);
+  CHECK(err.find("rendezvous at 127.0.0.1:") != std::string::npos);
+}
+
+TEST_CASE("trainer: world size, rank and master come from torchrun's or SLURM's environment", "[trainer][distributed]") {
+  const char* vars[] = {"RANK", "WORLD_SIZE", "LOCAL_RANK", "MASTER_ADDR", "MASTER_PORT", "SLURM_PROCID", "SLURM_NTASKS", "SLURM_LOCALID",
+                        "SLURM_JOB_NODELIST", "TORCHELASTIC_USE_AGENT_STORE", "GLOO_SOCKET_IFNAME"};
+  auto clear = [&] {
+    for (const char* v : vars) unsetenv(v);
+  };
+  clear();
+  mg::DistOptions o;
+  REQUIRE(mg::dist_options_resolve(mg::DistCli(), &o).ok());
+  CHECK(o.world_size == 1);
+  CHECK(o.rank == 0);
+  CHECK(o.master_addr == "127.0.0.1");
+  CHECK(o.master_port == 29500);
+  setenv("RANK", "3", 1);
+  setenv("WORLD_SIZE", "4", 1);
+  setenv("MASTER_ADDR", "10.1.2.3", 1);
+  setenv("MASTER_PORT", "1234", 1);
+  setenv("TORCHELASTIC_USE_AGENT_STORE", "True", 1);
+  REQUIRE(mg::dist_options_resolve(mg::DistCli(), &o).ok());
+  CHECK(o.rank == 3);
+  CHECK(o.world_size == 4);
+  CHECK(o.master_addr == "10.1.2.3");
+  CHECK(o.master_port == 1234);
+  CHECK(o.agent_store);
+  mg::DistCli cli;
+  cli.rank = 1;
+  cli.master_addr = "10.9.9.9";
+  REQUIRE(mg::dist_options_resolve(cli, &o).ok());  // the command line wins
+  CHECK(o.rank == 1);
+  CHECK(o.master_addr == "10.9.9.9");
+  cli.rank = 4;
+  mg::Status st = mg::dist_options_resolve(cli, &o);
+  CHECK(st.message().find("rank 4 is outside a world of 4") != std::string::npos);
+  setenv("RANK", "x1", 1);
+  CHECK(mg::dist_options_resolve(mg::DistCli(), &o).message().find("RANK") != std::string::npos);
+  clear();
+  setenv("RANK", "0", 1);
+  CHECK(mg::dist_options_resolve(mg::DistCli(), &o).message().find("not WORLD_SIZE") != std::string::npos);
+  clear();
+  setenv("SLURM_PROCID", "5", 1);
+  setenv("SLURM_NTASKS", "8", 1);
+  setenv("SLURM_JOB_NODELIST", "gpu[07-08,11],login1", 1);
+  REQUIRE(mg::dist_options_resolve(mg::DistCli(), &o).ok());
+  CHECK(o.rank == 5);
+  CHECK(o.world_size == 8);
+  CHECK(o.master_addr == "gpu07");
+  CHECK(o.source == "SLURM environment");
+  clear();
+  CHECK(mg::slurm_first_host("node1") == "node1");
+  CHECK(mg::slurm_first_host("a,b") == "a");
+  CHECK(mg::slurm_first_host("n[3-5]") == "n3");
+  std::string local;
+  REQUIRE(mg::local_address_towards("127.0.0.2", 29500, &local).ok());
+  CHECK(local.rfind("127.", 0) == 0);
+  CHECK_FALSE(mg::local_address_towards("no-such-host.invalid", 1, &local).ok());
 }
 
 // Random yaw augmentation is built in: poses and inputs live in the path's
