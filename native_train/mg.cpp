@@ -273,7 +273,7 @@ int main(int argc, char** argv) {
 #ifdef MG_HAVE_TORCH
   mg::TrainOptions topt;
 #else
-  struct { std::string config_path, data_path, run_dir, from; long long iters = -1; bool resume = false; int batch = -1; } topt;
+  struct { std::string config_path, data_path, run_dir, from; long long iters = -1; bool resume = false; int batch = -1, threads = -1; } topt;
 #endif
   struct { int world_size = -1, rank = -1, master_port = -1; std::string master_addr; double timeout_s = 0; } dcli;
   CLI::App* train = app.add_subcommand("train", "train a MotionGAN model (LibTorch, CPU)");
@@ -284,6 +284,7 @@ int main(int argc, char** argv) {
   train->add_flag("--resume", topt.resume, "continue the run in --out from its checkpoint");
   train->add_option("--from", topt.from, "start --out from this run's checkpoint with --config's training settings (same model)");
   train->add_option("--batch", topt.batch, "batch size (overrides the config; with --world-size, the combined batch)")->check(whole_in(1, 4096));
+  train->add_option("--threads", topt.threads, "LibTorch threads of this process (overrides the config)")->check(whole_in(1, 256));
   train->add_option("--world-size", dcli.world_size, "data-parallel processes (c10d + Gloo; default: WORLD_SIZE, else SLURM_NTASKS, else 1)")
       ->check(whole_in(1, 4096));
   train->add_option("--rank", dcli.rank, "this process's rank, 0 writes the run folder (default: RANK, else SLURM_PROCID, else 0)")->check(whole_in(0, 4095));

@@ -781,6 +781,7 @@ Status train_run_impl(const TrainOptions& o) {
   if (o.iters >= 0) tc.iters = o.iters;
   if (o.batch > 0) tc.batch = o.batch;
   if (tc.batch < 1 || tc.batch > kMaxBatch) return errorf("batch %d is outside [1, %d]", tc.batch, kMaxBatch);
+  if (o.threads > 0) tc.threads = o.threads;
   train_set_threads(tc.threads);
   if (tc.batch % world != 0) return errorf("batch %d does not split over %d processes", tc.batch, world);
   Dist dist;

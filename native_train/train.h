@@ -77,6 +77,7 @@ struct TrainOptions {
   std::string from;
   bool quiet = false;
   int batch = -1;        // overrides the config when > 0 (the combined batch of all ranks)
+  int threads = -1;      // LibTorch threads per process; overrides the config when > 0
   // Data-parallel processes (see distributed.h). Only rank 0 writes the run
   // folder; with --resume every rank reads it, so it must be shared.
   DistOptions dist;

@@ -277,6 +277,19 @@ TEST_CASE("trainer: 2 processes on localhost match 1 process with the combined b
   CHECK(rel < 0.05);
 }
 
+TEST_CASE("trainer: a run of 2 ranks resumes as 1 process and ends where one process would", "[trainer][distributed]") {
+  const std::string run = tmp_dir("dist_resume"), port = std::to_string(test_port(7));
+  const std::string cmd = train_cmd("", run, "--world-size 2 --master-port " + port, "10");
+  auto [r1, r0] = run_pair(cmd + " --rank 1", cmd + " --rank 0");
+  CHECK(r1 == 0);
+  REQUIRE(r0 == 0);
+  REQUIRE(std::system(("OPENBLAS_NUM_THREADS=1 timeout 120 '" + std::string(MG_BIN) + "' train --resume --iters 20 --batch 8 --out '" + run +
+                       "' --data '" + tiny_dataset() + "' > /dev/null 2>&1").c_str()) == 0);
+  const double rel = update_difference(run);
+  INFO("relative update difference " << rel);
+  CHECK(rel < 0.05);
+}
+
 TEST_CASE("trainer: ranks from the environment meet at MASTER_ADDR 127.0.0.2", "[trainer][distributed]") {
   // Nothing in the test sets --master-addr: both ranks take it from the
   // environment. (rank 0's store listens on every local address, so only the
