@@ -51,12 +51,16 @@ test('a path drawn with the mouse is followed by the skeleton', async () => {
   await page.mouse.down();
   for (const p of poly.slice(1)) await page.mouse.move(...toPx(...p), { steps: 2 });
   await page.mouse.up();
+  const upAt = await page.evaluate(() => performance.now());
   await page.waitForFunction(() => window.__mg.frames > 40 && !window.__mg.error, null, { timeout: 10000 });
   const { positions, frames, joints } = await page.evaluate(() => ({ positions: Array.from(window.__mg.positions), frames: window.__mg.frames, joints: 21 }));
   const d = meanDistance(positions, frames, joints, poly);
   assert.ok(d < 0.25, `mean root distance to the drawn path ${d.toFixed(3)} m`);
   // Issue 12: a new stroke's walk starts at its beginning, not at the old frame.
-  assert.ok(await page.evaluate(() => window.__mg.frame) < 20, 'the walk restarts at the new stroke');
+  // (The frame of a render after the mouse went up: the one before it may still show the old frame.)
+  await page.waitForFunction((t) => window.__mg.frameClock > t, upAt, { timeout: 5000 });
+  const fr = await page.evaluate(() => window.__mg.frame);
+  assert.ok(fr < 20, `the walk restarts at the new stroke (frame ${fr.toFixed(1)} after it)`);
   await page.close();
 });
 
