@@ -33,9 +33,11 @@ add_custom_target(web ALL
   COMMENT "Assembling the page in ${WEB}")
 
 if(MG_NODE AND EXISTS /usr/bin/chromium AND EXISTS ${PROJECT_SOURCE_DIR}/node_modules/playwright-core)
-  add_test(NAME browser_page COMMAND ${MG_NODE} --test-reporter=tap --test ${PROJECT_SOURCE_DIR}/tests/browser/test_page.mjs)
-  set_tests_properties(browser_page PROPERTIES ENVIRONMENT "MG_WEB=${WEB};MG_SRC=${PROJECT_SOURCE_DIR};MG_ARTIFACTS=${CMAKE_BINARY_DIR}/artifacts"
-                                               TIMEOUT 300)
+  foreach(t page page_ux)
+    add_test(NAME browser_${t} COMMAND ${MG_NODE} --test-reporter=tap --test ${PROJECT_SOURCE_DIR}/tests/browser/test_${t}.mjs)
+    set_tests_properties(browser_${t} PROPERTIES ENVIRONMENT "MG_WEB=${WEB};MG_SRC=${PROJECT_SOURCE_DIR};MG_ARTIFACTS=${CMAKE_BINARY_DIR}/artifacts"
+                                                 TIMEOUT 300)
+  endforeach()
 else()
   message(STATUS "browser tests skipped: need node, /usr/bin/chromium and node_modules (scripts/deps.sh)")
 endif()

@@ -171,6 +171,9 @@ val positions() {
   return val(emscripten::typed_memory_view(f.size(), f.data()));
 }
 
+// Planted feet of the last walk: Uint8Array view, frames x 2 (left, right), 1 where the cleanup locked the foot.
+val contacts() { return val(emscripten::typed_memory_view(g.walk.contact.size(), g.walk.contact.data())); }
+
 val parents() { return val::array(g.model.skeleton.parents.begin(), g.model.skeleton.parents.end()); }
 val joints() {
   val a = val::array();
@@ -352,6 +355,7 @@ EMSCRIPTEN_BINDINGS(mg) {
   emscripten::function("generate", &generate);
   emscripten::function("naturalSpeed", &natural_speed);
   emscripten::function("positions", &positions);
+  emscripten::function("contacts", &contacts);
   emscripten::function("parents", &parents);
   emscripten::function("joints", &joints);
   emscripten::function("fps", &fps);

@@ -10,8 +10,8 @@ const MODEL_ID = 'default';
 const VIEW_M = 7;  // the path canvas shows [-VIEW_M, VIEW_M] metres
 
 const state = { path: [], style: 'normal', speed: 0, seed: 1, strength: 1 };  // speed 0: the mix's natural speed
-let mg, styles = [], weights = [], frames = 0, fps = 15, positions = null, parents = [];
-let undoStack = [], frame = 0, playing = true, pending = false;  // frame: fractional while playing
+let mg, styles = [], weights = [], frames = 0, fps = 15, positions = null, parents = [], jointNames = [], contacts = null;
+let undoStack = [], redoStack = [], frame = 0, playing = true, pending = false;  // frame: fractional while playing
 const hook = window.__mg = { ready: false, error: null, generateMs: 0, state, frames: 0 };
 
 let linkNote = '';  // a problem with the opened link: stays until the user changes something
@@ -50,7 +50,7 @@ function buildSliders() {
   box.innerHTML = '';
   styles.forEach((name, i) => {
     const l = document.createElement('label');
-    l.innerHTML = `<span>${name}</span><input type="range" min="-1" max="1.5" step="0.05" data-i="${i}" aria-label="${name}"><output></output>`;
+    l.innerHTML = `<span>${name}</span><input type="range" min="-1.5" max="1.5" step="0.05" data-i="${i}" aria-label="${name}"><output></output>`;
     box.appendChild(l);
   });
   box.addEventListener('input', (e) => {
@@ -79,6 +79,11 @@ function syncSliders() {
   $('natural').parentElement.title = natural > 0 ? `the mix's own speed, ${natural.toFixed(2)} m/s, from the real takes` : 'this model stores no natural speed: 1.3 m/s';
   $('strength').value = state.strength; $('strengthv').textContent = state.strength.toFixed(2);
   $('seed').value = state.seed;
+  if (document.activeElement !== $('expr')) { $('expr').value = state.style; setExprError(''); }
+}
+function setExprError(text) {
+  $('exprerr').textContent = text;
+  $('expr').setAttribute('aria-invalid', text ? 'true' : 'false');
 }
 
 // ---- style map: PCA of the per-style mean w -------------------------------
@@ -103,25 +108,53 @@ function pca2(vectors) {
   }
   return X.map((x) => comps.map((q) => x.reduce((a, b, k) => a + b * q[k], 0)));
 }
+// A canvas drawn in CSS pixels at the screen's resolution: its backing store
+// follows its displayed size times devicePixelRatio.
+function hidpi(c, cssW, cssH) {
+  const dpr = window.devicePixelRatio || 1, w = Math.round(cssW * dpr), h = Math.round(cssH * dpr);
+  if (c.width !== w || c.height !== h) { c.width = w; c.height = h; }
+  const g = c.getContext('2d');
+  g.setTransform(w / cssW, 0, 0, h / cssH, 0, 0);
+  return g;
+}
+let mapFocus = -1;  // the style the keyboard is on
+let MAP_W = 320, MAP_H = 220;  // the map's displayed size in CSS pixels
 function drawMap() {
-  const c = $('map'), g = c.getContext('2d');
-  g.clearRect(0, 0, c.width, c.height);
+  const c = $('map');
+  MAP_W = Math.max(c.clientWidth, 200); MAP_H = Math.round(Math.min(MAP_W * 0.62, 260));
+  c.style.height = `${MAP_H}px`;
+  const g = hidpi(c, MAP_W, MAP_H);
+  g.clearRect(0, 0, MAP_W, MAP_H);
   const xs = mapPts.map((p) => p[0]), ys = mapPts.map((p) => p[1]);
   const [x0, x1, y0, y1] = [Math.min(...xs), Math.max(...xs), Math.min(...ys), Math.max(...ys)];
-  const px = (p) => [20 + (p[0] - x0) / (x1 - x0 || 1) * (c.width - 90), 15 + (p[1] - y0) / (y1 - y0 || 1) * (c.height - 30)];
+  const px = (p) => [14 + (p[0] - x0) / (x1 - x0 || 1) * (MAP_W - 28), 14 + (p[1] - y0) / (y1 - y0 || 1) * (MAP_H - 40)];
   hook.mapPixel = (i) => px(mapPts[i]);
+  g.font = '11px system-ui';
+  const placed = [], boxes = [];
   mapPts.forEach((p, i) => {
     const [x, y] = px(p);
     const w = weights[i] || 0;
-    g.fillStyle = w > 0 ? `rgba(31,119,180,${0.35 + 0.65 * Math.min(w, 1)})` : w < 0 ? '#d62728' : '#99a';
+    g.fillStyle = w > 0 ? `rgba(31,119,180,${0.35 + 0.65 * Math.min(w, 1)})` : w < 0 ? '#d62728' : '#7a8494';
     g.beginPath(); g.arc(x, y, 4 + 5 * Math.min(Math.abs(w), 1), 0, 7); g.fill();
-    g.fillStyle = '#333'; g.font = '11px system-ui'; g.fillText(styles[i], x + 7, y + 4);
+    if (i === mapFocus) { g.strokeStyle = '#1f5f99'; g.lineWidth = 2; g.beginPath(); g.arc(x, y, 11, 0, 7); g.stroke(); }
   });
-  g.fillStyle = '#889'; g.fillText('style map: PCA of w', 6, c.height - 4);
+  // Labels: the first of right, left, above, below that stays inside and overlaps no label placed before.
+  mapPts.forEach((p, i) => {
+    const [x, y] = px(p), tw = g.measureText(styles[i]).width, th = 11;
+    const spots = [[x + 8, y + 4], [x - 8 - tw, y + 4], [x - tw / 2, y - 9], [x - tw / 2, y + 17]];
+    const hit = (a) => a[0] < 1 || a[0] + tw > MAP_W - 1 || a[1] - th < 1 || a[1] > MAP_H - 16 ||
+      boxes.some((b) => a[0] < b[0] + b[2] && a[0] + tw > b[0] && a[1] - th < b[1] && a[1] > b[1] - b[3]);
+    const at = spots.find((a) => !hit(a)) || spots.map((a) => [Math.min(Math.max(a[0], 1), MAP_W - 1 - tw), a[1]]).find((a) => !hit(a)) || spots[0];
+    boxes.push([at[0], at[1], tw, th]);
+    placed.push({ name: styles[i], x: at[0], y: at[1], w: tw, h: th });
+    g.fillStyle = '#1d2430'; g.fillText(styles[i], at[0], at[1]);
+  });
+  hook.mapLabels = placed;
+  g.fillStyle = '#4a5260'; g.fillText('style map: PCA of w (click a dot, or between dots to blend)', 6, MAP_H - 4);
 }
 function mapPick(ev) {
   const c = $('map'), r = c.getBoundingClientRect();
-  const x = (ev.clientX - r.left) * c.width / r.width, y = (ev.clientY - r.top) * c.height / r.height;
+  const x = (ev.clientX - r.left) * MAP_W / r.width, y = (ev.clientY - r.top) * MAP_H / r.height;
   // Inverse-distance weights over the three nearest styles: a click on a dot is that style.
   const d = mapPts.map((_, i) => { const [px, py] = hook.mapPixel(i); return [Math.hypot(px - x, py - y), i]; }).sort((a, b) => a[0] - b[0]);
   weights = new Array(styles.length).fill(0);
@@ -139,14 +172,16 @@ const pathCanvas = $('path');
 // The canvas is the ground seen from above as the 3-D view (three.js, y up,
 // right-handed) shows it: +x to the right and +z down the canvas, so a right
 // turn drawn here is a right turn of the skeleton.
-const toPx = ([x, z]) => [(x / VIEW_M + 1) / 2 * pathCanvas.width, (z / VIEW_M + 1) / 2 * pathCanvas.height];
+let PATH_PX = 480;  // the path canvas's displayed size in CSS pixels
+const toPx = ([x, z]) => [(x / VIEW_M + 1) / 2 * PATH_PX, (z / VIEW_M + 1) / 2 * PATH_PX];
 const toM = (ev) => {
   const r = pathCanvas.getBoundingClientRect();
   const px = (ev.clientX - r.left) / r.width, py = (ev.clientY - r.top) / r.height;
   return [+(((px * 2) - 1) * VIEW_M).toFixed(2), +(((py * 2) - 1) * VIEW_M).toFixed(2)];
 };
 function drawPath() {
-  const g = pathCanvas.getContext('2d'), W = pathCanvas.width, H = pathCanvas.height;
+  PATH_PX = pathCanvas.clientWidth || 480;
+  const W = PATH_PX, H = PATH_PX, g = hidpi(pathCanvas, W, H);
   g.clearRect(0, 0, W, H);
   g.strokeStyle = '#e3e7ec'; g.lineWidth = 1;
   for (let m = -VIEW_M; m <= VIEW_M; m++) {
@@ -173,11 +208,14 @@ function drawPath() {
   pts.forEach((p) => { const [x, y] = toPx(p); g.beginPath(); g.arc(x, y, 3.5, 0, 7); g.fill(); });
 }
 let drag = null;
+function pushUndo() { undoStack.push(state.path.slice()); redoStack = []; }
 pathCanvas.addEventListener('pointerdown', (ev) => {
   pathCanvas.setPointerCapture(ev.pointerId);
   const m = toM(ev), pts = pairs(state.path);
-  undoStack.push(state.path.slice());
-  const near = pts.findIndex((p) => Math.hypot(p[0] - m[0], p[1] - m[1]) < 0.3);
+  pushUndo();
+  // The nearest point within 30 cm is dragged; elsewhere a new stroke starts.
+  let near = -1, best = 0.3;
+  pts.forEach((p, i) => { const d = Math.hypot(p[0] - m[0], p[1] - m[1]); if (d < best) { best = d; near = i; } });
   if (near >= 0) drag = { kind: 'move', i: near };
   else { drag = { kind: 'draw' }; state.path = m.slice(); }
   drawPath();
@@ -196,7 +234,7 @@ const endDrag = () => {
   if (!drag) return;
   if (drag.kind === 'draw') { frame = 0; playStart = null; }  // a new stroke: its walk from the start
   drag = null;
-  if (state.path.length >= 4) changed(); else drawPath();
+  changed();  // a single click leaves one point: no path, no walk
 };
 pathCanvas.addEventListener('pointerup', endDrag);
 pathCanvas.addEventListener('pointercancel', endDrag);
@@ -204,28 +242,74 @@ pathCanvas.addEventListener('pointercancel', endDrag);
 // ---- 3-D view ---------------------------------------------------------------
 const sceneCanvas = $('scene');
 const renderer = new THREE.WebGLRenderer({ canvas: sceneCanvas, antialias: true, preserveDrawingBuffer: true });
+renderer.shadowMap.enabled = true;
+renderer.shadowMap.type = THREE.PCFSoftShadowMap;
 const scene = new THREE.Scene();
 scene.background = new THREE.Color(0xdfe6ee);
-const camera = new THREE.PerspectiveCamera(45, 1, 0.05, 200);
-camera.position.set(4.2, 2.4, 6.2);
+const camera = new THREE.PerspectiveCamera(40, 1, 0.05, 200);
+camera.position.set(2.6, 1.7, 3.6);
 const controls = new OrbitControls(camera, sceneCanvas);
-controls.target.set(0, 0.8, 0);
-scene.add(new THREE.HemisphereLight(0xffffff, 0x778899, 2.5));
-const grid = new THREE.GridHelper(40, 40, 0x8899aa, 0xc4ccd6);
+controls.target.set(0, 0.9, 0);
+scene.add(new THREE.HemisphereLight(0xffffff, 0x8a96a8, 1.6));
+const sun = new THREE.DirectionalLight(0xffffff, 2.2);
+sun.position.set(2, 6, 3);
+sun.castShadow = true;
+sun.shadow.mapSize.set(1024, 1024);
+Object.assign(sun.shadow.camera, { left: -3, right: 3, top: 3, bottom: -3, near: 0.5, far: 20 });
+sun.shadow.radius = 4;
+scene.add(sun, sun.target);
+const floor = new THREE.Mesh(new THREE.PlaneGeometry(60, 60), new THREE.MeshStandardMaterial({ color: 0xe9edf2, roughness: 0.95 }));
+floor.rotation.x = -Math.PI / 2;
+floor.receiveShadow = true;
+scene.add(floor);
+const grid = new THREE.GridHelper(60, 60, 0x9aa6b6, 0xc9d0da);  // 1 m squares
+grid.position.y = 0.001;
 scene.add(grid);
-const boneGeom = new THREE.BufferGeometry();
-const bones = new THREE.LineSegments(boneGeom, new THREE.LineBasicMaterial({ color: 0x1d2430 }));
-scene.add(bones);
-const jointMesh = new THREE.InstancedMesh(new THREE.SphereGeometry(0.035, 10, 8), new THREE.MeshStandardMaterial({ color: 0x1f77b4 }), 64);
+// The character: a capsule per bone and a sphere per joint, shaded, casting shadows.
+const limbMat = new THREE.MeshStandardMaterial({ color: 0x3b6ea5, roughness: 0.55 });
+const jointMat = new THREE.MeshStandardMaterial({ color: 0x1d2430, roughness: 0.5 });
+const figure = new THREE.Group();
+scene.add(figure);
+let limbs = [];  // [mesh, child joint, parent joint]
+const bones = figure;  // shown only while there is a walk
+const jointMesh = new THREE.InstancedMesh(new THREE.SphereGeometry(1, 14, 10), jointMat, 64);
 jointMesh.frustumCulled = false;  // its bounding sphere would stay at the first pose, and the walker leave it
-scene.add(jointMesh);
-const pathLine = new THREE.Line(new THREE.BufferGeometry(), new THREE.LineBasicMaterial({ color: 0x1f77b4 }));
+jointMesh.castShadow = true;
+figure.add(jointMesh);
+function buildFigure() {
+  limbs.forEach(([m]) => { figure.remove(m); m.geometry.dispose(); });
+  limbs = [];
+  for (let j = 1; j < parents.length; j++) {
+    const n = jointNames[j] || '', p = jointNames[parents[j]] || '';
+    const r = /Spine|Chest|Neck/.test(n) || /Hips/.test(p) && /Spine/.test(n) ? 0.075 : /Head/.test(n) ? 0.05 : /UpLeg|Leg/.test(n) && !/UpLeg/.test(p) ? 0.055
+      : /Shoulder/.test(n) ? 0.045 : /Toe/.test(n) ? 0.035 : 0.04;
+    const m = new THREE.Mesh(new THREE.CapsuleGeometry(r, 1, 4, 10), limbMat);  // unit length: scaled per frame
+    m.castShadow = true;
+    m.frustumCulled = false;
+    m.userData.r = r;
+    figure.add(m);
+    limbs.push([m, j, parents[j]]);
+  }
+}
+const headMesh = new THREE.Mesh(new THREE.SphereGeometry(0.095, 18, 14), limbMat);
+headMesh.castShadow = true; headMesh.frustumCulled = false;
+figure.add(headMesh);
+const pathLine = new THREE.Line(new THREE.BufferGeometry(), new THREE.LineBasicMaterial({ color: 0xe0701a }));
 scene.add(pathLine);
+const drawnLine = new THREE.Line(new THREE.BufferGeometry(), new THREE.LineBasicMaterial({ color: 0x1f77b4 }));
+scene.add(drawnLine);
+// Footprints where the walk plants a foot (its contact flags): one per contact.
+const printGeom = new THREE.CircleGeometry(1, 16);
+const printMats = [new THREE.MeshBasicMaterial({ color: 0x3b6ea5, transparent: true, opacity: 0.35 }),
+  new THREE.MeshBasicMaterial({ color: 0xc0504d, transparent: true, opacity: 0.35 })];
+const prints = new THREE.Group();
+scene.add(prints);
 const dummy = new THREE.Object3D();
 
 function resize() {
-  const w = sceneCanvas.clientWidth, h = sceneCanvas.clientHeight;
-  if (sceneCanvas.width !== w || sceneCanvas.height !== h) {
+  const w = sceneCanvas.clientWidth, h = sceneCanvas.clientHeight, dpr = window.devicePixelRatio || 1;
+  if (renderer.getPixelRatio() !== dpr) renderer.setPixelRatio(dpr);
+  if (sceneCanvas.width !== Math.round(w * dpr) || sceneCanvas.height !== Math.round(h * dpr)) {
     renderer.setSize(w, h, false);
     camera.aspect = w / Math.max(h, 1);
     camera.updateProjectionMatrix();
@@ -239,36 +323,78 @@ function posesAt(f) {
   for (let k = 0; k < J * 3; k++) poseBuf[k] = positions[a * J * 3 + k] * (1 - t) + positions[b * J * 3 + k] * t;
   return poseBuf;
 }
+const up = new THREE.Vector3(0, 1, 0), va = new THREE.Vector3(), vb = new THREE.Vector3();
 function poseFrame(fr) {
   if (!positions) return;
   const J = parents.length, pose = posesAt(fr);
-  const seg = new Float32Array((J - 1) * 6);
-  for (let j = 1; j < J; j++) {
-    const p = parents[j];
-    seg.set(pose.subarray(3 * j, 3 * j + 3), (j - 1) * 6);
-    seg.set(pose.subarray(3 * p, 3 * p + 3), (j - 1) * 6 + 3);
+  for (const [m, j, p] of limbs) {
+    va.set(pose[3 * p], pose[3 * p + 1], pose[3 * p + 2]);
+    vb.set(pose[3 * j], pose[3 * j + 1], pose[3 * j + 2]);
+    const len = va.distanceTo(vb);
+    m.position.copy(va).add(vb).multiplyScalar(0.5);
+    m.quaternion.setFromUnitVectors(up, vb.sub(va).normalize());
+    m.scale.set(1, Math.max(len - m.userData.r, 1e-3), 1);  // the capsule's caps stay round
   }
-  boneGeom.setAttribute('position', new THREE.BufferAttribute(seg, 3));
-  boneGeom.computeBoundingSphere();
   jointMesh.count = J;
   for (let j = 0; j < J; j++) {
     dummy.position.set(pose[3 * j], pose[3 * j + 1], pose[3 * j + 2]);
+    dummy.scale.setScalar(/Head/.test(jointNames[j]) ? 0.001 : 0.03);
     dummy.updateMatrix();
     jointMesh.setMatrixAt(j, dummy.matrix);
   }
   jointMesh.instanceMatrix.needsUpdate = true;
-  if ($('follow').checked) {
-    const root = new THREE.Vector3(pose[0], 0.8, pose[2]);
-    camera.position.add(root.clone().sub(controls.target));
-    controls.target.copy(root);
+  const head = jointNames.indexOf('Head');
+  if (head >= 0) headMesh.position.set(pose[3 * head], pose[3 * head + 1] + 0.07, pose[3 * head + 2]);
+  sun.position.set(pose[0] + 2, 6, pose[2] + 3);
+  sun.target.position.set(pose[0], 0, pose[2]);
+  hook.root = [pose[0], pose[1], pose[2]];
+}
+// The camera follows the hips smoothly (a critically damped lag of about 0.3 s).
+let followAt = null;
+function follow(dt) {
+  if (!positions || !$('follow').checked || !hook.root) { followAt = null; return; }
+  const goal = new THREE.Vector3(hook.root[0], 0.9, hook.root[2]);
+  if (!followAt) followAt = goal.clone();
+  followAt.lerp(goal, 1 - Math.exp(-dt / 300));
+  camera.position.add(followAt.clone().sub(controls.target));
+  controls.target.copy(followAt);
+}
+// Screen position of a joint at the current frame, [-1, 1] inside the view (for tests).
+hook.screenOf = (j) => {
+  if (!positions) return null;
+  const pose = posesAt(frame), v = new THREE.Vector3(pose[3 * j], pose[3 * j + 1], pose[3 * j + 2]).project(camera);
+  return [v.x, v.y, v.z];
+};
+function buildPrints() {
+  prints.clear();
+  if (!contacts || !positions) return;
+  const J = parents.length, toes = ['LeftToe', 'RightToe'].map((n) => jointNames.indexOf(n));
+  let count = 0;
+  for (let side = 0; side < 2; side++) {
+    if (toes[side] < 0) continue;
+    for (let f = 0; f < frames;) {
+      if (!contacts[2 * f + side]) { f++; continue; }
+      let e = f, x = 0, z = 0;
+      while (e < frames && contacts[2 * e + side]) { x += positions[(e * J + toes[side]) * 3]; z += positions[(e * J + toes[side]) * 3 + 2]; e++; }
+      const m = new THREE.Mesh(printGeom, printMats[side]);
+      m.rotation.x = -Math.PI / 2; m.scale.set(0.07, 0.07, 1);
+      m.position.set(x / (e - f), 0.003, z / (e - f));
+      prints.add(m);
+      count++;
+      f = e;
+    }
   }
+  hook.footprints = count;
 }
 // Playback in real time: the frame follows the clock (fractional frames are
 // interpolated), whatever the display's refresh rate.
 let playStart = null;  // [clock ms, frame] when playing (re)started
+let lastT = null;
 function loop(t) {
   requestAnimationFrame(loop);
   resize();
+  const dt = lastT === null ? 16 : Math.min(t - lastT, 200);
+  lastT = t;
   if (playing && frames > 1) {
     if (playStart === null) playStart = [t, frame];
     let f = playStart[1] + (t - playStart[0]) * fps / 1000;
@@ -283,23 +409,42 @@ function loop(t) {
   } else {
     playStart = null;
   }
+  follow(dt);
   controls.update();
   renderer.render(scene, camera);
 }
 
 // ---- generate + URL ------------------------------------------------------
 // Generates the walk of the current state; false (the message shown) when it cannot.
+// No walk (an empty path, a single click, a path the core refuses): nothing
+// plays, nothing can be downloaded or shared, and the page says why.
+function showNoWalk() {
+  positions = null; frames = 0;
+  hook.frames = 0; hook.positions = null;
+  bones.visible = false; jointMesh.visible = false;
+  pathLine.geometry.setAttribute('position', new THREE.Float32BufferAttribute([], 3));
+  drawnLine.geometry.setAttribute('position', new THREE.Float32BufferAttribute([], 3));
+  prints.clear(); hook.footprints = 0;
+  $('empty').hidden = state.path.length >= 4;
+  $('download').disabled = true; $('share').disabled = true;
+  $('ms').textContent = '';
+  drawPath();
+}
 function regenerate() {
   pending = false;
-  if (state.path.length < 4) return false;
+  if (state.path.length < 4) { showMessage(''); hook.error = null; showNoWalk(); return false; }
   const t0 = performance.now();
   const n = mg.generate(state.path, state.style, state.speed, state.seed, state.strength, true);
   const ms = performance.now() - t0;
-  if (n < 0) { showMessage(mg.lastError()); hook.error = mg.lastError(); return false; }
+  if (n < 0) { showMessage(mg.lastError()); hook.error = mg.lastError(); showNoWalk(); return false; }
   showMessage('');
   hook.error = null;
+  bones.visible = true; jointMesh.visible = true;
+  $('empty').hidden = true;
+  $('download').disabled = false; $('share').disabled = false;
   frames = n;
   positions = new Float32Array(mg.positions());
+  contacts = new Uint8Array(mg.contacts());
   hook.frames = n; hook.positions = positions; hook.generateMs = ms;
   hook.generatedFor = location.hash;  // the state (link) these positions belong to
   $('ms').textContent = `${n} frames (${((n - 1) / fps).toFixed(1)} s) generated in ${ms.toFixed(1)} ms`;
@@ -309,6 +454,10 @@ function regenerate() {
   const pl = [];
   for (let f = 0; f < n; f++) pl.push(positions[f * parents.length * 3], 0.005, positions[f * parents.length * 3 + 2]);
   pathLine.geometry.setAttribute('position', new THREE.Float32BufferAttribute(pl, 3));
+  const dl = [];
+  for (let i = 0; i + 1 < state.path.length; i += 2) dl.push(state.path[i], 0.004, state.path[i + 1]);
+  drawnLine.geometry.setAttribute('position', new THREE.Float32BufferAttribute(dl, 3));
+  buildPrints();
   poseFrame(frame);
   drawPath();
   drawMap();
@@ -368,9 +517,62 @@ function openLink() {
 
 // ---- controls ---------------------------------------------------------------
 function wire() {
-  $('undo').onclick = () => { if (undoStack.length) { state.path = undoStack.pop(); changed(); } };
-  $('clear').onclick = () => { undoStack.push(state.path.slice()); state.path = []; positions = null; frames = 0; writeUrl(); drawPath(); };
-  $('preset').onchange = (e) => { if (presets[e.target.value]) { undoStack.push(state.path.slice()); state.path = flat(presets[e.target.value]()); changed(); } e.target.value = ''; };
+  const undo = () => { if (undoStack.length) { redoStack.push(state.path.slice()); state.path = undoStack.pop(); frame = 0; changed(); } };
+  const redo = () => { if (redoStack.length) { undoStack.push(state.path.slice()); state.path = redoStack.pop(); frame = 0; changed(); } };
+  $('undo').onclick = undo;
+  $('redo').onclick = redo;
+  $('clear').onclick = () => { pushUndo(); state.path = []; changed(); };
+  $('preset').onchange = (e) => { if (presets[e.target.value]) { pushUndo(); state.path = flat(presets[e.target.value]()); frame = 0; changed(); } e.target.value = ''; };
+  document.addEventListener('keydown', (e) => {
+    const typing = e.target instanceof HTMLInputElement && e.target.type === 'text';
+    const mod = e.ctrlKey || e.metaKey, key = e.key.toLowerCase();
+    if (!mod || typing) return;
+    if (key === 'z' && !e.shiftKey) { e.preventDefault(); undo(); }
+    else if ((key === 'z' && e.shiftKey) || key === 'y') { e.preventDefault(); redo(); }
+  });
+  // The path from the keyboard: arrows move the last point, Enter adds one 1 m on, Backspace drops the last.
+  pathCanvas.addEventListener('keydown', (e) => {
+    const n = state.path.length, step = e.shiftKey ? 0.1 : 0.5;
+    const moves = { ArrowLeft: [-step, 0], ArrowRight: [step, 0], ArrowUp: [0, -step], ArrowDown: [0, step] };
+    if (moves[e.key]) {
+      e.preventDefault(); pushUndo();
+      if (n < 2) state.path = [0, 0];
+      const k = state.path.length;
+      state.path[k - 2] = +(state.path[k - 2] + moves[e.key][0]).toFixed(2);
+      state.path[k - 1] = +(state.path[k - 1] + moves[e.key][1]).toFixed(2);
+      changed();
+    } else if (e.key === 'Enter') {
+      e.preventDefault(); pushUndo();
+      if (n < 2) state.path = [0, 0];
+      const k = state.path.length, [x, z] = [state.path[k - 2], state.path[k - 1]];
+      const [dx, dz] = k >= 4 ? [x - state.path[k - 4], z - state.path[k - 3]] : [1, 0], len = Math.hypot(dx, dz) || 1;
+      state.path.push(+(x + dx / len).toFixed(2), +(z + dz / len).toFixed(2));
+      changed();
+    } else if (e.key === 'Backspace' && n >= 2) {
+      e.preventDefault(); pushUndo(); state.path = state.path.slice(0, n - 2); changed();
+    }
+  });
+  // The style as text: applied as it parses, the parser's message inline while it does not.
+  $('expr').addEventListener('input', (e) => {
+    const text = e.target.value.trim();
+    if (!text) { setExprError('type a style, e.g. "old - normal + proud"'); return; }
+    if (!setWeightsFromText(text)) { setExprError(mg.lastError()); return; }
+    setExprError('');
+    changed();
+  });
+  $('expr').addEventListener('blur', () => { $('expr').value = state.style; setExprError(''); });
+  $('map').addEventListener('keydown', (e) => {
+    const order = mapPts.map((p, i) => [p[0], i]).sort((a, b) => a[0] - b[0]).map((q) => q[1]);
+    const at = Math.max(order.indexOf(mapFocus), 0);
+    if (['ArrowRight', 'ArrowDown'].includes(e.key)) { e.preventDefault(); mapFocus = order[(at + 1) % order.length]; drawMap(); }
+    else if (['ArrowLeft', 'ArrowUp'].includes(e.key)) { e.preventDefault(); mapFocus = order[(at + order.length - 1) % order.length]; drawMap(); }
+    else if ((e.key === 'Enter' || e.key === ' ') && mapFocus >= 0) {
+      e.preventDefault();
+      weights = new Array(styles.length).fill(0); weights[mapFocus] = 1;
+      state.style = mixText(); changed();
+    }
+  });
+  $('map').addEventListener('focus', () => { if (mapFocus < 0) { mapFocus = Math.max(weights.indexOf(Math.max(...weights)), 0); drawMap(); } });
   $('speed').oninput = (e) => { state.speed = +e.target.value; changed(); };
   $('natural').onchange = (e) => {
     state.speed = e.target.checked ? 0 : +$('speed').value;
@@ -400,11 +602,14 @@ function wire() {
   $('map').addEventListener('pointercancel', () => { mapDrag = false; });
   $('play').onclick = () => { playing = !playing; $('play').textContent = playing ? 'pause' : 'play'; };
   $('scrub').oninput = (e) => { playing = false; $('play').textContent = 'play'; frame = +e.target.value; poseFrame(frame); drawPath(); };
+  let copiedTimer = 0;
   $('share').onclick = async () => {
-    try { await navigator.clipboard.writeText(location.href); $('status').textContent = 'link copied'; }
-    catch { $('status').textContent = 'copy the address bar to share'; }
+    const note = (t) => { $('copied').textContent = t; clearTimeout(copiedTimer); copiedTimer = setTimeout(() => { $('copied').textContent = ''; }, 4000); };
+    try { await navigator.clipboard.writeText(location.href); note('link copied'); }
+    catch { note('copy the address bar to share'); }
   };
   $('download').onclick = () => {
+    if (!positions) return;
     const bvh = mg.bvh(30);
     if (bvh === null) { showMessage(mg.lastError()); return; }
     hook.lastBvh = bvh;
@@ -414,15 +619,18 @@ function wire() {
     document.body.appendChild(a); a.click(); a.remove();
   };
   window.addEventListener('hashchange', openLink);
+  window.addEventListener('resize', () => { drawPath(); drawMap(); });
 }
 
 async function main() {
   try {
     mg = await createMg();
+    window.__mgCore = mg;  // the core's API, for tests and the console
     const res = await fetch(MODEL_URL);
     if (!res.ok) throw new Error(`cannot fetch ${MODEL_URL} (${res.status})`);
     if (!mg.load(new Uint8Array(await res.arrayBuffer()))) throw new Error(mg.lastError());
-    styles = Array.from(mg.styles()); parents = Array.from(mg.parents()); fps = mg.fps();
+    styles = Array.from(mg.styles()); parents = Array.from(mg.parents()); fps = mg.fps(); jointNames = Array.from(mg.joints());
+    buildFigure();
     hook.fps = fps;
     weights = new Array(styles.length).fill(0);
     buildSliders();

@@ -1,0 +1,210 @@
+// Browser tests of the page as a new user meets it (issue 12): layout, state,
+// typed styles, keyboard, the character, serving. Each failed on the page
+// before these features.
+import test from 'node:test';
+import assert from 'node:assert/strict';
+import { mkdirSync } from 'node:fs';
+import { request } from 'node:http';
+import { startServer, launch, openPage } from './browser.mjs';
+
+const web = process.env.MG_WEB, src = process.env.MG_SRC, art = process.env.MG_ARTIFACTS || '/tmp';
+mkdirSync(art, { recursive: true });
+const srv = await startServer(web, src);
+const browser = await launch();
+test.after(async () => { await browser.close(); srv.stop(); });
+
+const box = (page, sel) => page.locator(sel).boundingBox();
+// Page pixel of ground point [x, z] on the path canvas (+x right, +z down, 7 m to each side).
+async function pathPx(page, x, z) {
+  const b = await box(page, '#path');
+  return [b.x + (x / 7 + 1) / 2 * b.width, b.y + (z / 7 + 1) / 2 * b.height];
+}
+async function openWith(path, viewport) {
+  const { page, errors } = await openPage(browser, srv.url, viewport);
+  const hash = await page.evaluate((p) => '#' + window.__mgCore.urlEncode({ model: 'default', path: p, style: 'normal', speed: 0, seed: 1, strength: 1 }), path);
+  await page.evaluate((h) => { location.hash = h; }, hash);
+  await page.waitForFunction((h) => window.__mg.generatedFor === h, hash, { timeout: 10000 });
+  return { page, errors };
+}
+
+for (const [w, h] of [[1440, 900], [1280, 720]]) {
+  test(`every control is in a ${w}x${h} window without scrolling, and the 3-D view keeps its size`, async () => {
+    const { page, errors } = await openPage(browser, srv.url, { width: w, height: h });
+    const [sh, ih] = await page.evaluate(() => [document.documentElement.scrollHeight, innerHeight]);
+    assert.ok(sh <= ih, `the page is ${sh} px tall in a ${ih} px window`);
+    for (const sel of ['#play', '#scrub', '#share', '#download', '#clear', '#undo', '#expr', '#path', '#speed', '#seed']) {
+      const b = await box(page, sel);
+      assert.ok(b && b.y >= 0 && b.y + b.height <= h && b.x >= 0 && b.x + b.width <= w, `${sel} at ${JSON.stringify(b)}`);
+    }
+    // The style panel scrolls inside itself to the map.
+    const panel = await box(page, '#stylepanel');
+    assert.ok(panel.y + panel.height <= h);
+    assert.equal(await page.evaluate(() => getComputedStyle(document.getElementById('stylepanel')).overflowY), 'auto');
+    const before = await box(page, '#scene');
+    await page.setViewportSize({ width: 1200, height: h });
+    await page.waitForTimeout(300);
+    await page.setViewportSize({ width: w, height: h });
+    await page.waitForTimeout(300);
+    const after = await box(page, '#scene');
+    assert.ok(Math.abs(after.height - before.height) <= 1 && Math.abs(after.width - before.width) <= 1,
+      `3-D view ${before.width}x${before.height} before, ${after.width}x${after.height} after a resize and back`);
+    assert.ok(before.height >= 0.6 * (h - 100), `3-D view ${before.height} px tall`);
+    if (w === 1440) await page.screenshot({ path: `${art}/page_desktop_fit.png` });
+    assert.deepEqual(errors, []);
+    await page.close();
+  });
+}
+
+test('canvases are drawn at the screen resolution (device pixel ratio 2)', async () => {
+  const page = await browser.newPage({ viewport: { width: 1280, height: 800 }, deviceScaleFactor: 2 });
+  await page.goto(srv.url);
+  await page.waitForFunction(() => window.__mg && window.__mg.ready, null, { timeout: 30000 });
+  await page.waitForTimeout(300);
+  for (const id of ['path', 'map', 'scene']) {
+    const [w, cw] = await page.evaluate((i) => { const c = document.getElementById(i); return [c.width, c.clientWidth]; }, id);
+    assert.ok(Math.abs(w - 2 * cw) <= 2, `#${id}: ${w} backing pixels for ${cw} CSS pixels`);
+  }
+  await page.close();
+});
+
+test('style map labels stay inside and do not overlap', async () => {
+  const { page } = await openPage(browser, srv.url);
+  const labels = await page.evaluate(() => window.__mg.mapLabels);
+  const [W, H] = await page.evaluate(() => { const c = document.getElementById('map'); return [c.clientWidth, c.clientHeight]; });
+  assert.equal(labels.length, 16);
+  for (const a of labels) {
+    assert.ok(a.x >= 0 && a.x + a.w <= W && a.y - a.h >= 0 && a.y <= H, `${a.name} at ${a.x},${a.y}`);
+    for (const b of labels) {
+      if (a === b) continue;
+      const overlap = a.x < b.x + b.w && a.x + a.w > b.x && a.y - a.h < b.y && a.y > b.y - b.h;
+      assert.ok(!overlap, `${a.name} overlaps ${b.name}`);
+    }
+  }
+  await page.close();
+});
+
+test('a typed style expression drives the walk, the sliders and the link; a bad one says why inline', async () => {
+  const { page } = await openPage(browser, srv.url);
+  await page.fill('#expr', 'old - normal + proud');
+  await page.waitForFunction(() => window.__mg.generatedFor === location.hash && /old/.test(window.__mg.state.style), null, { timeout: 10000 });
+  const slider = (name) => page.evaluate((n) => +document.querySelector(`#sliders input[aria-label="${n}"]`).value, name);
+  assert.equal(await slider('old'), 1);
+  assert.equal(await slider('normal'), -1);
+  assert.equal(await slider('proud'), 1);
+  const style = await page.evaluate(() => window.__mgCore.urlDecode(location.hash).style);
+  assert.match(style, /old/);
+  const framesBefore = await page.evaluate(() => window.__mg.frames), hashBefore = await page.evaluate(() => location.hash);
+  await page.fill('#expr', 'happy +');
+  await page.waitForTimeout(200);
+  assert.notEqual(await page.textContent('#exprerr'), '');
+  assert.equal(await page.getAttribute('#expr', 'aria-invalid'), 'true');
+  assert.equal(await page.evaluate(() => location.hash), hashBefore, 'a bad expression changes nothing');
+  assert.equal(await page.evaluate(() => window.__mg.frames), framesBefore);
+  await page.fill('#expr', '0.5 old + 0.5 proud');
+  await page.waitForTimeout(200);
+  assert.equal(await page.textContent('#exprerr'), '');
+  assert.equal(await slider('proud'), 0.5);
+  // Slider ranges put 0 in the middle.
+  const [mn, mx] = await page.evaluate(() => { const s = document.querySelector('#sliders input'); return [+s.min, +s.max]; });
+  assert.equal(mn, -mx);
+  await page.close();
+});
+
+test('clear and a single click leave no walk to play, download or share, and say so; undo and redo by keyboard', async () => {
+  const { page } = await openPage(browser, srv.url);
+  await page.click('#clear');
+  await page.waitForTimeout(200);
+  assert.equal(await page.evaluate(() => window.__mg.frames), 0);
+  assert.equal(await page.isDisabled('#download'), true);
+  assert.equal(await page.isDisabled('#share'), true);
+  assert.equal(await page.isVisible('#empty'), true);
+  await page.keyboard.press('Control+z');
+  await page.waitForFunction(() => window.__mg.frames > 30, null, { timeout: 10000 });
+  assert.equal(await page.isDisabled('#download'), false);
+  assert.equal(await page.isVisible('#empty'), false);
+  await page.keyboard.press('Control+Shift+z');
+  await page.waitForFunction(() => window.__mg.frames === 0, null, { timeout: 10000 });
+  await page.keyboard.press('Control+z');
+  await page.waitForFunction(() => window.__mg.frames > 30, null, { timeout: 10000 });
+  // A single click is one point: no path.
+  await page.mouse.click(...(await pathPx(page, 4, 4)));
+  await page.waitForTimeout(300);
+  assert.equal(await page.evaluate(() => window.__mg.frames), 0);
+  assert.equal(await page.isVisible('#empty'), true);
+  await page.close();
+});
+
+test('dragging moves the nearest point, not the first one within reach', async () => {
+  const { page } = await openWith([0, 0, 0.25, 0, 3, 0]);
+  const from = await pathPx(page, 0.22, 0), to = await pathPx(page, 0.22, 2);
+  await page.mouse.move(...from); await page.mouse.down(); await page.mouse.move(...to, { steps: 4 }); await page.mouse.up();
+  await page.waitForTimeout(300);
+  const p = await page.evaluate(() => window.__mg.state.path);
+  assert.deepEqual([p[0], p[1]], [0, 0], `the first point moved: ${p}`);
+  assert.ok(Math.abs(p[3] - 2) < 0.1, `the second point is at z ${p[3]}`);
+  await page.close();
+});
+
+test('the path can be edited from the keyboard', async () => {
+  const { page } = await openPage(browser, srv.url);
+  await page.click('#clear');
+  await page.focus('#path');
+  for (let i = 0; i < 3; i++) await page.keyboard.press('Enter');
+  await page.keyboard.press('ArrowDown');
+  await page.waitForFunction(() => window.__mg.frames > 10, null, { timeout: 10000 });
+  const p = await page.evaluate(() => window.__mg.state.path);
+  assert.equal(p.length, 8);
+  assert.ok(Math.abs(p[7] - 0.5) < 1e-6, `last point ${p.slice(6)}`);
+  await page.focus('#map');
+  await page.keyboard.press('ArrowRight');
+  await page.keyboard.press('Enter');
+  await page.waitForFunction(() => !/^normal$/.test(window.__mg.state.style), null, { timeout: 5000 });
+  await page.close();
+});
+
+test('"link copied" shows next to the button', async () => {
+  const ctx = await browser.newContext({ viewport: { width: 1280, height: 800 }, permissions: ['clipboard-read', 'clipboard-write'] });
+  const page = await ctx.newPage();
+  await page.goto(srv.url);
+  await page.waitForFunction(() => window.__mg && window.__mg.ready, null, { timeout: 30000 });
+  await page.click('#share');
+  await page.waitForFunction(() => document.getElementById('copied').textContent !== '', null, { timeout: 5000 });
+  const b = await box(page, '#share'), c = await box(page, '#copied');
+  assert.ok(Math.abs(c.y - b.y) < 20 && c.x - (b.x + b.width) < 40, `notice at ${JSON.stringify(c)}, button at ${JSON.stringify(b)}`);
+  await ctx.close();
+});
+
+test('the character is drawn, on screen at the start, middle and end of a walk, with footprints', async () => {
+  const { page } = await openWith([-4, 0, 4, 0, 4, 4]);
+  await page.click('#play');  // pause
+  const n = await page.evaluate(() => window.__mg.frames);
+  for (const f of [0, Math.floor(n / 2), n - 1]) {
+    await page.evaluate((k) => { const s = document.getElementById('scrub'); s.value = k; s.dispatchEvent(new Event('input')); }, f);
+    await page.waitForTimeout(700);  // the camera follows with a lag of about 0.3 s
+    for (const j of [0, 4, 16, 20]) {  // hips, head, toes
+      const s = await page.evaluate((i) => window.__mg.screenOf(i), j);
+      assert.ok(s && Math.abs(s[0]) < 0.95 && Math.abs(s[1]) < 0.95 && s[2] < 1, `frame ${f}, joint ${j} at ${s}`);
+    }
+  }
+  assert.ok(await page.evaluate(() => window.__mg.footprints) >= 6);
+  await page.screenshot({ path: `${art}/page_character.png` });
+  await page.close();
+});
+
+test('the server sends gzip and ETags, and a repeat request gets 304', async () => {
+  const get = (path, headers) => new Promise((resolve, reject) => {
+    const u = new URL(path, srv.url);
+    request({ hostname: '127.0.0.1', port: u.port, path: u.pathname, headers }, (res) => {
+      let n = 0;
+      res.on('data', (d) => { n += d.length; });
+      res.on('end', () => resolve({ status: res.statusCode, headers: res.headers, bytes: n }));
+    }).on('error', reject).end();
+  });
+  const plain = await get('vendor/three.core.js', {}), gz = await get('vendor/three.core.js', { 'accept-encoding': 'gzip, br' });
+  assert.equal(gz.headers['content-encoding'], 'gzip');
+  assert.ok(gz.bytes < plain.bytes / 3, `${gz.bytes} gzip bytes of ${plain.bytes}`);
+  assert.ok(gz.headers.etag);
+  const again = await get('vendor/three.core.js', { 'accept-encoding': 'gzip', 'if-none-match': gz.headers.etag });
+  assert.equal(again.status, 304);
+  assert.equal(again.bytes, 0);
+});
