@@ -186,6 +186,9 @@ test('the character is drawn, on screen at the start, middle and end of a walk, 
       assert.ok(s && Math.abs(s[0]) < 0.95 && Math.abs(s[1]) < 0.95 && s[2] < 1, `frame ${f}, joint ${j} at ${s}`);
     }
   }
+  // Framed at a useful size: head to toes covers a quarter of the view's height or more.
+  const head = await page.evaluate(() => window.__mg.screenOf(4)), toe = await page.evaluate(() => window.__mg.screenOf(16));
+  assert.ok((head[1] - toe[1]) / 2 >= 0.25, `the character spans ${((head[1] - toe[1]) / 2 * 100).toFixed(0)} % of the view's height`);
   assert.ok(await page.evaluate(() => window.__mg.footprints) >= 6);
   await page.screenshot({ path: `${art}/page_character.png` });
   await page.close();
@@ -207,4 +210,20 @@ test('the server sends gzip and ETags, and a repeat request gets 304', async () 
   const again = await get('vendor/three.core.js', { 'accept-encoding': 'gzip', 'if-none-match': gz.headers.etag });
   assert.equal(again.status, 304);
   assert.equal(again.bytes, 0);
+});
+
+test('a right turn drawn is a right turn in the world and in the downloaded BVH', async () => {
+  // Up the canvas (-z), then right (+x): seen from above (y up, right-handed), a clockwise turn.
+  const { page } = await openWith([0, 3, 0, -1, 4, -1]);
+  await page.click('#download');
+  const bvh = await page.evaluate(() => window.__mg.lastBvh);
+  const lines = bvh.split('\n'), at = lines.findIndex((l) => l.startsWith('Frame Time'));
+  const roots = lines.slice(at + 1).filter((l) => l.trim()).map((l) => l.trim().split(/\s+/).slice(0, 3).map(Number));
+  const first = roots[0], mid = roots[Math.floor(roots.length * 0.35)], last = roots[roots.length - 1];
+  const d1 = [mid[0] - first[0], mid[2] - first[2]], d2 = [last[0] - mid[0], last[2] - mid[2]];
+  assert.ok(d1[1] < -100 && Math.abs(d1[0]) < 60, `first leg ${d1} cm: along -z`);
+  assert.ok(d2[0] > 100, `second leg ${d2} cm: along +x`);
+  const turn = d1[0] * d2[1] - d1[1] * d2[0];  // (d1 x d2) . -y: positive for a clockwise turn seen from above
+  assert.ok(turn > 0, 'clockwise seen from above (a right turn)');
+  await page.close();
 });
