@@ -26,6 +26,19 @@ const Shipped& shipped() {
   }
   return s;
 }
+// The canonical skeleton and the Bandai-Namco joint map, for reading real takes.
+struct Retarget {
+  mg::Skeleton canon;
+  mg::JointMap map;
+};
+const Retarget& bandai() {
+  static Retarget r;
+  if (r.canon.size() == 0) {
+    REQUIRE(mg::skeleton_parse(read_src("data/skeletons/canonical.tsv"), &r.canon).ok());
+    REQUIRE(mg::jointmap_parse(read_src("data/skeletons/bandai.tsv"), r.canon, &r.map).ok());
+  }
+  return r;
+}
 }  // namespace
 
 TEST_CASE("shipped model: metadata says what it is and its licence", "[shipped]") {
@@ -103,10 +116,8 @@ TEST_CASE("shipped model: a walk along a circle follows the circle", "[shipped]"
 // time multiple, planted feet (height-only contact) in the 30 fps export.
 TEST_CASE("shipped model: straight lines walk with the real style's cadence, no loop, planted feet", "[shipped][gait]") {
   const mg::Model& m = shipped().model;
-  mg::Skeleton canon;
-  REQUIRE(mg::skeleton_parse(read_src("data/skeletons/canonical.tsv"), &canon).ok());
-  mg::JointMap map;
-  REQUIRE(mg::jointmap_parse(read_src("data/skeletons/bandai.tsv"), canon, &map).ok());
+  const mg::Skeleton& canon = bandai().canon;
+  const mg::JointMap& map = bandai().map;
   mg::Walker walker;
   REQUIRE(walker.init(m).ok());
   const int lag = m.config.time_multiple();
@@ -182,10 +193,8 @@ double mean(const std::vector<double>& v) {
 
 TEST_CASE("shipped model: strides and seeds vary like real steps and takes", "[shipped][gait]") {
   const mg::Model& m = shipped().model;
-  mg::Skeleton canon;
-  REQUIRE(mg::skeleton_parse(read_src("data/skeletons/canonical.tsv"), &canon).ok());
-  mg::JointMap map;
-  REQUIRE(mg::jointmap_parse(read_src("data/skeletons/bandai.tsv"), canon, &map).ok());
+  const mg::Skeleton& canon = bandai().canon;
+  const mg::JointMap& map = bandai().map;
   mg::Walker walker;
   REQUIRE(walker.init(m).ok());
   const std::string manifest = read_src("data/manifest.tsv");

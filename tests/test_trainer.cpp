@@ -264,17 +264,21 @@ std::pair<int, int> run_pair(const std::string& a, const std::string& b) {
   return {std::atoi(text.c_str()), WEXITSTATUS(fg)};
 }
 
+// Both ranks of `run` ended well, and its update is that of one process.
+void check_ranks_match_one(const std::string& run, std::pair<int, int> rc) {
+  CHECK(rc.first == 0);
+  REQUIRE(rc.second == 0);
+  const double rel = update_difference(run);
+  INFO("|update(ranks) - update(1 process)| / |update| = " << rel);
+  CHECK(rel < 0.05);
+}
+
 }  // namespace
 
 TEST_CASE("trainer: 2 processes on localhost match 1 process with the combined batch", "[trainer][distributed]") {
   const std::string two = tmp_dir("dist_two"), port = std::to_string(test_port(1));
   const std::string cmd = train_cmd("", two, "--world-size 2 --master-port " + port);
-  auto [r1, r0] = run_pair(cmd + " --rank 1", cmd + " --rank 0");
-  CHECK(r1 == 0);
-  REQUIRE(r0 == 0);
-  const double rel = update_difference(two);
-  INFO("|update(2 processes) - update(1 process)| / |update| = " << rel);
-  CHECK(rel < 0.05);
+  check_ranks_match_one(two, run_pair(cmd + " --rank 1", cmd + " --rank 0"));
 }
 
 TEST_CASE("trainer: a run of 2 ranks resumes as 1 process and ends where one process would", "[trainer][distributed]") {
@@ -347,13 +351,8 @@ TEST_CASE("trainer: ranks in two network namespaces meet over a veth pair", "[tr
   REQUIRE(sh("ip -n " + b + " addr add 10.213.7.2/24 dev " + vb + " && ip -n " + b + " link set " + vb + " up && ip -n " + b + " link set lo up") == 0);
   // Rank 1's namespace has its own loopback: rank 0's store is only at 10.213.7.1.
   const std::string two = tmp_dir("dist_netns"), env = "MASTER_ADDR=10.213.7.1 MASTER_PORT=" + std::to_string(test_port(4)) + " WORLD_SIZE=2";
-  auto [r1, r0] = run_pair("ip netns exec " + b + " env " + train_cmd(env + " RANK=1", two, "--dist-timeout 30"),
-                           "ip netns exec " + a + " env " + train_cmd(env + " RANK=0", two, "--dist-timeout 30"));
-  CHECK(r1 == 0);
-  REQUIRE(r0 == 0);
-  const double rel = update_difference(two);
-  INFO("relative update difference " << rel);
-  CHECK(rel < 0.05);
+  check_ranks_match_one(two, run_pair("ip netns exec " + b + " env " + train_cmd(env + " RANK=1", two, "--dist-timeout 30"),
+                                      "ip netns exec " + a + " env " + train_cmd(env + " RANK=0", two, "--dist-timeout 30")));
 }
 
 TEST_CASE("trainer: a rank that dies or never comes stops the others with an error", "[trainer][distributed]") {
