@@ -976,13 +976,18 @@ Generator::~Generator() = default;
 
 Status Generator::init(const Model& model, int max_frames, Backend backend, int threads, int winograd_m) {
   if (threads < 0 || threads > 256) return errorf("%d threads: use 0 (one per core) to 256", threads);
-  // Auto: portable. mg bench on this 2-core machine (2026-12-15): one
-  // thread, portable is faster on every model (tiny 0.14 ms against
-  // XNNPACK's 0.56; default 1.05 to 1.07 against 1.15 to 1.16; paper config
-  // 0.61 of XNNPACK's time); two threads, the default model is a tie here
-  // (0.76 against 0.76 to 0.79 ms) while an outside run found XNNPACK 6 to
-  // 20 % faster in 14 of 14 pairs, and the paper config is portable's (0.71
-  // of XNNPACK's time). Choosing by a calibration at init is still to do.
+  // Auto: portable, a rule from measurements on this 2-core machine. mg
+  // bench (2026-12-15): one thread, portable is faster on every model (tiny
+  // 0.14 ms against XNNPACK's 0.56; default 1.05 to 1.07 against 1.15 to
+  // 1.16; paper config 0.61 of XNNPACK's time); two threads, the default
+  // model is a tie here (0.76 against 0.76 to 0.79 ms) while an outside run
+  // found XNNPACK 6 to 20 % faster in 14 of 14 pairs, and the paper config
+  // is portable's (0.71 of XNNPACK's time). A calibration at init does not
+  // fit the 5 ms it may cost (2026-12-16, default model, 3 runs each):
+  // planning XNNPACK alone takes 3.2 to 7.7 ms (portable 0.9 to 4.1), and
+  // short calibration passes mispredict: at 32 frames XNNPACK was faster on
+  // 2 threads (0.28 against 0.40 ms a pass) and at 184 frames slower (1.19
+  // to 1.31 against 1.10 to 1.26).
   if (backend == Backend::Auto) backend = Backend::Portable;
   if (!backend_available(backend)) return errorf("backend '%s' is not built into this binary", backend_name(backend));
   // A fresh plan each time; on failure the generator is left uninitialised

@@ -28,7 +28,8 @@ namespace mg {
 #endif
 constexpr int kWinogradM = MG_WINOGRAD_M;  // outputs per Winograd tile (0: direct convs)
 
-// Auto: portable, measured fastest on one thread for every model (see init()).
+// Auto: portable (measured fastest on one thread for every model, a tie or
+// close on two, and 3-8x quicker to plan than XNNPACK; see init()).
 enum class Backend { Auto, Portable, Xnnpack, Eigen };  // Eigen: a baseline for benchmarks
 const char* backend_name(Backend b);
 bool backend_available(Backend b);
