@@ -29,7 +29,7 @@ namespace mg {
 constexpr int kWinogradM = MG_WINOGRAD_M;  // outputs per Winograd tile (0: direct convs)
 
 // Auto: portable (measured fastest on one thread for every model, a tie or
-// close on two, and 3-8x quicker to plan than XNNPACK; see init()).
+// close on two, and 2-4x quicker to plan than XNNPACK; see init()).
 enum class Backend { Auto, Portable, Xnnpack, Eigen };  // Eigen: a baseline for benchmarks
 const char* backend_name(Backend b);
 bool backend_available(Backend b);
