@@ -91,8 +91,14 @@ void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w) {
       for (int k = std::max(0, f - rin); k < std::min(T, e + rout); ++k) {
         double x = k < f ? 1.0 - double(f - k) / (rin + 1) : k >= e ? 1.0 - double(k - e + 1) / (rout + 1) : 1.0;
         weight[k] = x * x * (3 - 2 * x);
-        Vec3 d = anchor - P(k, toe);
-        shift[k] = {d.x, 0, d.z};
+        // The toe keeps the network's own small motion about the anchor (a
+        // foot rolls and pivots: real toes move 1-10 cm/s while down), softly
+        // bounded to lock_residual: o' = o r / sqrt(r^2 + |o|^2).
+        Vec3 o = P(k, toe) - anchor;
+        o.y = 0;
+        const double r = opt.lock_residual, len = norm(o);
+        const double keep = r > 0 ? r / std::sqrt(r * r + len * len) : 0.0;
+        shift[k] = o * (keep - 1);
       }
     }
     for (int f = 0; f < T; ++f) {

@@ -32,6 +32,7 @@ struct WalkOptions {
   double contact_height = 0.05;  // m: a toe lower than this ...
   double contact_speed = 1.0;    // m/s: ... and not swinging (slower than this) is planted
   int blend_frames = 3;          // lock blends in and out over this many frames
+  double lock_residual = 0.005;  // m: a locked toe keeps its own motion about the anchor, softly bounded to this (0: still)
   // Models with a phase input (ModelConfig::phase): the gait phase advances
   // at this plan's cadence over the path's speed (style_gait gives a mix's).
   GaitPlan gait;

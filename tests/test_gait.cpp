@@ -183,6 +183,7 @@ TEST_CASE("walk: foot locks next to each other blend without a jump", "[gait][wa
   mg::Walk w = stick_walk_15(s, 120, 10, 0.3);  // swings shorter than two blends, sliding stance
   const std::vector<mg::Vec3> before = w.positions;
   mg::WalkOptions o;
+  o.lock_residual = 0;  // the blends alone (the residual is checked below)
   mg::walk_foot_cleanup(s, o, &w);
   const int toe = s.find("LeftToe");
   auto worst = [&](const std::vector<mg::Vec3>& p) {
@@ -201,6 +202,13 @@ TEST_CASE("walk: foot locks next to each other blend without a jump", "[gait][wa
     return mg::norm(p[static_cast<size_t>(f) * s.size() + s.find("LeftFoot")] - p[static_cast<size_t>(f) * s.size() + s.find("LeftLeg")]);
   };
   for (int f = 0; f < w.frames; ++f) CHECK(shank(w.positions, f) == Approx(shank(before, f)).margin(1e-6));  // the IK keeps the leg's lengths
+  // With the default residual the toe still moves like a planted one (real toes: 1-10 cm/s while down).
+  mg::Walk soft = stick_walk_15(s, 120, 10, 0.3);
+  mg::walk_foot_cleanup(s, mg::WalkOptions(), &soft);
+  const mg::GaitMeasures gs = mg::gait_measure(s, soft.positions.data(), soft.frames, soft.fps, 8);
+  INFO("contact toe speed with the residual: " << gs.contact_speed << " cm/s");
+  CHECK(gs.contact_speed < 15);
+  CHECK(worst(soft.positions) < 2.0 * worst(before));
 }
 
 TEST_CASE("walk: toe End Sites point along the foot, level with the toe", "[walk][bvh]") {

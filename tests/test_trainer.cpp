@@ -236,8 +236,9 @@ std::string train_cmd(const std::string& env, const std::string& out, const std:
 double update_difference(const std::string& run) {
   static std::string one, init;
   if (one.empty()) {
-    one = tmp_dir("dist_one");
-    init = tmp_dir("dist_init");
+    // Per process: CTest runs these test cases in parallel processes.
+    one = tmp_dir("dist_one_" + std::to_string(getpid()));
+    init = tmp_dir("dist_init_" + std::to_string(getpid()));
     REQUIRE(std::system((train_cmd("", one, "") + " > /dev/null 2>&1").c_str()) == 0);
     REQUIRE(std::system((train_cmd("", init, "", "0") + " > /dev/null 2>&1").c_str()) == 0);
   }

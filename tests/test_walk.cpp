@@ -162,12 +162,22 @@ TEST_CASE("walk: foot cleanup plants a sliding foot", "[walk]") {
     w.positions[f * w.joints + ank] = {0.1 + x, 0.1, 0};
     w.positions[f * w.joints + toe] = {0.1 + x, 0.02, 0.12};
   }
+  const mg::Walk raw = w;
   mg::WalkOptions o;
+  o.lock_residual = 0;  // locked still
   mg::walk_foot_cleanup(s, o, &w);
-  double spread = 0;
-  for (int f = 1; f < w.frames; ++f) spread = std::max(spread, mg::norm(w.positions[f * w.joints + toe] - w.positions[toe]));
-  CHECK(spread < 0.005);
+  auto spread = [&](const mg::Walk& v) {
+    double d = 0;
+    for (int f = 1; f < v.frames; ++f) d = std::max(d, mg::norm(v.positions[f * v.joints + toe] - v.positions[toe]));
+    return d;
+  };
+  CHECK(spread(w) < 0.005);
   CHECK(w.contact[2 * 5] == 1);
+  // By default the toe keeps some of its own motion, within twice the residual of where it stands (22 cm of sliding before).
+  mg::Walk soft = raw;
+  mg::walk_foot_cleanup(s, mg::WalkOptions(), &soft);
+  CHECK(spread(soft) < 2 * mg::WalkOptions().lock_residual + 0.001);
+  CHECK(spread(soft) > 0.001);
   for (int f = 0; f < w.frames; ++f) {  // leg lengths are kept
     CHECK(mg::norm(w.positions[f * w.joints + knee] - w.positions[f * w.joints + hip]) == Approx(std::sqrt(0.01 * 0.01 * f * f + 0.16 + 0.0025)).margin(0.03));
   }
