@@ -10,7 +10,8 @@ pkgs=(g++ cmake ninja-build pkg-config libeigen3-dev
       libxnnpack-dev libpthreadpool-dev libcpuinfo-dev
       catch2 nlohmann-json3-dev libcli11-dev
       clang-14 libclang-rt-14-dev
-      emscripten chromium gnuplot-nox python3-torch time)
+      emscripten chromium gnuplot-nox python3-torch time
+      rollup terser)
 web=1
 [[ "${1:-}" == "--no-web" ]] && web=0
 

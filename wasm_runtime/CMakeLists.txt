@@ -22,12 +22,30 @@ endif()
 set(MG_WEB_MODEL ${MG_WEB_MODEL_DEFAULT} CACHE FILEPATH "model served by the page")
 set(WEB ${CMAKE_BINARY_DIR}/web)
 set(THREE ${PROJECT_SOURCE_DIR}/node_modules/three)
+# app.js is bundled with the parts of three.js it uses and minified (Debian's
+# rollup and terser, scripts/deps.sh) into one file; without them the page
+# loads three.js whole through its import map.
+set(ROLLUP_JS /usr/share/nodejs/rollup/dist/bin/rollup)
+set(TERSER_JS /usr/share/nodejs/terser/bin/terser)
+if(MG_NODE AND EXISTS ${ROLLUP_JS} AND EXISTS ${TERSER_JS})
+  set(APP_STEPS
+    COMMAND ${CMAKE_COMMAND} -E env NODE_PATH=/usr/share/nodejs ${MG_NODE} ${ROLLUP_JS} --silent -c ${PROJECT_SOURCE_DIR}/web/bundle.config.mjs
+            --environment OUT:${CMAKE_BINARY_DIR}/app.bundle.js
+    COMMAND ${CMAKE_COMMAND} -E env NODE_PATH=/usr/share/nodejs ${MG_NODE} ${TERSER_JS} ${CMAKE_BINARY_DIR}/app.bundle.js --module --compress
+            --mangle -o ${WEB}/app.js)
+  message(STATUS "page: app.js bundled with three.js and minified (rollup, terser)")
+else()
+  set(APP_STEPS COMMAND ${CMAKE_COMMAND} -E copy ${PROJECT_SOURCE_DIR}/web/app.js ${WEB}/)
+  message(STATUS "page: three.js served whole (no rollup/terser: scripts/deps.sh installs them)")
+endif()
 add_custom_target(web ALL
-  COMMAND ${CMAKE_COMMAND} -E make_directory ${WEB}/vendor/addons/controls ${WEB}/models
-  COMMAND ${CMAKE_COMMAND} -E copy ${PROJECT_SOURCE_DIR}/web/index.html ${PROJECT_SOURCE_DIR}/web/style.css ${PROJECT_SOURCE_DIR}/web/app.js ${WEB}/
-  COMMAND ${CMAKE_COMMAND} -E copy $<TARGET_FILE:mg_wasm> $<TARGET_FILE_DIR:mg_wasm>/mg_wasm.wasm ${WEB}/
+  COMMAND ${CMAKE_COMMAND} -E make_directory ${WEB}/models ${WEB}/vendor/addons/controls
+  # three.js whole, for the unbundled page's import map (and the tests' own use)
   COMMAND ${CMAKE_COMMAND} -E copy ${THREE}/build/three.module.js ${THREE}/build/three.core.js ${WEB}/vendor/
   COMMAND ${CMAKE_COMMAND} -E copy ${THREE}/examples/jsm/controls/OrbitControls.js ${WEB}/vendor/addons/controls/
+  COMMAND ${CMAKE_COMMAND} -E copy ${PROJECT_SOURCE_DIR}/web/index.html ${PROJECT_SOURCE_DIR}/web/style.css ${WEB}/
+  ${APP_STEPS}
+  COMMAND ${CMAKE_COMMAND} -E copy $<TARGET_FILE:mg_wasm> $<TARGET_FILE_DIR:mg_wasm>/mg_wasm.wasm ${WEB}/
   COMMAND ${CMAKE_COMMAND} -E copy ${MG_WEB_MODEL} ${WEB}/models/default.safetensors
   DEPENDS mg_wasm
   COMMENT "Assembling the page in ${WEB}")

@@ -227,3 +227,20 @@ test('a right turn drawn is a right turn in the world and in the downloaded BVH'
   assert.ok(turn > 0, 'clockwise seen from above (a right turn)');
   await page.close();
 });
+
+test('the page loads one minified script bundle, not three.js whole', async (t) => {
+  const { readFileSync } = await import('node:fs');
+  if (/from\s*['"]three['"]/.test(readFileSync(`${web}/app.js`, 'utf8'))) {
+    t.skip('app.js is not bundled here (rollup and terser missing: scripts/deps.sh installs them)');
+    return;
+  }
+  const page = await browser.newPage();
+  const urls = [];
+  page.on('request', (r) => urls.push(new URL(r.url()).pathname));
+  await page.goto(srv.url);
+  await page.waitForFunction(() => window.__mg && window.__mg.ready, null, { timeout: 30000 });
+  assert.ok(!urls.some((u) => u.includes('/vendor/')), `requested ${urls.join(', ')}`);
+  const js = urls.filter((u) => /\.m?js$/.test(u));
+  assert.deepEqual(js.sort(), ['/app.js', '/mg_wasm.mjs']);
+  await page.close();
+});
