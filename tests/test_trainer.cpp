@@ -172,7 +172,13 @@ TEST_CASE("trainer: resume after an interruption continues exactly", "[trainer]"
   std::string la, lb;
   REQUIRE(mg::file_read(a.run_dir + "/log.csv", &la, mg::kMaxTextBytes).ok());
   REQUIRE(mg::file_read(b.run_dir + "/log.csv", &lb, mg::kMaxTextBytes).ok());
-  CHECK(la.substr(la.rfind("\n20,")).substr(0, 6) == lb.substr(lb.rfind("\n20,")).substr(0, 6));
+  // The losses logged at iteration 20 (the columns after the iteration and the wall-clock seconds).
+  auto losses_at_20 = [](const std::string& log) {
+    std::string line = log.substr(log.rfind("\n20,") + 1);
+    line = line.substr(0, line.find('\n'));
+    return line.substr(line.find(',', line.find(',') + 1));
+  };
+  CHECK(losses_at_20(la) == losses_at_20(lb));
 }
 
 TEST_CASE("trainer: --from starts a second stage with new training settings, same model", "[trainer]") {

@@ -171,6 +171,22 @@ val positions() {
   return val(emscripten::typed_memory_view(f.size(), f.data()));
 }
 
+// The path's spline (the curve a walk follows), densely: Float32Array x, z, x, z ...; null on a bad path.
+val spline(val path_v) {
+  std::vector<double> xz;
+  if (!nums_arg("spline", path_v, 200000, "path must be an array of at most 100000 finite [x, z] pairs", &xz)) return val::null();
+  std::vector<mg::Vec3> pts;
+  mg::Status st = mg::curve_polyline(xz.data(), xz.size() / 2, mg::CurveOptions(), &pts);
+  if (!st) return (fail(st), val::null());
+  static std::vector<float> f;
+  f.resize(pts.size() * 2);
+  for (size_t i = 0; i < pts.size(); ++i) {
+    f[2 * i] = static_cast<float>(pts[i].x);
+    f[2 * i + 1] = static_cast<float>(pts[i].z);
+  }
+  return val(emscripten::typed_memory_view(f.size(), f.data()));
+}
+
 // Planted feet of the last walk: Uint8Array view, frames x 2 (left, right), 1 where the cleanup locked the foot.
 val contacts() { return val(emscripten::typed_memory_view(g.walk.contact.size(), g.walk.contact.data())); }
 
@@ -356,6 +372,7 @@ EMSCRIPTEN_BINDINGS(mg) {
   emscripten::function("naturalSpeed", &natural_speed);
   emscripten::function("positions", &positions);
   emscripten::function("contacts", &contacts);
+  emscripten::function("spline", &spline);
   emscripten::function("parents", &parents);
   emscripten::function("joints", &joints);
   emscripten::function("fps", &fps);

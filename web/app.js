@@ -150,7 +150,8 @@ function drawMap() {
     g.fillStyle = '#1d2430'; g.fillText(styles[i], at[0], at[1]);
   });
   hook.mapLabels = placed;
-  g.fillStyle = '#4a5260'; g.fillText('style map: PCA of w (click a dot, or between dots to blend)', 6, MAP_H - 4);
+  hook.mapCaptionColor = '#4a5260';  // 7.7:1 on the map's #fbfcfd
+  g.fillStyle = hook.mapCaptionColor; g.fillText('style map: PCA of w (click a dot, or between dots to blend)', 6, MAP_H - 4);
 }
 function mapPick(ev) {
   const c = $('map'), r = c.getBoundingClientRect();
@@ -201,13 +202,15 @@ function drawPath() {
     const root = posesAt(frame), [x, y] = toPx([root[0], root[2]]);
     g.fillStyle = '#ff7f0e'; g.beginPath(); g.arc(x, y, 6, 0, 7); g.fill();
   }
+  // The path as the walk follows it: the spline through the points (while drawing, the points themselves).
+  const line = !drag && curvePts ? curvePts : pts;
   g.strokeStyle = '#1f77b4'; g.lineWidth = 1.5; g.beginPath();
-  pts.forEach((p, i) => { const [x, y] = toPx(p); i ? g.lineTo(x, y) : g.moveTo(x, y); });
+  line.forEach((p, i) => { const [x, y] = toPx(p); i ? g.lineTo(x, y) : g.moveTo(x, y); });
   g.stroke();
   g.fillStyle = '#1f77b4';
   pts.forEach((p) => { const [x, y] = toPx(p); g.beginPath(); g.arc(x, y, 3.5, 0, 7); g.fill(); });
 }
-let drag = null;
+let drag = null, curvePts = null;  // curvePts: the spline of the path walked, [x, z] pairs
 function pushUndo() { undoStack.push(state.path.slice()); redoStack = []; }
 pathCanvas.addEventListener('pointerdown', (ev) => {
   pathCanvas.setPointerCapture(ev.pointerId);
@@ -243,7 +246,7 @@ pathCanvas.addEventListener('pointercancel', endDrag);
 const sceneCanvas = $('scene');
 const renderer = new THREE.WebGLRenderer({ canvas: sceneCanvas, antialias: true, preserveDrawingBuffer: true });
 renderer.shadowMap.enabled = true;
-renderer.shadowMap.type = THREE.PCFSoftShadowMap;
+renderer.shadowMap.type = THREE.PCFShadowMap;  // soft by sun.shadow.radius
 const scene = new THREE.Scene();
 scene.background = new THREE.Color(0xdfe6ee);
 const camera = new THREE.PerspectiveCamera(40, 1, 0.05, 200);
@@ -354,7 +357,7 @@ let followAt = null;
 function follow(dt) {
   if (!positions || !$('follow').checked || !hook.root) { followAt = null; return; }
   const goal = new THREE.Vector3(hook.root[0], 0.9, hook.root[2]);
-  if (!followAt) followAt = goal.clone();
+  if (!followAt || followAt.distanceTo(goal) > 1.5) followAt = goal.clone();  // a jump (scrubbing, a new walk): cut, not glide
   followAt.lerp(goal, 1 - Math.exp(-dt / 300));
   camera.position.add(followAt.clone().sub(controls.target));
   controls.target.copy(followAt);
@@ -419,7 +422,7 @@ function loop(t) {
 // No walk (an empty path, a single click, a path the core refuses): nothing
 // plays, nothing can be downloaded or shared, and the page says why.
 function showNoWalk() {
-  positions = null; frames = 0;
+  positions = null; frames = 0; curvePts = null;
   hook.frames = 0; hook.positions = null;
   bones.visible = false; jointMesh.visible = false;
   pathLine.geometry.setAttribute('position', new THREE.Float32BufferAttribute([], 3));
@@ -454,8 +457,10 @@ function regenerate() {
   const pl = [];
   for (let f = 0; f < n; f++) pl.push(positions[f * parents.length * 3], 0.005, positions[f * parents.length * 3 + 2]);
   pathLine.geometry.setAttribute('position', new THREE.Float32BufferAttribute(pl, 3));
+  const sp = mg.spline(state.path);
+  curvePts = sp ? pairs(Array.from(sp)) : null;
   const dl = [];
-  for (let i = 0; i + 1 < state.path.length; i += 2) dl.push(state.path[i], 0.004, state.path[i + 1]);
+  for (const [x, z] of curvePts || pairs(state.path)) dl.push(x, 0.004, z);
   drawnLine.geometry.setAttribute('position', new THREE.Float32BufferAttribute(dl, 3));
   buildPrints();
   poseFrame(frame);

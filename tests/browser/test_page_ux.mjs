@@ -113,8 +113,7 @@ test('a typed style expression drives the walk, the sliders and the link; a bad 
 test('clear and a single click leave no walk to play, download or share, and say so; undo and redo by keyboard', async () => {
   const { page } = await openPage(browser, srv.url);
   await page.click('#clear');
-  await page.waitForTimeout(200);
-  assert.equal(await page.evaluate(() => window.__mg.frames), 0);
+  await page.waitForFunction(() => window.__mg.frames === 0, null, { timeout: 5000 });
   assert.equal(await page.isDisabled('#download'), true);
   assert.equal(await page.isDisabled('#share'), true);
   assert.equal(await page.isVisible('#empty'), true);
@@ -128,8 +127,7 @@ test('clear and a single click leave no walk to play, download or share, and say
   await page.waitForFunction(() => window.__mg.frames > 30, null, { timeout: 10000 });
   // A single click is one point: no path.
   await page.mouse.click(...(await pathPx(page, 4, 4)));
-  await page.waitForTimeout(300);
-  assert.equal(await page.evaluate(() => window.__mg.frames), 0);
+  await page.waitForFunction(() => window.__mg.frames === 0, null, { timeout: 5000 });
   assert.equal(await page.isVisible('#empty'), true);
   await page.close();
 });
@@ -178,7 +176,7 @@ test('the character is drawn, on screen at the start, middle and end of a walk, 
   const { page } = await openWith([-4, 0, 4, 0, 4, 4]);
   await page.click('#play');  // pause
   const n = await page.evaluate(() => window.__mg.frames);
-  for (const f of [0, Math.floor(n / 2), n - 1]) {
+  for (const f of [0, n - 1, Math.floor(n / 2)]) {  // the middle last: the screenshot below is mid-walk
     await page.evaluate((k) => { const s = document.getElementById('scrub'); s.value = k; s.dispatchEvent(new Event('input')); }, f);
     await page.waitForTimeout(700);  // the camera follows with a lag of about 0.3 s
     for (const j of [0, 4, 16, 20]) {  // hips, head, toes
@@ -191,6 +189,22 @@ test('the character is drawn, on screen at the start, middle and end of a walk, 
   assert.ok((head[1] - toe[1]) / 2 >= 0.25, `the character spans ${((head[1] - toe[1]) / 2 * 100).toFixed(0)} % of the view's height`);
   assert.ok(await page.evaluate(() => window.__mg.footprints) >= 6);
   await page.screenshot({ path: `${art}/page_character.png` });
+  await page.close();
+});
+
+test('text on the page and the map caption have a contrast of at least 4.5:1', async () => {
+  const { page } = await openPage(browser, srv.url);
+  const lum = (rgb) => { const c = rgb.map((v) => { v /= 255; return v <= 0.03928 ? v / 12.92 : ((v + 0.055) / 1.055) ** 2.4; }); return 0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2]; };
+  const ratio = (a, b) => { const [x, y] = [lum(a), lum(b)].sort((p, q) => q - p); return (x + 0.05) / (y + 0.05); };
+  const rgb = (css) => css.match(/\d+(\.\d+)?/g).slice(0, 3).map(Number);
+  for (const [sel, bgSel] of [['.hint', '#pathpanel'], ['.licence', 'body'], ['#help', '#stylepanel'], ['#sliders label', '#stylepanel']]) {
+    const [fg, bg] = await page.evaluate(([a, b]) => [getComputedStyle(document.querySelector(a)).color, getComputedStyle(document.querySelector(b)).backgroundColor], [sel, bgSel]);
+    assert.ok(ratio(rgb(fg), rgb(bg)) >= 4.5, `${sel}: ${fg} on ${bg} is ${ratio(rgb(fg), rgb(bg)).toFixed(2)}:1`);
+  }
+  const cap = await page.evaluate(() => window.__mg.mapCaptionColor);
+  assert.ok(cap, 'the map says its caption colour');
+  const hex = (h) => [1, 3, 5].map((i) => parseInt(h.slice(i, i + 2), 16));
+  assert.ok(ratio(hex(cap), hex('#fbfcfd')) >= 4.5, `map caption ${cap}: ${ratio(hex(cap), hex('#fbfcfd')).toFixed(2)}:1`);
   await page.close();
 });
 

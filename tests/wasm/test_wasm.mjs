@@ -66,6 +66,15 @@ test('generates a walk along a path, exports BVH, round-trips URL state', () => 
   assert.equal(p.length, frames * mg.joints().length * 3);
   assert.ok(p.every(Number.isFinite));
   assert.match(mg.bvh(30), /^HIERARCHY\nROOT Hips/);
+  const c = mg.contacts();
+  assert.equal(c.length, frames * 2);
+  assert.ok(c.some((x) => x === 1), 'some feet are planted');
+  const sp = Array.from(mg.spline(path));
+  assert.ok(sp.length > 20 && sp.every(Number.isFinite));
+  assert.deepEqual(sp.slice(0, 2), [0, 0]);  // the spline starts and ends at the path's ends
+  assert.deepEqual(sp.slice(-2), [0, 2]);
+  assert.equal(mg.spline([0, 0]), null);
+  assert.match(mg.lastError(), /two distinct points/);
   assert.equal(mg.generate([0, 0], 'happy', 1.3, 1, 1, true), -1);
   assert.match(mg.lastError(), /two distinct points/);
   assert.equal(mg.generate(path, 'nonsense', 1.3, 1, 1, true), -1);
