@@ -39,7 +39,7 @@ void style_noise(uint32_t seed, int n, float* z);
 // the trained mapping varies w over z less than real takes vary (seeds gave
 // 2-10x less spread of lean and arm swing than takes at 1). 2 brings the
 // styles with many takes near take-like spread; 3 went further but cost
-// style accuracy and knee range (measured, docs/results).
+// style accuracy and knee range (measured with mg eval; README, Evaluation).
 constexpr float kTakeVariation = 2.0f;
 void style_w(const Generator& g, const Model& m, const std::vector<float>& weights, uint32_t seed, float strength, float* w,
              float variation = kTakeVariation);

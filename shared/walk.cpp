@@ -92,7 +92,7 @@ void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w) {
         double x = k < f ? 1.0 - double(f - k) / (rin + 1) : k >= e ? 1.0 - double(k - e + 1) / (rout + 1) : 1.0;
         weight[k] = x * x * (3 - 2 * x);
         // The toe keeps the network's own small motion about the anchor (a
-        // foot rolls and pivots: real toes move 1-10 cm/s while down), softly
+        // foot rolls and pivots: real toes move 1-15 cm/s while down), softly
         // bounded to lock_residual: o' = o r / sqrt(r^2 + |o|^2).
         Vec3 o = P(k, toe) - anchor;
         o.y = 0;

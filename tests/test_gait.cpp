@@ -202,7 +202,7 @@ TEST_CASE("walk: foot locks next to each other blend without a jump", "[gait][wa
     return mg::norm(p[static_cast<size_t>(f) * s.size() + s.find("LeftFoot")] - p[static_cast<size_t>(f) * s.size() + s.find("LeftLeg")]);
   };
   for (int f = 0; f < w.frames; ++f) CHECK(shank(w.positions, f) == Approx(shank(before, f)).margin(1e-6));  // the IK keeps the leg's lengths
-  // With the default residual the toe still moves like a planted one (real toes: 1-10 cm/s while down).
+  // With the default residual the toe still moves like a planted one (real toes: 1-15 cm/s while down).
   mg::Walk soft = stick_walk_15(s, 120, 10, 0.3);
   mg::walk_foot_cleanup(s, mg::WalkOptions(), &soft);
   const mg::GaitMeasures gs = mg::gait_measure(s, soft.positions.data(), soft.frames, soft.fps, 8);
