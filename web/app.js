@@ -270,10 +270,10 @@ grid.position.y = 0.001;
 scene.add(grid);
 // The character: a capsule per bone and a sphere per joint, shaded, casting shadows.
 const limbMat = new THREE.MeshStandardMaterial({ color: 0x3b6ea5, roughness: 0.55 });
-const jointMat = new THREE.MeshStandardMaterial({ color: 0x1d2430, roughness: 0.5 });
+const jointMat = limbMat;
 const figure = new THREE.Group();
 scene.add(figure);
-let limbs = [];  // [mesh, child joint, parent joint]
+let limbs = [], jointR = [];  // limbs: [mesh, child joint, parent joint]; jointR: each joint's sphere radius
 const bones = figure;  // shown only while there is a walk
 const jointMesh = new THREE.InstancedMesh(new THREE.SphereGeometry(1, 14, 10), jointMat, 64);
 jointMesh.frustumCulled = false;  // its bounding sphere would stay at the first pose, and the walker leave it
@@ -283,16 +283,19 @@ function buildFigure() {
   limbs.forEach(([m]) => { figure.remove(m); m.geometry.dispose(); });
   limbs = [];
   for (let j = 1; j < parents.length; j++) {
-    const n = jointNames[j] || '', p = jointNames[parents[j]] || '';
-    const r = /Spine|Chest|Neck/.test(n) || /Hips/.test(p) && /Spine/.test(n) ? 0.075 : /Head/.test(n) ? 0.05 : /UpLeg|Leg/.test(n) && !/UpLeg/.test(p) ? 0.055
-      : /Shoulder/.test(n) ? 0.045 : /Toe/.test(n) ? 0.035 : 0.04;
-    const m = new THREE.Mesh(new THREE.CapsuleGeometry(r, 1, 4, 10), limbMat);  // unit length: scaled per frame
+    // Radius by the bone's child joint: torso thick, limbs tapering.
+    const n = (jointNames[j] || '').replace(/^(Left|Right)/, '');
+    const r = { Spine: 0.1, Chest: 0.11, Neck: 0.045, Head: 0.05, Shoulder: 0.055, Arm: 0.05, ForeArm: 0.045, Hand: 0.038,
+      UpLeg: 0.075, Leg: 0.068, Foot: 0.052, Toe: 0.038 }[n] ?? 0.045;
+    const m = new THREE.Mesh(new THREE.CylinderGeometry(r, r, 1, 14), limbMat);  // unit length: scaled per frame; joint spheres round it off
     m.castShadow = true;
     m.frustumCulled = false;
     m.userData.r = r;
     figure.add(m);
     limbs.push([m, j, parents[j]]);
   }
+  jointR = parents.map(() => 0.03);
+  for (const [m, j, p] of limbs) { jointR[j] = Math.max(jointR[j], m.userData.r); jointR[p] = Math.max(jointR[p], m.userData.r); }
 }
 const headMesh = new THREE.Mesh(new THREE.SphereGeometry(0.095, 18, 14), limbMat);
 headMesh.castShadow = true; headMesh.frustumCulled = false;
@@ -336,12 +339,12 @@ function poseFrame(fr) {
     const len = va.distanceTo(vb);
     m.position.copy(va).add(vb).multiplyScalar(0.5);
     m.quaternion.setFromUnitVectors(up, vb.sub(va).normalize());
-    m.scale.set(1, Math.max(len - m.userData.r, 1e-3), 1);  // the capsule's caps stay round
+    m.scale.set(1, Math.max(len, 1e-3), 1);
   }
   jointMesh.count = J;
   for (let j = 0; j < J; j++) {
     dummy.position.set(pose[3 * j], pose[3 * j + 1], pose[3 * j + 2]);
-    dummy.scale.setScalar(/Head/.test(jointNames[j]) ? 0.001 : 0.03);
+    dummy.scale.setScalar(/Head/.test(jointNames[j]) ? 0.001 : jointR[j] || 0.03);
     dummy.updateMatrix();
     jointMesh.setMatrixAt(j, dummy.matrix);
   }

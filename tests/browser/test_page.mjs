@@ -93,20 +93,21 @@ test('the path canvas shows the ground as the 3-D view does: a stroke to the upp
 
 // Issue 12: playback advanced one model frame per rendered frame once 1/fps
 // had passed (0.56-0.76x real time) and stepped at 15 fps.
-test('playback runs in real time', async () => {
+test('playback runs in real time', async (t) => {
   const { page } = await openPage(browser, srv.url);
   const r = await page.evaluate(async () => {
     // The frame against the clock of the rendered frame that showed it
     // (headless rendering is slow: sampling performance.now() would add a
     // render interval of error at each end).
     const h = window.__mg, a = [h.frameClock, h.frame];
-    await new Promise((res) => setTimeout(res, 3000));
+    await new Promise((res) => setTimeout(res, 5000));
     const b = [h.frameClock, h.frame];
     let df = b[1] - a[1];
     if (df < 0) df += h.frames - 1;  // looped
     return { rate: df / ((b[0] - a[0]) / 1000), fps: h.fps };
   });
-  assert.ok(Math.abs(r.rate / r.fps - 1) < 0.15, `playback at ${(r.rate / r.fps).toFixed(2)}x real time`);
+  t.diagnostic(`playback over 5 s of wall time: ${(r.rate / r.fps).toFixed(3)}x real time`);
+  assert.ok(Math.abs(r.rate / r.fps - 1) < 0.10, `playback at ${(r.rate / r.fps).toFixed(2)}x real time`);
   await page.close();
 });
 

@@ -188,7 +188,8 @@ test('the character is drawn, on screen at the start, middle and end of a walk, 
   const head = await page.evaluate(() => window.__mg.screenOf(4)), toe = await page.evaluate(() => window.__mg.screenOf(16));
   assert.ok((head[1] - toe[1]) / 2 >= 0.25, `the character spans ${((head[1] - toe[1]) / 2 * 100).toFixed(0)} % of the view's height`);
   assert.ok(await page.evaluate(() => window.__mg.footprints) >= 6);
-  await page.screenshot({ path: `${art}/page_character.png` });
+  await page.screenshot({ path: `${art}/page_character_page.png` });
+  await page.locator('#scene').screenshot({ path: `${art}/page_character.png` });  // the 3-D view alone
   await page.close();
 });
 
