@@ -784,6 +784,19 @@ Status train_run_impl(const TrainOptions& o) {
   if (o.threads > 0) tc.threads = o.threads;
   train_set_threads(tc.threads);
   if (tc.batch % world != 0) return errorf("batch %d does not split over %d processes", tc.batch, world);
+  // The run folder's config holds what the command line changed, so that
+  // --resume (on any rank, at any world size) goes on with the same batch,
+  // threads and target iteration without repeating the options.
+  if (!o.resume && (o.iters >= 0 || o.batch > 0 || o.threads > 0)) {
+    json j = json::parse(text, nullptr, false);
+    if (j.is_object()) {
+      if (!j.contains("train") || !j["train"].is_object()) j["train"] = json::object();
+      if (o.iters >= 0) j["train"]["iters"] = tc.iters;
+      if (o.batch > 0) j["train"]["batch"] = tc.batch;
+      if (o.threads > 0) j["train"]["threads"] = tc.threads;
+      text = j.dump(2) + "\n";
+    }
+  }
   Dist dist;
   MG_TRY(dist.init(o.dist));
   const bool writer = rank == 0;

@@ -294,7 +294,7 @@ TEST_CASE("trainer: a run of 2 ranks resumes as 1 process and ends where one pro
   auto [r1, r0] = run_pair(cmd + " --rank 1", cmd + " --rank 0");
   CHECK(r1 == 0);
   REQUIRE(r0 == 0);
-  REQUIRE(std::system(("OPENBLAS_NUM_THREADS=1 timeout 120 '" + std::string(MG_BIN) + "' train --resume --iters 20 --batch 8 --out '" + run +
+  REQUIRE(std::system(("OPENBLAS_NUM_THREADS=1 timeout 120 '" + std::string(MG_BIN) + "' train --resume --iters 20 --out '" + run +
                        "' --data '" + tiny_dataset() + "' > /dev/null 2>&1").c_str()) == 0);
   const double rel = update_difference(run);
   INFO("relative update difference " << rel);
