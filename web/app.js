@@ -271,10 +271,9 @@ scene.add(grid);
 // The character: a capsule per bone and a sphere per joint, shaded, casting shadows.
 const limbMat = new THREE.MeshStandardMaterial({ color: 0x3b6ea5, roughness: 0.55 });
 const jointMat = limbMat;
-const figure = new THREE.Group();
+const figure = new THREE.Group();  // shown only while there is a walk
 scene.add(figure);
 let limbs = [], jointR = [];  // limbs: [mesh, child joint, parent joint]; jointR: each joint's sphere radius
-const bones = figure;  // shown only while there is a walk
 const jointMesh = new THREE.InstancedMesh(new THREE.SphereGeometry(1, 14, 10), jointMat, 64);
 jointMesh.frustumCulled = false;  // its bounding sphere would stay at the first pose, and the walker leave it
 jointMesh.castShadow = true;
@@ -427,7 +426,7 @@ function loop(t) {
 function showNoWalk() {
   positions = null; frames = 0; curvePts = null;
   hook.frames = 0; hook.positions = null;
-  bones.visible = false; jointMesh.visible = false;
+  figure.visible = false;
   pathLine.geometry.setAttribute('position', new THREE.Float32BufferAttribute([], 3));
   drawnLine.geometry.setAttribute('position', new THREE.Float32BufferAttribute([], 3));
   prints.clear(); hook.footprints = 0;
@@ -445,7 +444,7 @@ function regenerate() {
   if (n < 0) { showMessage(mg.lastError()); hook.error = mg.lastError(); showNoWalk(); return false; }
   showMessage('');
   hook.error = null;
-  bones.visible = true; jointMesh.visible = true;
+  figure.visible = true;
   $('empty').hidden = true;
   $('download').disabled = false; $('share').disabled = false;
   frames = n;
