@@ -113,6 +113,12 @@ Status local_address_towards(const std::string& host, int port, std::string* out
   return st;
 }
 
+std::string first_line(const char* what) {
+  std::string m = what;
+  if (size_t nl = m.find('\n'); nl != std::string::npos) m.resize(nl);
+  return m;
+}
+
 struct Dist::Impl {
   c10::intrusive_ptr<c10d::ProcessGroupGloo> pg;
 };
@@ -142,9 +148,8 @@ Status Dist::init(const DistOptions& o) {
                                              : c10d::ProcessGroupGloo::createDeviceForInterface(o.ifname));
     impl_->pg = c10::make_intrusive<c10d::ProcessGroupGloo>(store, o.rank, o.world_size, opts);
   } catch (const std::exception& e) {
-    std::string m = e.what();
-    if (size_t nl = m.find('\n'); nl != std::string::npos) m.resize(nl);
-    return errorf("rank %d of %d: rendezvous at %s failed within %g s (%s)", o.rank, o.world_size, where.c_str(), o.timeout_s, m.c_str());
+    return errorf("rank %d of %d: rendezvous at %s failed within %g s (%s)", o.rank, o.world_size, where.c_str(), o.timeout_s,
+                  first_line(e.what()).c_str());
   }
   return Status();
 }

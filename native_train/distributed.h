@@ -19,36 +19,19 @@
 #include <string>
 #include <vector>
 
+#include "dist_options.h"
 #include "status.h"
 
 namespace mg {
 
-struct DistOptions {
-  int world_size = 1, rank = 0, local_rank = 0;
-  std::string master_addr = "127.0.0.1";
-  int master_port = 29500;
-  double timeout_s = 300;    // rendezvous, and any one collective (a dead or stuck peer)
-  bool agent_store = false;  // torchrun's agent serves the store (TORCHELASTIC_USE_AGENT_STORE)
-  std::string ifname;        // GLOO_SOCKET_IFNAME: the interface Gloo binds to
-  std::string source;        // where world size and rank came from ("torchrun", "SLURM", "command line")
-};
-
-// What the command line gave (unset: -1 / empty / 0). Settings come from the
-// environment as torchrun sets it (RANK, WORLD_SIZE, LOCAL_RANK,
-// MASTER_ADDR, MASTER_PORT), else from SLURM's (SLURM_PROCID, SLURM_NTASKS,
-// SLURM_LOCALID, the first host of SLURM_JOB_NODELIST), and the command
-// line overrides either.
-struct DistCli {
-  int world_size = -1, rank = -1, master_port = -1;
-  std::string master_addr;
-  double timeout_s = 0;
-};
 Status dist_options_resolve(const DistCli& cli, DistOptions* out);
 // The first host of a SLURM node list: "node[03-05,9],gpu1" -> "node03".
 std::string slurm_first_host(const std::string& nodelist);
 // The local address a socket to host would leave from (the interface that
 // reaches it), as text; an error when host does not resolve or has no route.
 Status local_address_towards(const std::string& host, int port, std::string* out);
+// The first line of an exception's message (c10d's carry a backtrace after it).
+std::string first_line(const char* what);
 
 class Dist {
  public:

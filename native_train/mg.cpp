@@ -19,6 +19,7 @@
 #include "bvh.h"
 #include "curve.h"
 #include "dataset.h"
+#include "dist_options.h"
 #include "style.h"
 #include "walk.h"
 #include "io.h"
@@ -275,7 +276,7 @@ int main(int argc, char** argv) {
 #else
   struct { std::string config_path, data_path, run_dir, from; long long iters = -1; bool resume = false; int batch = -1, threads = -1; } topt;
 #endif
-  struct { int world_size = -1, rank = -1, master_port = -1; std::string master_addr; double timeout_s = 0; } dcli;
+  mg::DistCli dcli;
   CLI::App* train = app.add_subcommand("train", "train a MotionGAN model (LibTorch, CPU)");
   train->add_option("--config", topt.config_path, "model + training config (configs/*.json)");
   train->add_option("--data", topt.data_path, "dataset file from `mg data build`")->required();
@@ -407,13 +408,7 @@ int main(int argc, char** argv) {
     if (!topt.resume && topt.config_path.empty()) return fail(mg::Status::error("--config is required unless --resume"));
     if (!topt.from.empty() && (topt.resume || topt.config_path.empty()))
       return fail(mg::Status::error("--from needs --config and cannot go with --resume"));
-    mg::DistCli dc;
-    dc.world_size = dcli.world_size;
-    dc.rank = dcli.rank;
-    dc.master_addr = dcli.master_addr;
-    dc.master_port = dcli.master_port;
-    dc.timeout_s = dcli.timeout_s;
-    mg::Status st = mg::dist_options_resolve(dc, &topt.dist);
+    mg::Status st = mg::dist_options_resolve(dcli, &topt.dist);
     if (st) st = mg::train_run(topt);
     return st ? 0 : fail(st);
 #else

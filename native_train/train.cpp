@@ -948,10 +948,8 @@ Status train_run_impl(const TrainOptions& o) {
       l = train_step(t.st, opt_g, opt_d, dist, real, cond, style_fake, z, tc, t.lengths);
     } catch (const std::exception& e) {
       if (world == 1) throw;
-      std::string m = e.what();
-      if (size_t nl = m.find('\n'); nl != std::string::npos) m.resize(nl);
       result = errorf("rank %d: iteration %lld: a peer stopped or did not answer within %g s (%s)%s", rank, t.st.iter + 1, o.dist.timeout_s,
-                      m.c_str(), writer ? "; the last checkpoint is kept" : "");
+                      first_line(e.what()).c_str(), writer ? "; the last checkpoint is kept" : "");
       break;
     }
     if (!std::isfinite(l.g_total) || !std::isfinite(l.d_total)) {
