@@ -171,7 +171,7 @@ struct Agg {
 };
 
 struct GaitAgg {
-  Agg speed, cadence, knee, still, cspeed, spikes, acc, rep, swing, lean, pen, flt;
+  Agg speed, cadence, knee, still, cspeed, spikes, acc, rep, crep, swing, lean, pen, flt;
   void add(const GaitMeasures& g) {
     speed.add(g.speed);
     if (g.steps >= 4) cadence.add(g.cadence);
@@ -181,6 +181,7 @@ struct GaitAgg {
     spikes.add(g.spike_frames);
     acc.add(g.accel_p99);
     rep.add(g.repetition);
+    if (std::isfinite(g.closest_repetition)) crep.add(g.closest_repetition);
     swing.add(g.arm_swing);
     lean.add(g.lean);
     pen.add(g.penetration);
@@ -318,14 +319,16 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
   Bar bars[] = {{"no repetition at the time multiple (>= 2 cm)"}, {"cadence within 25 % of the real style's at that speed"},
                 {"knee flexion range >= 0.7 x real"},            {"toes still >= 0.6 x real share"},
                 {"median contact toe speed <= 15 cm/s"},          {"no spike frame (> 100 m/s^2 at 30 fps)"},
-                {"30 fps acceleration p99 <= 1.3 x the 15 fps figure"}};
+                {"30 fps acceleration p99 <= 1.3 x the 15 fps figure"},
+                {"strides differ like real ones: closest self-repetition >= 0.7 x real"}};
   for (const Row& r : rows) {
     const GaitMeasures &g = r.w.g15, &g30 = r.w.g30;
     const int s = r.style;
     const bool ok[] = {g.repetition >= 2, g30.steps >= 4 && std::fabs(g30.cadence / real_cadence_at(s, r.speed) - 1) <= 0.25,
                        g30.knee_range >= 0.7 * real[s].knee.median(), 100 * g30.toe_still >= 0.6 * real[s].still.median(),
-                       g30.contact_speed <= 15, g30.spike_frames == 0, g30.accel_p99 <= 1.3 * g.accel_p99};
-    for (int b = 0; b < 7; ++b) {
+                       g30.contact_speed <= 15, g30.spike_frames == 0, g30.accel_p99 <= 1.3 * g.accel_p99,
+                       g.closest_repetition >= 0.7 * real[s].crep.median()};
+    for (int b = 0; b < 8; ++b) {
       bars[b].n++;
       bars[b].pass += ok[b];
     }
@@ -340,7 +343,7 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
        "cadence from the fore-aft extremes of the feet, knee flexion range (p95 - p5), the share of frames a toe moves slower than 15 cm/s, "
        "the median horizontal toe speed while the toe is within 3 cm of the floor (height only: no speed gate), frames with a joint accelerating past 100 m/s^2, "
        "the acceleration p99 at 30 fps and at the generated 15 fps, and self-repetition: the median over frames of the largest root-relative joint move between t and t + " +
-       std::to_string(lag) + " generated frames (the network's time multiple). Real clips: every Bandai-Namco take (train and test), as captured. "
+       std::to_string(lag) + " generated frames (the network's time multiple), and the closest self-repetition: the same at the lag between " + fmt(kRepeatMinSeconds, 2) + " and " + fmt(kRepeatMaxSeconds, 1) + " s where it is smallest (strides that are copies of each other give near 0; real strides never repeat exactly). Real clips: every Bandai-Namco take (train and test), as captured. "
        "The real style's cadence at another speed is its median cadence times (v / its median speed)^" + fmt(beta, 2) +
        ", the exponent fitted within styles on the real takes.\n\n";
   r += "| bar (from the issue) | walks that pass |\n|---|---|\n";
@@ -349,8 +352,8 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
        std::to_string(total) + " walks).\n\n";
   auto cell = [](double gen, double real, int prec) { return fmt(gen, prec) + " / " + fmt(real, prec); };
   auto table = [&](const std::string& path, bool natural, const std::string& title) {
-    std::string t = "### " + title + "\n\nGenerated / real. Cadence in steps/s, knee in degrees, toe-still in %, contact toe speed in cm/s, acceleration p99 at 30 fps in m/s^2 (its ratio to the 15 fps figure), repetition in cm, trajectory error in cm.\n\n"
-                    "| style | speed m/s | cadence | knee range | toe still | contact speed | spike frames | accel p99 (30/15) | repetition | trajectory |\n|---|---|---|---|---|---|---|---|---|---|\n";
+    std::string t = "### " + title + "\n\nGenerated / real. Cadence in steps/s, knee in degrees, toe-still in %, contact toe speed in cm/s, acceleration p99 at 30 fps in m/s^2 (its ratio to the 15 fps figure), repetition and closest self-repetition (at its lag) in cm, trajectory error in cm.\n\n"
+                    "| style | speed m/s | cadence | knee range | toe still | contact speed | spike frames | accel p99 (30/15) | repetition | closest repetition | trajectory |\n|---|---|---|---|---|---|---|---|---|---|---|\n";
     for (int s = 0; s < S; ++s)
       for (const Row& w : rows) {
         if (w.style != s || w.path != path || w.natural != natural || w.seed != 1) continue;
@@ -358,7 +361,8 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
         t += "| " + d.styles[s] + " | " + fmt(w.speed, 2) + " | " + cell(g.cadence, real_cadence_at(s, w.speed), 2) + " | " + cell(g.knee_range, real[s].knee.median(), 0) +
              " | " + cell(100 * g.toe_still, real[s].still.median(), 0) + " | " + cell(g.contact_speed, real[s].cspeed.median(), 1) + " | " +
              std::to_string(g.spike_frames) + " | " + fmt(g.accel_p99, 1) + " (" + fmt(g.accel_p99 / std::max(g15.accel_p99, 1e-9), 2) + ") | " +
-             cell(g15.repetition, real[s].rep.median(), 1) + " | " + fmt(100 * w.w.trajectory_error, 1) + " |\n";
+             cell(g15.repetition, real[s].rep.median(), 1) + " | " + cell(g15.closest_repetition, real[s].crep.median(), 1) + " (" +
+             fmt(g15.closest_lag, 2) + " s) | " + fmt(100 * w.w.trajectory_error, 1) + " |\n";
       }
     return t + "\n";
   };
@@ -448,8 +452,8 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
   r += "### Cadence against speed\n\n![cadence against speed](cadence_speed.png)\n\n### Side views (blue: real takes, red: generated on the line)\n\n![filmstrips](filmstrips.png)\n\n";
   *report = r;
   char buf[400];
-  std::snprintf(buf, sizeof buf, "eval: drawn paths: %d/%d walks with cadence within 25 %%, %d/%d contact speed <= 15 cm/s, %d/%d without spikes, %d/%d without repetition; style accuracy %.1f %%",
-                bars[1].pass, bars[1].n, bars[4].pass, bars[4].n, bars[5].pass, bars[5].n, bars[0].pass, bars[0].n, total ? 100.0 * correct / total : NAN);
+  std::snprintf(buf, sizeof buf, "eval: drawn paths: %d/%d walks with cadence within 25 %%, %d/%d contact speed <= 15 cm/s, %d/%d without spikes, %d/%d without repetition, %d/%d with strides that differ like real ones; style accuracy %.1f %%",
+                bars[1].pass, bars[1].n, bars[4].pass, bars[4].n, bars[5].pass, bars[5].n, bars[0].pass, bars[0].n, bars[7].pass, bars[7].n, total ? 100.0 * correct / total : NAN);
   *summary = buf;
   return Status();
 }
@@ -569,6 +573,7 @@ Status eval_run(const EvalOptions& o) {
     style_w(walker.generator(), m, mix, seed, 1.0f, w.data());
     WalkOptions wo;
     wo.foot_cleanup = cleanup;
+    style_track(walker.generator(), m, mix, seed, 1.0f, cs.num_frames(), &wo.w_track);
     return walker.generate(cs, w.data(), wo, out);
   };
   double diversity = 0;

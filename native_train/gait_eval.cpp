@@ -46,6 +46,7 @@ Status drawn_walk(const Model& m, Walker& walker, const DrawnPath& p, const std:
   MG_TRY(curve_resample(p.xz.data(), p.xz.size() / 2, co, &c));
   std::vector<float> w(m.config.style_dim);
   style_w(walker.generator(), m, mix, seed, 1.0f, w.data());
+  style_track(walker.generator(), m, mix, seed, 1.0f, c.num_frames(), &wo.w_track);
   MG_TRY(walker.generate(c, w.data(), wo, &d.walk));
   const Walk& wk = d.walk;
   const int lag = m.config.time_multiple();

@@ -222,6 +222,7 @@ int cmd_generate(const GenerateArgs& a) {
   if (!(st = walker.init(model, backend, std::min(512, mg::walk_pass_frames(model.config, curve.num_frames()))))) return fail(st);
   mark("buffer planning");
   mg::style_w(walker.generator(), model, mix, a.seed, static_cast<float>(a.strength), w.data());
+  mg::style_track(walker.generator(), model, mix, a.seed, static_cast<float>(a.strength), curve.num_frames(), &wo.w_track);
   mg::Walk walk;
   if (!(st = walker.generate(curve, w.data(), wo, &walk))) return fail(st);
   mark("generation");

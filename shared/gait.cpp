@@ -200,20 +200,27 @@ GaitMeasures gait_measure(const Skeleton& sk, const Vec3* p, int T, double fps, 
   }
   m.accel_p99 = percentile(acc, 0.99);
 
-  if (lag > 0 && lag < T) {
+  // Poses root-relative in each frame's own heading, so a turn is not a change of pose.
+  std::vector<Vec3> local(static_cast<size_t>(T) * J);
+  for (int t = 0; t < T; ++t)
+    for (int j = 0; j < J; ++j) local[static_cast<size_t>(t) * J + j] = path_to_local(P(t, j) - root[t], Vec3{}, heading[t]);
+  auto repetition = [&](int lag) {
     std::vector<double> d;
     for (int t = 0; t + lag < T; ++t) {
       double worst = 0;
-      for (int j = 0; j < J; ++j) {
-        Vec3 a = P(t, j) - root[t], b = P(t + lag, j) - root[t + lag];
-        // Compare in each frame's own heading, so a turn is not a change of pose.
-        double ha = heading[t], hb = heading[t + lag];
-        Vec3 la = path_to_local(a, Vec3{}, ha), lb = path_to_local(b, Vec3{}, hb);
-        worst = std::max(worst, norm(la - lb));
-      }
+      for (int j = 0; j < J; ++j) worst = std::max(worst, norm(local[static_cast<size_t>(t) * J + j] - local[static_cast<size_t>(t + lag) * J + j]));
       d.push_back(worst * 100);
     }
-    m.repetition = percentile(d, 0.5);
+    return percentile(d, 0.5);
+  };
+  if (lag > 0 && lag < T) m.repetition = repetition(lag);
+  m.closest_repetition = NAN;
+  for (int l = std::max(1, static_cast<int>(std::lround(kRepeatMinSeconds * fps))); l <= std::lround(kRepeatMaxSeconds * fps) && l < T; ++l) {
+    const double r = repetition(l);
+    if (!(r >= m.closest_repetition)) {
+      m.closest_repetition = r;
+      m.closest_lag = l / fps;
+    }
   }
   double lean = 0;
   if (gj.neck >= 0) {

@@ -82,6 +82,7 @@ void gait_plan_phase(const GaitStyle& g, double exponent, const double* speed, i
 // What a user sees, from world positions (frames x J, metres, y up, floor at
 // y = 0). Heading comes from the root's ground path smoothed over 0.4 s, so
 // real clips and generated walks are measured the same way.
+constexpr double kRepeatMinSeconds = 0.25, kRepeatMaxSeconds = 2.7;
 struct GaitMeasures {
   double speed = 0;          // m/s, the root's mean ground displacement over 1 s windows
   double cadence = 0;        // steps/s (0: no steps found)
@@ -95,6 +96,11 @@ struct GaitMeasures {
   int spike_frames = 0;      // frames with a joint accelerating faster than 100 m/s^2
   double accel_p99 = 0;      // m/s^2 over all joints and frames
   double repetition = 0;     // cm: median over frames of the largest joint move (root-relative) between t and t + lag
+  // The same at the lag (kRepeatMinSeconds to kRepeatMaxSeconds: up to about
+  // two strides) where it is smallest, and that lag: how closely the walk
+  // repeats itself at all (a walk whose strides are copies: near 0). NaN
+  // when the walk is shorter than the smallest lag.
+  double closest_repetition = 0, closest_lag = 0;  // cm, s
   double arm_swing = 0;      // cm: p95 - p5 of the hands' fore-aft offset from the root, mean of both
   double lean = 0;           // degrees: mean forward lean of root -> neck
 };

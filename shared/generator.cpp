@@ -61,6 +61,10 @@ struct Layer {
   std::vector<float> bias;   // [cout]; empty: none
   std::vector<float> aff_w, aff_b;  // AdaIN affine [2*cout][W], [2*cout]; empty: no AdaIN
   std::vector<float> gamma_beta;    // [2*cout] for the current w
+  // A w per frame (forward's w_frames): [2*cout][T >> level] for this pass,
+  // the layer's output running at T >> level frames; track_frames 0: none.
+  int level = 0, track_frames = 0;
+  std::vector<float> gb_track;
   // Portable, stride-1 convs in Winograd form (see conv_winograd): one
   // packed A per tap position; the most tiles per row it was planned for.
   std::vector<PackedA> wa;
@@ -79,6 +83,12 @@ struct Layer {
 inline void adain_affine(const Layer& L, int c, double mean, double var, float eps, float* scale, float* shift) {
   *scale = L.gamma_beta[c] / std::sqrt(static_cast<float>(var) + eps);
   *shift = L.gamma_beta[L.cout + c] - static_cast<float>(mean) * *scale;
+}
+// The same with a w per frame: scale and shift of channel c at frame t.
+inline void adain_affine_track(const Layer& L, int c, int t, double mean, double var, float eps, float* scale, float* shift) {
+  const size_t T = static_cast<size_t>(L.track_frames);
+  *scale = L.gb_track[c * T + t] / std::sqrt(static_cast<float>(var) + eps);
+  *shift = L.gb_track[(L.cout + c) * T + t] - static_cast<float>(mean) * *scale;
 }
 inline float leaky(float t, float slope) { return t >= 0 ? t : t * slope; }
 
@@ -232,6 +242,8 @@ struct Generator::Impl {
   std::vector<float> input_buf;
   std::vector<std::vector<float>> enc_buf, up_buf, skip_buf, dec_buf;
   std::vector<float> input, result, scratch, cols, skip_sum;
+  std::vector<float> w_level;  // a w per frame: w averaged per level, [W][T >> l] each
+  mutable std::vector<float> track_scratch;  // AdaIN's scale and shift per frame
   std::vector<int> off;
   std::vector<double> stats;  // [cout][2]: AdaIN's mean and variance, from the pass that writes a map
   Winograd wg;  // wg.m == 0: direct convs
@@ -274,6 +286,15 @@ struct Generator::Impl {
   Layer make_layer(const std::string& prefix, Kind kind, int cin, int cout, int kh, int kw, int stride_t, int up, int h_in, int h_out,
                    std::vector<float> w, std::vector<float> bias, bool adain) const;
   Status build(const Model& m, int frames);
+  template <class F>
+  void each_adain_layer(F&& f) {  // every layer with AdaIN
+    for (Layer& L : enc) f(L);
+    for (int i = 1; i <= cfg.levels(); ++i) {
+      f(up[i]);
+      f(dec[i]);
+    }
+  }
+  void set_style(const float* w, const float* w_frames, int T);
   Act act(std::vector<float>& buf, int C, int H, int T) const { return Act{buf.data(), C, H, T, cfg.kernel / 2}; }
   void im2col(const Layer& L, const Act& x, int To, float* col);
   void conv(const Layer& L, const Act& x, GemmOut y, double* stats = nullptr);
@@ -288,7 +309,7 @@ struct Generator::Impl {
 
 Layer Generator::Impl::make_layer(const std::string& prefix, Kind kind, int cin, int cout, int kh, int kw, int stride_t, int up, int h_in,
                                   int h_out, std::vector<float> w, std::vector<float> bias, bool with_adain) const {
-  Layer L{kind, cin, cout, kh, kw, stride_t, up, h_in, h_out, std::move(w), {}, {}, std::move(bias), {}, {}, {}, {}, 0, {}, {}, {}, {}};
+  Layer L{kind, cin, cout, kh, kw, stride_t, up, h_in, h_out, std::move(w), {}, {}, std::move(bias), {}, {}, {}, 0, 0, {}, {}, 0, {}, {}, {}, {}};
   if (backend == Backend::Portable && kind == Kind::ConvT) {
     // Output frame 2t takes taps kw = 1 (input frame t) and 3 (t - 1), frame
     // 2t + 1 taps 2 (t) and 0 (t + 1): A_q[(co, kh)][(ci, j)] = w[ci][co][kh][tap_q,j].
@@ -342,6 +363,7 @@ Status Generator::Impl::build(const Model& m, int frames) {
     const std::string pre = "enc" + std::to_string(i);
     enc.push_back(make_layer(pre, Kind::Conv, i == 0 ? cfg.input_channels() : cfg.widths[i - 1], cfg.widths[i], 3, K, i == 0 ? 1 : 2, 1, 3, 3, conv_w(pre),
                              conv_b(pre), true));
+    enc.back().level = i;
   }
   for (int i = n; i >= 1; --i) {
     const int hin = cfg.joint_axis(i), hout = cfg.joint_axis(i - 1), c = cfg.widths[i - 1], u = cfg.joint_up[i - 1];
@@ -350,6 +372,7 @@ Status Generator::Impl::build(const Model& m, int frames) {
     // dec{i} over concat(up, skip): the up half with bias and AdaIN, the skip half on its own rows.
     const std::vector<float>& wd = m.tensor(pd + ".conv.weight");
     dec[i] = make_layer(pd, Kind::Conv, c, c, 3, K, 1, 1, hout, hout, slice_in(wd, c, 2 * c, 3 * K, 0, c), conv_b(pd), true);
+    up[i].level = dec[i].level = i - 1;
     skip[i] = make_layer(pd, Kind::Conv, c, c, 3, K, 1, 1, skip_rows(hout), skip_rows(hout), slice_in(wd, c, 2 * c, 3 * K, c, c), {}, false);
   }
   // Winograd F(m, K) for the portable backend's stride-1 convs, with m cut
@@ -426,6 +449,12 @@ Status Generator::Impl::build(const Model& m, int frames) {
   for (int w : cfg.widths) scratch_max = std::max(scratch_max, static_cast<size_t>(4 * w));
   alloc(scratch, std::max(scratch_max, static_cast<size_t>(2 * cfg.out_channels())));
   alloc(skip_sum, skip_max);
+  // A w per frame: w per level, each AdaIN layer's gamma and beta per frame,
+  // and the per-frame scale and shift (per thread; NHWC: [T][C] of a layer).
+  const int maxc = *std::max_element(cfg.widths.begin(), cfg.widths.end());
+  alloc(w_level, static_cast<size_t>(cfg.style_dim) * 2 * frames);
+  alloc(track_scratch, std::max(static_cast<size_t>(2) * (frames + kVL) * threads, static_cast<size_t>(2) * maxc * frames));
+  each_adain_layer([&](Layer& L) { alloc(L.gb_track, static_cast<size_t>(2) * L.cout * (frames >> L.level)); });
   size_t planned = 0;
   for (const auto& b : plan) {
     planned += b.second;
@@ -706,6 +735,21 @@ void Generator::Impl::adain(const Layer& L, const Act& y, const double* stats) c
       for (int h = 0; h < y.H; ++h) cs.add(y.row(c, h), T);
       cs.finish(n, mv);
     }
+    if (L.track_frames) {  // a scale and shift per frame
+      float* g = track_scratch.data() + static_cast<size_t>(2) * (max_frames + kVL) * ThreadPool::current();
+      float* b = g + max_frames + kVL;
+      for (int t = 0; t < T; ++t) adain_affine_track(L, c, t, mv[0], mv[1], eps, &g[t], &b[t]);
+      for (int h = 0; h < y.H; ++h) {
+        float* v = y.row(c, h);
+        for (int t = 0; t < tv; t += kVL) {
+          vf d = vec_load(v + t) * vec_load(g + t) + vec_load(b + t);
+          const vf e = d * slope;
+          vec_store(v + t, d > e ? d : e);
+        }
+        for (int t = tv; t < T; ++t) v[t] = leaky(v[t] * g[t] + b[t], slope);
+      }
+      continue;
+    }
     float g, b;
     adain_affine(L, c, mv[0], mv[1], eps, &g, &b);
     for (int h = 0; h < y.H; ++h) {
@@ -895,16 +939,25 @@ void Generator::Impl::adain_nhwc(const Layer& L, float* y, int pixels) {
       sq[c] += d * d;
     }
   }
-  float* __restrict scale = sum;
-  float* __restrict shift = sq;
+  // One scale and shift per channel, or (a w per frame) per frame and
+  // channel, [T][C]: pixel i is frame i % T of its row.
+  const int T = L.track_frames ? L.track_frames : 1;
+  float* __restrict scale = L.track_frames ? track_scratch.data() : sum;
+  float* __restrict shift = scale + static_cast<size_t>(T) * C;
   for (int c = 0; c < C; ++c) {
-    const double m1 = static_cast<double>(sum[c]) / pixels;
-    adain_affine(L, c, x0[c] + m1, std::max(0.0, static_cast<double>(sq[c]) / pixels - m1 * m1), eps, &scale[c], &shift[c]);
+    const double m1 = static_cast<double>(sum[c]) / pixels, mean = x0[c] + m1, var = std::max(0.0, static_cast<double>(sq[c]) / pixels - m1 * m1);
+    for (int t = 0; t < T; ++t) {
+      float* sc = &scale[static_cast<size_t>(t) * C + c];
+      float* sh = &shift[static_cast<size_t>(t) * C + c];
+      if (L.track_frames) adain_affine_track(L, c, t, mean, var, eps, sc, sh);
+      else adain_affine(L, c, mean, var, eps, sc, sh);
+    }
   }
   for (int i = 0; i < pixels; ++i) {
     float* __restrict v = y + static_cast<size_t>(i) * C;
+    const size_t o = static_cast<size_t>(i % T) * C;
     for (int c = 0; c < C; ++c) {
-      const float t = v[c] * scale[c] + shift[c];
+      const float t = v[c] * scale[o + c] + shift[o + c];
       v[c] = t > t * slope ? t : t * slope;  // LeakyReLU, 0 <= slope <= 1
     }
   }
@@ -1030,7 +1083,45 @@ void Generator::style_w(int style, const float* z, float* w) const {
   std::memcpy(w, x.data(), sizeof(float) * c.style_dim);
 }
 
-Status Generator::forward(const float* features, int T, const float* w) {
+// Each AdaIN layer's gamma and beta: affine(w), or with a w per frame
+// affine(w averaged over the frames of each of the layer's time steps).
+void Generator::Impl::set_style(const float* w, const float* w_frames, int T) {
+  const int W = cfg.style_dim;
+  if (w_frames) {
+    for (int l = 0; l <= cfg.levels(); ++l) {  // level l: step t covers frames [t 2^l, (t + 1) 2^l)
+      const int Tl = T >> l, f = 1 << l;
+      float* wl = w_level.data() + static_cast<size_t>(W) * (2 * T - 2 * Tl);  // levels back to back
+      for (int k = 0; k < W; ++k)
+        for (int t = 0; t < Tl; ++t) {
+          float s = 0;
+          for (int q = 0; q < f; ++q) s += w_frames[static_cast<size_t>(t * f + q) * W + k];
+          wl[static_cast<size_t>(k) * Tl + t] = s / f;
+        }
+    }
+  }
+  each_adain_layer([&](Layer& L) {
+    L.track_frames = 0;
+    for (int r = 0; r < 2 * L.cout; ++r) {
+      float s = L.aff_b[r];
+      for (int k = 0; k < W; ++k) s += L.aff_w[static_cast<size_t>(r) * W + k] * w[k];
+      L.gamma_beta[r] = s;
+    }
+    if (!w_frames) return;
+    const int Tl = T >> L.level;
+    const float* wl = w_level.data() + static_cast<size_t>(W) * (2 * T - 2 * Tl);
+    L.track_frames = Tl;
+    for (int r = 0; r < 2 * L.cout; ++r) {
+      float* g = &L.gb_track[static_cast<size_t>(r) * Tl];
+      std::fill_n(g, Tl, L.aff_b[r]);
+      for (int k = 0; k < W; ++k) {
+        const float a = L.aff_w[static_cast<size_t>(r) * W + k], *x = wl + static_cast<size_t>(k) * Tl;
+        for (int t = 0; t < Tl; ++t) g[t] += a * x[t];
+      }
+    }
+  });
+}
+
+Status Generator::forward(const float* features, int T, const float* w, const float* w_frames) {
   Impl& I = *impl_;
   if (!I.model) return Status::error("the generator is not initialised");
   if (T < 2 * I.cfg.time_multiple() || T > I.max_frames || T % I.cfg.time_multiple() != 0)
@@ -1042,18 +1133,10 @@ Status Generator::forward(const float* features, int T, const float* w) {
   const int W = I.cfg.style_dim;
   for (int k = 0; k < W; ++k)
     if (!std::isfinite(w[k])) return Status::error("the style vector holds a non-finite value");
-  auto set_gb = [&](Layer& L) {
-    for (int r = 0; r < 2 * L.cout; ++r) {
-      float s = L.aff_b[r];
-      for (int k = 0; k < W; ++k) s += L.aff_w[static_cast<size_t>(r) * W + k] * w[k];
-      L.gamma_beta[r] = s;
-    }
-  };
-  for (Layer& L : I.enc) set_gb(L);
-  for (int i = 1; i <= I.cfg.levels(); ++i) {
-    set_gb(I.up[i]);
-    set_gb(I.dec[i]);
-  }
+  if (w_frames)
+    for (size_t k = 0; k < static_cast<size_t>(W) * T; ++k)
+      if (!std::isfinite(w_frames[k])) return Status::error("the style track holds a non-finite value");
+  I.set_style(w, w_frames, T);
   std::memcpy(I.input.data(), features, sizeof(float) * rows * T);
 #if MG_HAVE_XNNPACK
   if (I.backend == Backend::Xnnpack) return I.xnn_run(T);

@@ -54,7 +54,10 @@ class Generator {
   // The style MLP: w[style_dim] = mapping(style, z[z_dim]); w is left as it
   // is when the generator is not initialised or style is out of range.
   void style_w(int style, const float* z, float* w) const;
-  Status forward(const float* features_ct, int frames, const float* w);
+  // w_frames: null, or a w per frame ([frames][style_dim]: a take that
+  // drifts, a style that changes along the walk), used in place of w by every
+  // AdaIN layer, averaged over the frames of each of its time steps.
+  Status forward(const float* features_ct, int frames, const float* w, const float* w_frames = nullptr);
   const float* output() const;
 
   // Profiling for benchmarks: seconds spent inside the conv layers

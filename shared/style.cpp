@@ -115,23 +115,72 @@ std::string style_format(const Model& m, const std::vector<float>& weights) {
 
 void style_noise(uint32_t seed, int n, float* z) { normal_noise(seed, n, z); }
 
-void style_w(const Generator& g, const Model& m, const std::vector<float>& a, uint32_t seed, float strength, float* w, float variation) {
+namespace {
+
+// style_w for noise z (null: each style's mean w).
+void style_w_z(const Generator& g, const Model& m, const std::vector<float>& a, const float* z, float strength, float* w, float variation) {
   const int D = m.config.style_dim, S = static_cast<int>(m.styles.size());
-  std::vector<float> z(m.config.z_dim), wi(D), mix(D, 0.f), bar(D, 0.f);
-  if (seed) style_noise(seed, m.config.z_dim, z.data());
+  std::vector<float> wi(D), ws(D), mix(D, 0.f), bar(D, 0.f);
   for (int s = 0; s < S; ++s)
     for (int k = 0; k < D; ++k) bar[k] += m.style_mean_w[s][k] / S;
   for (int s = 0; s < S && s < static_cast<int>(a.size()); ++s) {
     if (a[s] == 0) continue;
     wi = m.style_mean_w[s];
-    if (seed) {
-      std::vector<float> ws(D);
-      g.style_w(s, z.data(), ws.data());
+    if (z) {
+      g.style_w(s, z, ws.data());
       for (int k = 0; k < D; ++k) wi[k] += variation * (ws[k] - wi[k]);
     }
     for (int k = 0; k < D; ++k) mix[k] += a[s] * wi[k];
   }
   for (int k = 0; k < D; ++k) w[k] = bar[k] + strength * (mix[k] - bar[k]);
+}
+
+}  // namespace
+
+void style_w(const Generator& g, const Model& m, const std::vector<float>& a, uint32_t seed, float strength, float* w, float variation) {
+  std::vector<float> z(m.config.z_dim);
+  if (seed) style_noise(seed, m.config.z_dim, z.data());
+  style_w_z(g, m, a, seed ? z.data() : nullptr, strength, w, variation);
+}
+
+void style_track(const Generator& g, const Model& m, const std::vector<float>& a, uint32_t seed, float strength, int frames,
+                 std::vector<float>* out, float drift, float variation) {
+  const int D = m.config.style_dim, Z = m.config.z_dim;
+  out->assign(static_cast<size_t>(std::max(frames, 0)) * D, 0.f);
+  if (frames <= 0) return;
+  if (seed == 0 || drift <= 0) {  // the mean take, or no drift: one w throughout
+    style_w(g, m, a, seed, strength, out->data(), variation);
+    for (int t = 1; t < frames; ++t) std::copy_n(out->data(), D, out->data() + static_cast<size_t>(t) * D);
+    return;
+  }
+  // Key k (k = 0 .. n + 2) sits at frame (k - 1) step; frame t lies between keys i = floor(t / step) + 1 and i + 1.
+  const double step = std::max(1.0, kStyleDriftSeconds * m.config.fps);
+  const int n = static_cast<int>(std::ceil(frames / step)) + 3;
+  std::vector<float> z0(Z), nk(Z), zp(Z), zm(Z), w0(D), wp(D), wm(D), keys(static_cast<size_t>(n) * D);
+  style_noise(seed, Z, z0.data());
+  style_w_z(g, m, a, z0.data(), strength, w0.data(), variation);
+  for (int k = 0; k < n; ++k) {  // w0 + (w(z0 + drift n_k) - w(z0 - drift n_k)) / 2: about the take's own w, not drawn towards the mean
+    normal_noise(seed * 0x9E3779B1u + 0x7F4A7C15u + static_cast<uint32_t>(k) * 0x85EBCA6Bu, Z, nk.data());
+    for (int i = 0; i < Z; ++i) {
+      zp[i] = z0[i] + drift * nk[i];
+      zm[i] = z0[i] - drift * nk[i];
+    }
+    style_w_z(g, m, a, zp.data(), strength, wp.data(), variation);
+    style_w_z(g, m, a, zm.data(), strength, wm.data(), variation);
+    for (int i = 0; i < D; ++i) keys[static_cast<size_t>(k) * D + i] = w0[i] + (wp[i] - wm[i]) / 2;
+  }
+  for (int t = 0; t < frames; ++t) {  // uniform cubic B-spline through keys i - 1 .. i + 2
+    const double u = t / step;
+    const int i = static_cast<int>(u) + 1;
+    const double f = u - std::floor(u), b[4] = {(1 - f) * (1 - f) * (1 - f) / 6, (3 * f * f * f - 6 * f * f + 4) / 6,
+                                                (-3 * f * f * f + 3 * f * f + 3 * f + 1) / 6, f * f * f / 6};
+    float* w = out->data() + static_cast<size_t>(t) * D;
+    for (int k = 0; k < D; ++k) {
+      double s = 0;
+      for (int j = 0; j < 4; ++j) s += b[j] * keys[static_cast<size_t>(i - 1 + j) * D + k];
+      w[k] = static_cast<float>(s);
+    }
+  }
 }
 
 bool style_gait(const Model& m, const std::vector<float>& a, uint32_t seed, float strength, GaitPlan* out) {

@@ -43,6 +43,21 @@ void style_noise(uint32_t seed, int n, float* z);
 constexpr float kTakeVariation = 2.0f;
 void style_w(const Generator& g, const Model& m, const std::vector<float>& weights, uint32_t seed, float strength, float* w,
              float variation = kTakeVariation);
+// A take that wanders, as real ones do from stride to stride: w along a
+// walk of `frames` frames ([frames][style_dim], for WalkOptions::w_track).
+// Keys every kStyleDriftSeconds hold w(seed) + (w(z + drift n_k) -
+// w(z - drift n_k)) / 2, z = z(seed), n_k the seed's own noise for key k
+// (antithetic: the walk keeps its take's w on average, so seeds differ as
+// much as without drift), joined by a uniform cubic B-spline (C2: no kink in
+// the poses). With one w per walk every stride was a near copy of the one
+// two before: mg eval's closest self-repetition reached 0.7 x the real
+// style's in 282 of 448 drawn walks, with drift 0.7 in 365 (knee range and
+// style accuracy no lower; 1.0 cost spikes and test-path accuracy).
+// Seed 0 (the mean take) or drift 0: style_w throughout.
+constexpr double kStyleDriftSeconds = 1.0;
+constexpr float kStyleDrift = 0.7f;
+void style_track(const Generator& g, const Model& m, const std::vector<float>& weights, uint32_t seed, float strength, int frames,
+                 std::vector<float>* out, float drift = kStyleDrift, float variation = kTakeVariation);
 
 // The gait a mix walks with (models that store one: Model::gait): its natural
 // speed and cadence are weighted geometric means of its styles', mixed and

@@ -16,6 +16,7 @@ Status Walker::init(const Model& model, Backend backend, int window, int threads
   model_ = &model;
   window_ = window;
   feat_.assign(static_cast<size_t>(model.config.input_rows()) * window, 0.f);
+  win_.assign(static_cast<size_t>(model.config.style_dim) * window, 0.f);
   return Status();
 }
 
@@ -118,6 +119,10 @@ Status Walker::generate(const CurveSamples& curve, const float* w, const WalkOpt
   const ModelConfig& c = m.config;
   const int T = curve.num_frames(), C = c.out_channels(), J = c.num_joints, mul = c.time_multiple();
   if (T < 2) return Status::error("the path gives fewer than two frames");
+  const size_t D = static_cast<size_t>(c.style_dim);
+  const bool track = !opt.w_track.empty();
+  if (track && opt.w_track.size() != D * T)
+    return errorf("the style track holds %zu floats; the path's %d frames need %zu", opt.w_track.size(), T, D * T);
   std::vector<double> heading;
   path_headings(curve.position.data(), T, &heading);
   std::vector<float> path_feat(static_cast<size_t>(T) * kPathFeatures);
@@ -161,8 +166,9 @@ Status Walker::generate(const CurveSamples& curve, const float* w, const WalkOpt
     for (int t = 0; t < padded; ++t) {
       int src = s0 + std::min(t, n - 1);  // repeat the last frame to fill the window
       for (int q = 0; q < R; ++q) feat_[static_cast<size_t>(q) * padded + t] = feat[static_cast<size_t>(src) * R + q];
+      if (track) std::copy_n(&opt.w_track[static_cast<size_t>(std::clamp(src - kLead, 0, T - 1)) * D], D, &win_[static_cast<size_t>(t) * D]);
     }
-    MG_TRY(gen_.forward(feat_.data(), padded, w));
+    MG_TRY(gen_.forward(feat_.data(), padded, w, track ? win_.data() : nullptr));
     const float* y = gen_.output();
     for (int t = 0; t < n; ++t) {
       float wt = 1.f;

@@ -36,6 +36,9 @@ struct WalkOptions {
   // Models with a phase input (ModelConfig::phase): the gait phase advances
   // at this plan's cadence over the path's speed (style_gait gives a mix's).
   GaitPlan gait;
+  // A w per path frame ([frames][style_dim], style_track): the take drifts
+  // along the walk. Empty: generate's w throughout.
+  std::vector<float> w_track;
 };
 
 struct Walk {

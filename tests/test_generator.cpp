@@ -228,6 +228,59 @@ TEST_CASE("generator: portable and eigen backends match the trainer's golden vec
   }
 }
 
+TEST_CASE("generator: a w per frame equals one w when constant, agrees across backends, and acts where it changes", "[generator][track]") {
+  std::string keep;
+  mg::Model m = load_model("models/default.safetensors", &keep);
+  const int T = 256, W = m.config.style_dim, C = m.config.out_channels(), rows = m.config.input_rows();
+  std::vector<float> feat(static_cast<size_t>(rows) * T), wa(W), wb(W);
+  for (int i = 0; i < rows * T; ++i) feat[i] = std::sin(i * 0.1f) * (i < T ? 1.5f : 0.3f);
+  mg::Generator style;
+  REQUIRE(style.init(m, 64, mg::Backend::Portable, 1).ok());
+  std::vector<float> z(m.config.z_dim, 0.f);
+  style.style_w(0, z.data(), wa.data());
+  style.style_w(5, z.data(), wb.data());
+  // Constant: the one-w pass exactly. Varying: w_a, then w_b from frame T / 2 on.
+  std::vector<float> flat(static_cast<size_t>(W) * T), step(static_cast<size_t>(W) * T);
+  for (int t = 0; t < T; ++t)
+    for (int k = 0; k < W; ++k) {
+      flat[static_cast<size_t>(t) * W + k] = wa[k];
+      step[static_cast<size_t>(t) * W + k] = t < T / 2 ? wa[k] : wb[k];
+    }
+  auto run = [&](mg::Backend b, const float* w, const float* track) {
+    mg::Generator g;
+    REQUIRE(g.init(m, T, b, 2).ok());
+    REQUIRE(g.forward(feat.data(), T, w, track).ok());
+    REQUIRE(g.forward(feat.data(), T, w, track).ok());  // again: the track is set per pass, not accumulated
+    return std::vector<float>(g.output(), g.output() + static_cast<size_t>(C) * T);
+  };
+  std::vector<mg::Backend> backends = {mg::Backend::Portable, mg::Backend::Eigen};
+  if (mg::backend_available(mg::Backend::Xnnpack)) backends.push_back(mg::Backend::Xnnpack);
+  const std::vector<float> ya = run(mg::Backend::Eigen, wa.data(), nullptr), yb = run(mg::Backend::Eigen, wb.data(), nullptr),
+                           ys = run(mg::Backend::Eigen, wa.data(), step.data());
+  for (mg::Backend b : backends) {
+    INFO(mg::backend_name(b));
+    CHECK(max_rel_err(run(b, wb.data(), flat.data()).data(), ya) <= 1e-5);  // w is unused when a track is given
+    CHECK(max_rel_err(run(b, wa.data(), step.data()).data(), ys) <= 1e-5);
+  }
+  // Away from the change each end is nearer the walk of its own w (the deep
+  // layers see tens of frames, instance norm the whole pass: not 10x nearer).
+  auto dist = [&](const std::vector<float>& p, const std::vector<float>& q, int t0, int t1) {
+    double s = 0;
+    for (int c = 0; c < C; ++c)
+      for (int t = t0; t < t1; ++t) s += std::pow(p[static_cast<size_t>(c) * T + t] - q[static_cast<size_t>(c) * T + t], 2);
+    return s;
+  };
+  CHECK(dist(ys, ya, 0, T / 4) * 2 < dist(ys, yb, 0, T / 4));
+  CHECK(dist(ys, yb, 3 * T / 4, T) * 2 < dist(ys, ya, 3 * T / 4, T));
+  std::vector<float> bad = flat;
+  bad[W * 7 + 3] = NAN;
+  mg::Generator g;
+  REQUIRE(g.init(m, T, mg::Backend::Portable, 1).ok());
+  mg::Status st = g.forward(feat.data(), T, wa.data(), bad.data());
+  CHECK_FALSE(st.ok());
+  CHECK_THAT(st.message(), Catch::Matchers::Contains("style track"));
+}
+
 TEST_CASE("generator: a plan too big for memory is refused with a message, before allocating", "[generator]") {
   std::string keep;
   mg::Model m = load_model("models/default.safetensors", &keep);

@@ -172,11 +172,6 @@ namespace {
 // The smallest self-repetition over lags of a quarter stride to about three
 // strides (4-39 frames at 15 fps): a walk whose strides are all alike repeats
 // closely at one of them.
-double best_repetition(const mg::Skeleton& s, const std::vector<mg::Vec3>& p, int frames, double fps) {
-  double best = 1e9;
-  for (int lag = 4; lag <= 39; ++lag) best = std::min(best, mg::gait_measure(s, p.data(), frames, fps, lag).repetition);
-  return best;
-}
 double sd(const std::vector<double>& v) {
   double m = 0, q = 0;
   for (double x : v) m += x;
@@ -219,7 +214,7 @@ TEST_CASE("shipped model: strides and seeds vary like real steps and takes", "[s
       const mg::GaitMeasures g = mg::gait_measure(canon, rs.positions.data(), rs.num_frames, rs.fps, 8);
       lean_r.push_back(g.lean);
       arm_r.push_back(g.arm_swing);
-      rep_r.push_back(best_repetition(canon, rs.positions, rs.num_frames, rs.fps));
+      rep_r.push_back(g.closest_repetition);
     }
     REQUIRE(lean_r.size() >= 5);
     std::vector<double> lean_g, arm_g, rep_g;
@@ -235,17 +230,18 @@ TEST_CASE("shipped model: strides and seeds vary like real steps and takes", "[s
       co.fps = m.config.fps;
       mg::CurveSamples c;
       REQUIRE(mg::curve_resample(xz.data(), 2, co, &c).ok());
+      mg::style_track(walker.generator(), m, mix, seed, 1.0f, c.num_frames(), &wo.w_track);  // as mg generate and the page do
       mg::Walk walk;
       REQUIRE(walker.generate(c, w.data(), wo, &walk).ok());
       const mg::GaitMeasures g = mg::gait_measure(m.skeleton, walk.positions.data(), walk.frames, walk.fps, 8);
       lean_g.push_back(g.lean);
       arm_g.push_back(g.arm_swing);
-      rep_g.push_back(best_repetition(m.skeleton, walk.positions, walk.frames, walk.fps));
+      rep_g.push_back(g.closest_repetition);
     }
     INFO(style << ": lean sd " << sd(lean_g) << " over seeds, " << sd(lean_r) << " over " << lean_r.size() << " real takes; arm swing sd "
                << sd(arm_g) << " / " << sd(arm_r) << " cm; closest self-repetition " << mean(rep_g) << " / " << mean(rep_r) << " cm");
     CHECK(sd(lean_g) >= 0.5 * sd(lean_r));
     CHECK(sd(arm_g) >= 0.5 * sd(arm_r));
-    CHECK(mean(rep_g) >= 0.7 * mean(rep_r));  // strides differ: no metronome
+    CHECK(mean(rep_g) >= 0.9 * mean(rep_r));  // strides differ as real ones do: no metronome (one w per walk: old 0.74)
   }
 }

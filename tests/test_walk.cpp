@@ -65,10 +65,10 @@ TEST_CASE("generator: forward allocates nothing", "[generator]") {
   Loaded l = load("models/tiny.safetensors");
   mg::Generator g;
   REQUIRE(g.init(l.model, 128, mg::Backend::Portable).ok());
-  std::vector<float> feat(3 * 128, 0.5f), w(l.model.config.style_dim, 0.1f);
+  std::vector<float> feat(3 * 128, 0.5f), w(l.model.config.style_dim, 0.1f), track(128 * w.size(), 0.2f);
   REQUIRE(g.forward(feat.data(), 128, w.data()).ok());  // warm
   long before = g_allocs.load();
-  for (int i = 0; i < 5; ++i) REQUIRE(g.forward(feat.data(), 64 + 32 * (i % 2), w.data()).ok());
+  for (int i = 0; i < 6; ++i) REQUIRE(g.forward(feat.data(), 64 + 32 * (i % 2), w.data(), i % 3 == 2 ? track.data() : nullptr).ok());
   if (!MG_COUNT_ALLOCS) WARN("allocation counting is off under AddressSanitizer");
   CHECK(g_allocs.load() - before == 0);
 }

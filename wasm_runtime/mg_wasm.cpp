@@ -155,6 +155,7 @@ int generate(val path_v, val style_v, val speed_v, val seed_v, val strength_v, v
   mg::CurveSamples c;
   if (!(st = mg::curve_resample(xz.data(), xz.size() / 2, co, &c))) return (g.error = st.message(), -1);
   mg::style_w(g.walker->generator(), g.model, mix, sd, static_cast<float>(strength), w.data());
+  mg::style_track(g.walker->generator(), g.model, mix, sd, static_cast<float>(strength), c.num_frames(), &wo.w_track);
   if (!(st = g.walker->generate(c, w.data(), wo, &g.walk))) return (g.error = st.message(), -1);
   return g.walk.frames;
 }
