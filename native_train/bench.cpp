@@ -216,7 +216,7 @@ Status bench_run(const BenchOptions& o) {
     return v[v.size() / 2];
   };
 
-  std::printf("\n| backend | ms per %.0f s walk (network) | GFLOP/s | of 1-core peak | of %u-core peak | ms per walk (with solve + cleanup) | conv layers only (of 1- / %u-core peak) |\n|---|---|---|---|---|---|---|\n", o.seconds, cores, cores);
+  std::printf("\n| backend | ms per %.0f s walk (network) | GFLOP/s | of 1-core peak | of %u-core peak | ms per walk (a drifting take, with solve + cleanup) | conv layers only (of 1- / %u-core peak) |\n|---|---|---|---|---|---|---|\n", o.seconds, cores, cores);
   const double gflop_nominal = 2.0 * model_macs(c, frames) / 1e9;
   double portable_ms = 0, best_ms = 1e30, torch_ms = 0;
   for (size_t k = 0; k < rows.size(); ++k) {
@@ -240,8 +240,12 @@ Status bench_run(const BenchOptions& o) {
     MG_TRY(walker.init(m, r.backend, std::max(frames, walk_pass_frames(c, cs.num_frames())), o.threads));
     Walk walk;
     Status err;
+    WalkOptions wo;  // as a user's walk: the take drifts (style_track), so every AdaIN layer runs a w per frame
+    std::vector<float> first(m.styles.size(), 0.f);
+    first[0] = 1;
+    style_track(walker.generator(), m, first, 1, 1.0f, cs.num_frames(), &wo.w_track);
     double walk_ms = median_ms(std::max(3, o.reps / 3), [&] {
-      Status s = walker.generate(cs, w.data(), WalkOptions(), &walk);
+      Status s = walker.generate(cs, w.data(), wo, &walk);
       if (!s) err = s;
     });
     MG_TRY(err);

@@ -65,6 +65,7 @@ struct Layer {
   // the layer's output running at T >> level frames; track_frames 0: none.
   int level = 0, track_frames = 0;
   std::vector<float> gb_track;
+  PackedA aff_a;  // aff_w packed, for the affine of a w per frame
   // Portable, stride-1 convs in Winograd form (see conv_winograd): one
   // packed A per tap position; the most tiles per row it was planned for.
   std::vector<PackedA> wa;
@@ -83,12 +84,6 @@ struct Layer {
 inline void adain_affine(const Layer& L, int c, double mean, double var, float eps, float* scale, float* shift) {
   *scale = L.gamma_beta[c] / std::sqrt(static_cast<float>(var) + eps);
   *shift = L.gamma_beta[L.cout + c] - static_cast<float>(mean) * *scale;
-}
-// The same with a w per frame: scale and shift of channel c at frame t.
-inline void adain_affine_track(const Layer& L, int c, int t, double mean, double var, float eps, float* scale, float* shift) {
-  const size_t T = static_cast<size_t>(L.track_frames);
-  *scale = L.gb_track[c * T + t] / std::sqrt(static_cast<float>(var) + eps);
-  *shift = L.gb_track[(L.cout + c) * T + t] - static_cast<float>(mean) * *scale;
 }
 inline float leaky(float t, float slope) { return t >= 0 ? t : t * slope; }
 
@@ -309,7 +304,7 @@ struct Generator::Impl {
 
 Layer Generator::Impl::make_layer(const std::string& prefix, Kind kind, int cin, int cout, int kh, int kw, int stride_t, int up, int h_in,
                                   int h_out, std::vector<float> w, std::vector<float> bias, bool with_adain) const {
-  Layer L{kind, cin, cout, kh, kw, stride_t, up, h_in, h_out, std::move(w), {}, {}, std::move(bias), {}, {}, {}, 0, 0, {}, {}, 0, {}, {}, {}, {}};
+  Layer L{kind, cin, cout, kh, kw, stride_t, up, h_in, h_out, std::move(w), {}, {}, std::move(bias), {}, {}, {}, 0, 0, {}, {}, {}, 0, {}, {}, {}, {}};
   if (backend == Backend::Portable && kind == Kind::ConvT) {
     // Output frame 2t takes taps kw = 1 (input frame t) and 3 (t - 1), frame
     // 2t + 1 taps 2 (t) and 0 (t + 1): A_q[(co, kh)][(ci, j)] = w[ci][co][kh][tap_q,j].
@@ -341,6 +336,7 @@ Layer Generator::Impl::make_layer(const std::string& prefix, Kind kind, int cin,
     L.aff_w = model->tensor(prefix + ".affine.weight");
     L.aff_b = model->tensor(prefix + ".affine.bias");
     L.gamma_beta.resize(2 * static_cast<size_t>(cout));
+    gemm_pack_a(2 * cout, cfg.style_dim, L.aff_w.data(), &L.aff_a);
   }
   return L;
 }
@@ -452,7 +448,8 @@ Status Generator::Impl::build(const Model& m, int frames) {
   // A w per frame: w per level, each AdaIN layer's gamma and beta per frame,
   // and the per-frame scale and shift (per thread; NHWC: [T][C] of a layer).
   const int maxc = *std::max_element(cfg.widths.begin(), cfg.widths.end());
-  alloc(w_level, static_cast<size_t>(cfg.style_dim) * 2 * frames);
+  alloc(w_level, static_cast<size_t>(cfg.style_dim) * 2 * frames + kGemmSlack);
+  off_max = std::max(off_max, static_cast<size_t>(cfg.style_dim));
   alloc(track_scratch, std::max(static_cast<size_t>(2) * (frames + kVL) * threads, static_cast<size_t>(2) * maxc * frames));
   each_adain_layer([&](Layer& L) { alloc(L.gb_track, static_cast<size_t>(2) * L.cout * (frames >> L.level)); });
   size_t planned = 0;
@@ -738,7 +735,12 @@ void Generator::Impl::adain(const Layer& L, const Act& y, const double* stats) c
     if (L.track_frames) {  // a scale and shift per frame
       float* g = track_scratch.data() + static_cast<size_t>(2) * (max_frames + kVL) * ThreadPool::current();
       float* b = g + max_frames + kVL;
-      for (int t = 0; t < T; ++t) adain_affine_track(L, c, t, mv[0], mv[1], eps, &g[t], &b[t]);
+      const float inv = 1 / std::sqrt(static_cast<float>(mv[1]) + eps), mean = static_cast<float>(mv[0]);
+      const float *gs = &L.gb_track[static_cast<size_t>(c) * T], *bs = &L.gb_track[static_cast<size_t>(L.cout + c) * T];
+      for (int t = 0; t < T; ++t) {  // adain_affine per frame
+        g[t] = gs[t] * inv;
+        b[t] = bs[t] - mean * g[t];
+      }
       for (int h = 0; h < y.H; ++h) {
         float* v = y.row(c, h);
         for (int t = 0; t < tv; t += kVL) {
@@ -946,11 +948,14 @@ void Generator::Impl::adain_nhwc(const Layer& L, float* y, int pixels) {
   float* __restrict shift = scale + static_cast<size_t>(T) * C;
   for (int c = 0; c < C; ++c) {
     const double m1 = static_cast<double>(sum[c]) / pixels, mean = x0[c] + m1, var = std::max(0.0, static_cast<double>(sq[c]) / pixels - m1 * m1);
-    for (int t = 0; t < T; ++t) {
-      float* sc = &scale[static_cast<size_t>(t) * C + c];
-      float* sh = &shift[static_cast<size_t>(t) * C + c];
-      if (L.track_frames) adain_affine_track(L, c, t, mean, var, eps, sc, sh);
-      else adain_affine(L, c, mean, var, eps, sc, sh);
+    if (!L.track_frames) {
+      adain_affine(L, c, mean, var, eps, &scale[c], &shift[c]);
+      continue;
+    }
+    const float inv = 1 / std::sqrt(static_cast<float>(var) + eps);
+    for (int t = 0; t < T; ++t) {  // adain_affine per frame
+      scale[static_cast<size_t>(t) * C + c] = L.gb_track[static_cast<size_t>(c) * T + t] * inv;
+      shift[static_cast<size_t>(t) * C + c] = L.gb_track[static_cast<size_t>(L.cout + c) * T + t] - static_cast<float>(mean) * scale[static_cast<size_t>(t) * C + c];
     }
   }
   for (int i = 0; i < pixels; ++i) {
@@ -1087,16 +1092,15 @@ void Generator::style_w(int style, const float* z, float* w) const {
 // affine(w averaged over the frames of each of the layer's time steps).
 void Generator::Impl::set_style(const float* w, const float* w_frames, int T) {
   const int W = cfg.style_dim;
-  if (w_frames) {
-    for (int l = 0; l <= cfg.levels(); ++l) {  // level l: step t covers frames [t 2^l, (t + 1) 2^l)
-      const int Tl = T >> l, f = 1 << l;
-      float* wl = w_level.data() + static_cast<size_t>(W) * (2 * T - 2 * Tl);  // levels back to back
+  if (w_frames) {  // level l (step t: frames [t 2^l, (t + 1) 2^l)), back to back, [W][T >> l] each; each level averages pairs of the one above
+    for (int k = 0; k < W; ++k)
+      for (int t = 0; t < T; ++t) w_level[static_cast<size_t>(k) * T + t] = w_frames[static_cast<size_t>(t) * W + k];
+    for (int l = 1; l <= cfg.levels(); ++l) {
+      const int Tl = T >> l;
+      const float* up = w_level.data() + static_cast<size_t>(W) * (2 * T - 4 * Tl);
+      float* wl = w_level.data() + static_cast<size_t>(W) * (2 * T - 2 * Tl);
       for (int k = 0; k < W; ++k)
-        for (int t = 0; t < Tl; ++t) {
-          float s = 0;
-          for (int q = 0; q < f; ++q) s += w_frames[static_cast<size_t>(t * f + q) * W + k];
-          wl[static_cast<size_t>(k) * Tl + t] = s / f;
-        }
+        for (int t = 0; t < Tl; ++t) wl[static_cast<size_t>(k) * Tl + t] = 0.5f * (up[static_cast<size_t>(k) * 2 * Tl + 2 * t] + up[static_cast<size_t>(k) * 2 * Tl + 2 * t + 1]);
     }
   }
   each_adain_layer([&](Layer& L) {
@@ -1110,14 +1114,8 @@ void Generator::Impl::set_style(const float* w, const float* w_frames, int T) {
     const int Tl = T >> L.level;
     const float* wl = w_level.data() + static_cast<size_t>(W) * (2 * T - 2 * Tl);
     L.track_frames = Tl;
-    for (int r = 0; r < 2 * L.cout; ++r) {
-      float* g = &L.gb_track[static_cast<size_t>(r) * Tl];
-      std::fill_n(g, Tl, L.aff_b[r]);
-      for (int k = 0; k < W; ++k) {
-        const float a = L.aff_w[static_cast<size_t>(r) * W + k], *x = wl + static_cast<size_t>(k) * Tl;
-        for (int t = 0; t < Tl; ++t) g[t] += a * x[t];
-      }
-    }
+    for (int k = 0; k < W; ++k) off[k] = k * Tl;
+    gemm_conv(L.aff_a, off.data(), wl, 0, 1, Tl, L.aff_b.data(), GemmOut{L.gb_track.data(), static_cast<size_t>(Tl), 0});
   });
 }
 
