@@ -74,6 +74,18 @@ torch::Tensor windows(const Clipish& c, int J, int W, const std::vector<float>& 
 // The old, speed-gated skate (secondary): horizontal toe speed over frames
 // where a toe is below 5 cm and already slower than 0.45 m/s, cm/s. It cannot
 // see a sliding foot by its definition; gait_measure's contact speed can.
+// The least-squares slope of y over x pooled within groups (each group
+// about its own means), clamped to [lo, hi]; `fallback` when x hardly varies.
+double within_style_slope(const std::vector<std::vector<std::pair<double, double>>>& groups, double lo, double hi, double fallback) {
+  double sxy = 0, sxx = 0;
+  for (const auto& g : groups) {
+    double mx = 0, my = 0;
+    for (const auto& p : g) mx += p.first / g.size(), my += p.second / g.size();
+    for (const auto& p : g) sxy += (p.first - mx) * (p.second - my), sxx += (p.first - mx) * (p.first - mx);
+  }
+  return sxx > 1e-3 ? std::clamp(sxy / sxx, lo, hi) : fallback;
+}
+
 double foot_skate(const Clipish& c, const Skeleton& sk, double fps) {
   double sum = 0;
   long n = 0;
@@ -240,29 +252,27 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
   std::vector<GaitAgg> real(S);
   std::vector<std::vector<std::pair<double, double>>> real_pts(S);  // speed, cadence per take
   std::vector<Clipish> real_clip(S);
-  double sxy = 0, sxx = 0;
   std::vector<TrainData::Entry> all;
   for (bool split : {false, true}) {
     TrainData td = train_data_build(d, tc, 2 * lag, split);
     for (TrainData::Entry& e : td.entries) all.push_back(std::move(e));
   }
-  std::vector<std::vector<std::pair<double, double>>> logs(S);
+  // (log speed, log cadence) and (log speed, log knee range) per take, per style.
+  std::vector<std::vector<std::pair<double, double>>> cad_logs(S), knee_logs(S);
   for (const TrainData::Entry& e : all) {
     GaitMeasures g = gait_measure(d.skeleton, e.world.data(), e.frames, d.fps, lag);
     real[e.style].add(g);
     if (g.steps >= 4 && g.speed > 0.3) {
       real_pts[e.style].push_back({g.speed, g.cadence});
-      logs[e.style].push_back({std::log(g.speed), std::log(g.cadence)});
+      cad_logs[e.style].push_back({std::log(g.speed), std::log(g.cadence)});
+      knee_logs[e.style].push_back({std::log(g.speed), std::log(std::max(g.knee_range, 1.0))});
     }
     if (e.frames > real_clip[e.style].frames) real_clip[e.style] = {e.style, e.frames, e.world, e.path};
   }
-  for (int s = 0; s < S; ++s) {
-    double mx = 0, my = 0;
-    for (auto& p : logs[s]) mx += p.first / logs[s].size(), my += p.second / logs[s].size();
-    for (auto& p : logs[s]) sxy += (p.first - mx) * (p.second - my), sxx += (p.first - mx) * (p.first - mx);
-  }
-  const double beta = sxx > 1e-3 ? std::clamp(sxy / sxx, 0.2, 1.0) : 0.5;
+  const double beta = within_style_slope(cad_logs, 0.2, 1.0, 0.5);
+  const double knee_beta = within_style_slope(knee_logs, 0.0, 1.0, 0.0);
   auto real_cadence_at = [&](int s, double v) { return real[s].cadence.median() * std::pow(v / real[s].speed.median(), beta); };
+  auto real_knee_at = [&](int s, double v) { return real[s].knee.median() * std::pow(v / real[s].speed.median(), knee_beta); };
 
   struct Row {
     int style;
@@ -317,18 +327,19 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
     int pass = 0, n = 0;
   };
   Bar bars[] = {{"no repetition at the time multiple (>= 2 cm)"}, {"cadence within 25 % of the real style's at that speed"},
-                {"knee flexion range >= 0.7 x real"},            {"toes still >= 0.6 x real share"},
+                {"knee flexion range >= 0.7 x the real style's at that speed"}, {"toes still >= 0.6 x real share"},
                 {"median contact toe speed <= 15 cm/s"},          {"no spike frame (> 100 m/s^2 at 30 fps)"},
                 {"30 fps acceleration p99 <= 1.3 x the 15 fps figure"},
-                {"strides differ like real ones: closest self-repetition >= 0.7 x real"}};
+                {"strides differ like real ones: closest self-repetition >= 0.7 x real"},
+                {"(knee flexion range >= 0.7 x the real style's median at any speed)"}};
   for (const Row& r : rows) {
     const GaitMeasures &g = r.w.g15, &g30 = r.w.g30;
     const int s = r.style;
     const bool ok[] = {g.repetition >= 2, g30.steps >= 4 && std::fabs(g30.cadence / real_cadence_at(s, r.speed) - 1) <= 0.25,
-                       g30.knee_range >= 0.7 * real[s].knee.median(), 100 * g30.toe_still >= 0.6 * real[s].still.median(),
+                       g30.knee_range >= 0.7 * real_knee_at(s, r.speed), 100 * g30.toe_still >= 0.6 * real[s].still.median(),
                        g30.contact_speed <= 15, g30.spike_frames == 0, g30.accel_p99 <= 1.3 * g.accel_p99,
-                       g.closest_repetition >= 0.7 * real[s].crep.median()};
-    for (int b = 0; b < 8; ++b) {
+                       g.closest_repetition >= 0.7 * real[s].crep.median(), g30.knee_range >= 0.7 * real[s].knee.median()};
+    for (int b = 0; b < 9; ++b) {
       bars[b].n++;
       bars[b].pass += ok[b];
     }
@@ -345,7 +356,9 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
        "the acceleration p99 at 30 fps and at the generated 15 fps, and self-repetition: the median over frames of the largest root-relative joint move between t and t + " +
        std::to_string(lag) + " generated frames (the network's time multiple), and the closest self-repetition: the same at the lag between " + fmt(kRepeatMinSeconds, 2) + " and " + fmt(kRepeatMaxSeconds, 1) + " s where it is smallest (strides that are copies of each other give near 0; real strides never repeat exactly). Real clips: every Bandai-Namco take (train and test), as captured. "
        "The real style's cadence at another speed is its median cadence times (v / its median speed)^" + fmt(beta, 2) +
-       ", the exponent fitted within styles on the real takes.\n\n";
+       ", and its knee flexion range its median range times (v / its median speed)^" + fmt(knee_beta, 2) +
+       ", both exponents fitted within styles on the real takes (knee flexion grows with walking speed; Lelas et al., Gait & Posture 2003). "
+       "The last bar, in brackets, holds every speed to the style's own median range.\n\n";
   r += "| bar (from the issue) | walks that pass |\n|---|---|\n";
   for (const Bar& b : bars) r += std::string("| ") + b.what + " | " + std::to_string(b.pass) + " / " + std::to_string(b.n) + " |\n";
   r += "\nStyle accuracy of the independent classifier on the drawn-path walks: **" + fmt(total ? 100.0 * correct / total : NAN, 1) + " %** (" +
@@ -358,7 +371,7 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
       for (const Row& w : rows) {
         if (w.style != s || w.path != path || w.natural != natural || w.seed != 1) continue;
         const GaitMeasures &g = w.w.g30, &g15 = w.w.g15;
-        t += "| " + d.styles[s] + " | " + fmt(w.speed, 2) + " | " + cell(g.cadence, real_cadence_at(s, w.speed), 2) + " | " + cell(g.knee_range, real[s].knee.median(), 0) +
+        t += "| " + d.styles[s] + " | " + fmt(w.speed, 2) + " | " + cell(g.cadence, real_cadence_at(s, w.speed), 2) + " | " + cell(g.knee_range, real_knee_at(s, w.speed), 0) +
              " | " + cell(100 * g.toe_still, real[s].still.median(), 0) + " | " + cell(g.contact_speed, real[s].cspeed.median(), 1) + " | " +
              std::to_string(g.spike_frames) + " | " + fmt(g.accel_p99, 1) + " (" + fmt(g.accel_p99 / std::max(g15.accel_p99, 1e-9), 2) + ") | " +
              cell(g15.repetition, real[s].rep.median(), 1) + " | " + cell(g15.closest_repetition, real[s].crep.median(), 1) + " (" +
@@ -375,7 +388,7 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
       for (const Row& w : rows) {
         if (w.style != s || w.path != "line" || w.natural) continue;
         const GaitMeasures& g = w.w.g30;
-        t += "| " + d.styles[s] + " | " + fmt(w.speed, 1) + " | " + cell(g.cadence, real_cadence_at(s, w.speed), 2) + " | " + cell(g.knee_range, real[s].knee.median(), 0) +
+        t += "| " + d.styles[s] + " | " + fmt(w.speed, 1) + " | " + cell(g.cadence, real_cadence_at(s, w.speed), 2) + " | " + cell(g.knee_range, real_knee_at(s, w.speed), 0) +
              " | " + cell(100 * g.toe_still, real[s].still.median(), 0) + " | " + fmt(g.contact_speed, 1) + " | " + std::to_string(g.spike_frames) + " |\n";
       }
     r += t + "\n";
