@@ -57,10 +57,13 @@ static inline void kernel(int K, const float* __restrict a, const float* __restr
 #ifndef MG_GEMM_KC
 #define MG_GEMM_KC 256  // K block
 #endif
+// Pack B when M has at least this many kMR-row panels. With AVX-512, 8
+// (64 rows) against 4: the default model's pass 3-5 % quicker on two
+// machines (Intel and AMD), the paper config's no different.
 #ifndef MG_GEMM_PACK_PANELS
-#define MG_GEMM_PACK_PANELS 4
+#define MG_GEMM_PACK_PANELS (kVL == 16 ? 8 : 4)
 #endif
-constexpr int kPackPanels = MG_GEMM_PACK_PANELS;  // pack B when M has at least this many kMR-row panels
+constexpr int kPackPanels = MG_GEMM_PACK_PANELS;
 
 template <int NV, bool PF>
 static inline void kernel_packed(int K, const float* __restrict a, const float* __restrict b, vf acc[kMR][NV]) {

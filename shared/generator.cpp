@@ -70,6 +70,7 @@ struct Layer {
   // packed A per tap position; the most tiles per row it was planned for.
   std::vector<PackedA> wa;
   int wtiles = 0;
+  const Winograd* wg = nullptr;  // the F(m, K) it runs in
   // Portable, a direct skip half (see skip_direct): A over kernel rows 1-2
   // (the top output row, whose row above is zero) and 0-1 (the bottom one).
   PackedA a_top, a_bot;
@@ -214,6 +215,10 @@ void fill_pads(const Act& a, int c_begin = 0, int c_end = -1) {
 #endif
 #endif
 constexpr int kWinogradMinCin = MG_WINOGRAD_MIN_CIN, kWinogradMinCinForced = 4;
+// The wider tile winograd_layer may choose for the default (winograd_m -1):
+// measured with AVX-512 only.
+constexpr int kWinogradWideM = 6;
+constexpr bool kWinogradWide = kVL == 16;
 
 struct Generator::Impl {
   const Model* model = nullptr;
@@ -241,7 +246,8 @@ struct Generator::Impl {
   mutable std::vector<float> track_scratch;  // AdaIN's scale and shift per frame
   std::vector<int> off;
   std::vector<double> stats;  // [cout][2]: AdaIN's mean and variance, from the pass that writes a map
-  Winograd wg;  // wg.m == 0: direct convs
+  Winograd wg;       // wg.m == 0: direct convs
+  Winograd wg_wide;  // F(6, K) where it fits, chosen per layer (winograd_layer); m 0: none
   std::vector<float> wino_v, wino_u, wino_phase;
   bool profiling = false;
   double conv_s = 0;
@@ -304,7 +310,7 @@ struct Generator::Impl {
 
 Layer Generator::Impl::make_layer(const std::string& prefix, Kind kind, int cin, int cout, int kh, int kw, int stride_t, int up, int h_in,
                                   int h_out, std::vector<float> w, std::vector<float> bias, bool with_adain) const {
-  Layer L{kind, cin, cout, kh, kw, stride_t, up, h_in, h_out, std::move(w), {}, {}, std::move(bias), {}, {}, {}, 0, 0, {}, {}, {}, 0, {}, {}, {}, {}};
+  Layer L{kind, cin, cout, kh, kw, stride_t, up, h_in, h_out, std::move(w), {}, {}, std::move(bias), {}, {}, {}, 0, 0, {}, {}, {}, 0, nullptr, {}, {}, {}, {}};
   if (backend == Backend::Portable && kind == Kind::ConvT) {
     // Output frame 2t takes taps kw = 1 (input frame t) and 3 (t - 1), frame
     // 2t + 1 taps 2 (t) and 0 (t + 1): A_q[(co, kh)][(ci, j)] = w[ci][co][kh][tap_q,j].
@@ -373,9 +379,11 @@ Status Generator::Impl::build(const Model& m, int frames) {
   }
   // Winograd F(m, K) for the portable backend's stride-1 convs, with m cut
   // so that the tile fits (m + K - 1 <= kWinogradMaxAlpha).
-  wg = Winograd();
+  wg = wg_wide = Winograd();
   const int wm = std::min(wino_m, kWinogradMaxAlpha + 1 - K);
   if (backend == Backend::Portable && wm >= 1 && wm + K - 1 >= 4) MG_TRY(winograd_make(wm, K, &wg));
+  if (kWinogradWide && wg.m == kWinogradM && !wino_forced && kWinogradWideM + K - 1 <= kWinogradMaxAlpha)
+    MG_TRY(winograd_make(kWinogradWideM, K, &wg_wide));
   for (int i = 1; i <= n; ++i) {
     winograd_layer(dec[i], frames >> (i - 1));
     winograd_layer(skip[i], frames >> (i - 1));
@@ -434,9 +442,9 @@ Status Generator::Impl::build(const Model& m, int frames) {
   for (int i = 1; i <= n; ++i)
     for (const Layer* L : {&dec[i], &skip[i]}) {
       if (L->wa.empty()) continue;
-      wv_max = std::max(wv_max, static_cast<size_t>(wg.alpha) * L->cin * (L->h_out + 2) * L->wtiles + kGemmSlack);
-      wu_max = std::max(wu_max, static_cast<size_t>(wg.alpha) * L->cout * L->h_out * L->wtiles + 16);
-      wp_max = std::max(wp_max, winograd_phase_floats(L->wtiles, wg.m));
+      wv_max = std::max(wv_max, static_cast<size_t>(L->wg->alpha) * L->cin * (L->h_out + 2) * L->wtiles + kGemmSlack);
+      wu_max = std::max(wu_max, static_cast<size_t>(L->wg->alpha) * L->cout * L->h_out * L->wtiles + 16);
+      wp_max = std::max(wp_max, winograd_phase_floats(L->wtiles, L->wg->m));
     }
   alloc(wino_v, wv_max);
   alloc(wino_u, wu_max);
@@ -568,7 +576,14 @@ void Generator::Impl::conv(const Layer& L, const Act& x, GemmOut y, double* stat
 // to max_t frames: A_xi[co][(ci, dh)] = sum_k G[xi][k] w[co][ci][dh][k].
 void Generator::Impl::winograd_layer(Layer& L, int max_t) const {
   if (wg.m == 0 || L.kind != Kind::Conv || L.stride_t != 1 || L.kw != wg.r || L.kh != 3 || L.cin < (wino_forced ? kWinogradMinCinForced : kWinogradMinCin)) return;
-  const int A = wg.alpha, r = wg.r, kd = L.cin * L.kh;
+  L.wg = &wg;
+  // F(6, K) where the pass is planned at other than a power of two frames
+  // (measured on the paper config, 1 thread, interleaved: 3-9 % quicker at
+  // 96 to 320 frames, a 10 s walk's 192 included; 4-5 % slower at 64 and
+  // 128, even at 256).
+  if (wg_wide.m && (max_t & (max_t - 1)) != 0) L.wg = &wg_wide;
+  const Winograd& wl = *L.wg;
+  const int A = wl.alpha, r = wl.r, kd = L.cin * L.kh;
   std::vector<float> a(static_cast<size_t>(L.cout) * kd);
   L.wa.assign(A, PackedA{});
   for (int xi = 0; xi < A; ++xi) {
@@ -576,13 +591,13 @@ void Generator::Impl::winograd_layer(Layer& L, int max_t) const {
       for (int k = 0; k < kd; ++k) {
         const float* w = &L.w[(static_cast<size_t>(co) * kd + k) * r];
         double s = 0;
-        for (int t = 0; t < r; ++t) s += wg.G[static_cast<size_t>(xi) * r + t] * w[t];
+        for (int t = 0; t < r; ++t) s += wl.G[static_cast<size_t>(xi) * r + t] * w[t];
         a[static_cast<size_t>(co) * kd + k] = static_cast<float>(s);
       }
     gemm_pack_a(L.cout, kd, a.data(), &L.wa[xi]);
   }
   L.a = PackedA{};  // the direct form is not used (running short inputs directly measured no faster)
-  L.wtiles = (max_t + wg.m - 1) / wg.m;
+  L.wtiles = (max_t + wl.m - 1) / wl.m;
 }
 
 // The conv in Winograd form: transform every input row into alpha planes
@@ -592,6 +607,7 @@ void Generator::Impl::winograd_layer(Layer& L, int max_t) const {
 // the plane's start, as in a direct conv of kernel width 1), then transform
 // the products back into y. Exact up to float rounding (golden tests).
 void Generator::Impl::conv_winograd(const Layer& L, const Act& x, GemmOut y) {
+  const Winograd& wg = *L.wg;
   const int A = wg.alpha, H = L.h_out, T = x.T, tiles = (T + wg.m - 1) / wg.m;
   const size_t S = static_cast<size_t>(tiles), pv = static_cast<size_t>(L.cin) * (H + 2) * S, pu = static_cast<size_t>(L.cout) * H * S;
   float* v = wino_v.data();
@@ -1164,7 +1180,7 @@ int64_t Generator::macs_executed(int T) const {
       if (L->wa.empty()) continue;
       const int To = T >> (i - 1);
       const int64_t per_out = static_cast<int64_t>(L->cout) * L->cin * L->kh * L->h_out;
-      s += per_out * (static_cast<int64_t>(I.wg.alpha) * ((To + I.wg.m - 1) / I.wg.m) - static_cast<int64_t>(L->kw) * To);
+      s += per_out * (static_cast<int64_t>(L->wg->alpha) * ((To + L->wg->m - 1) / L->wg->m) - static_cast<int64_t>(L->kw) * To);
     }
   return s;
 }
@@ -1172,7 +1188,8 @@ int64_t Generator::macs_executed(int T) const {
 int Generator::winograd_m() const {
   const Impl& I = *impl_;
   for (int i = 1; i <= I.cfg.levels(); ++i)
-    if (!I.dec[i].wa.empty() || !I.skip[i].wa.empty()) return I.wg.m;
+    for (const Layer* L : {&I.dec[i], &I.skip[i]})
+      if (!L->wa.empty()) return L->wg->m;
   return 0;
 }
 

@@ -48,7 +48,7 @@ class Generator {
   // winograd_m: the portable backend runs its stride-1 convs with 1-D
   // Winograd F(m, kernel) in time (winograd.h). -1: kWinogradM, on the
   // layers with enough input channels to repay the transforms (64 natively,
-  // 16 in WebAssembly); m > 0:
+  // 16 in WebAssembly; F(6, kernel) instead where winograd_m() says); m > 0:
   // F(m, kernel) on every one with 4 or more (for tests); 0: direct convs.
   Status init(const Model& model, int max_frames, Backend backend = Backend::Auto, int threads = 0, int winograd_m = -1);
   // The style MLP: w[style_dim] = mapping(style, z[z_dim]); w is left as it
@@ -70,8 +70,9 @@ class Generator {
   // not the transforms), for GFLOP/s figures.
   int64_t macs_executed(int frames) const;
   // The Winograd tile m the portable backend runs its layers in Winograd
-  // form with (kWinogradM cut to fit the kernel; 0: no layer is, as on
-  // models too thin to repay it).
+  // form with (kWinogradM cut to fit the kernel; by default with AVX-512,
+  // 6 for passes planned at other than a power of two frames; 0: no layer
+  // is, as on models too thin to repay it).
   int winograd_m() const;
 
   int max_frames() const;

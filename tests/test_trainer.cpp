@@ -11,6 +11,8 @@
 #include "dataset.h"
 #include "distributed.h"
 #include "export.h"
+#include "gemm.h"
+#include "generator.h"
 #include "io.h"
 #include "model.h"
 #include "model_file.h"
@@ -145,6 +147,51 @@ TEST_CASE("trainer: tiny config trains 30 steps with finite losses, export round
   mg::Model m16;
   REQUIRE(mg::model_load(reinterpret_cast<const uint8_t*>(w16.data()), w16.size(), &m16).ok());
   CHECK(m16.f16);
+}
+
+TEST_CASE("generator: a model wide enough for Winograd picks its tile by the planned frames and equals the eigen baseline", "[trainer][winograd]") {
+  // Random weights (0 iterations) of a model whose decoder convs have 64
+  // input channels: the portable backend runs them in Winograd form natively.
+  const std::string cfg = tmp_dir("wide") + ".json";
+  REQUIRE(mg::file_write_atomic(cfg, R"({"model": {"name": "wide", "widths": [64, 64, 64], "joint_up": [3, 3], "kernel": 5, "style_dim": 8,
+    "z_dim": 4, "embed_dim": 8, "mlp_layers": 2, "window": 32, "fps": 15},
+    "train": {"batch": 2, "iters": 0, "disc_widths": [8, 8, 8, 8], "checkpoint_minutes": 60, "speed_factors": [1.0], "threads": 1,
+    "seed": 5, "license": "test model"}})").ok());
+  mg::TrainOptions o = tiny_run("wide", 0);
+  o.config_path = cfg;
+  REQUIRE(mg::train_run(o).ok());
+  mg::RunState rs;
+  REQUIRE(mg::run_load(o.run_dir, &rs).ok());
+  std::string weights, golden;
+  REQUIRE(mg::model_export_bytes(rs, false, 16, &weights, &golden).ok());
+  mg::Model m;
+  REQUIRE(mg::model_load(reinterpret_cast<const uint8_t*>(weights.data()), weights.size(), &m).ok());
+  const int rows = m.config.input_rows();
+  std::vector<float> w(m.config.style_dim);
+  for (int k = 0; k < m.config.style_dim; ++k) w[k] = std::cos(k * 0.7f);
+  for (int planned : {192, 256}) {
+    // F(6, 5) on AVX-512 for a pass planned at other than a power of two frames, else F(4, 5).
+    const int expect_m = mg::kVL == 16 && planned == 192 ? 6 : 4;
+    std::vector<float> feat(static_cast<size_t>(rows) * planned);
+    for (size_t i = 0; i < feat.size(); ++i) feat[i] = std::sin(i * 0.1f) * (i < static_cast<size_t>(planned) ? 1.5f : 0.3f);
+    mg::Generator ref, g;
+    REQUIRE(ref.init(m, planned, mg::Backend::Eigen).ok());
+    REQUIRE(g.init(m, planned, mg::Backend::Portable, 1).ok());
+    INFO("planned " << planned);
+    CHECK(g.winograd_m() == expect_m);
+    for (int t : {planned, 64}) {  // the full pass, then a shorter one in the same plan
+      REQUIRE(ref.forward(feat.data(), t, w.data()).ok());
+      REQUIRE(g.forward(feat.data(), t, w.data()).ok());
+      const float* a = g.output();
+      const float* b = ref.output();
+      double scale = 0, worst = 0;
+      const int n = m.config.out_channels() * t;
+      for (int i = 0; i < n; ++i) scale = std::max(scale, static_cast<double>(std::fabs(b[i])));
+      for (int i = 0; i < n; ++i) worst = std::max(worst, std::fabs(a[i] - b[i]) / scale);
+      INFO("frames " << t << ": worst error " << worst << " of the output's largest value");
+      CHECK(worst <= 2e-5);
+    }
+  }
 }
 
 TEST_CASE("trainer: resume after an interruption continues exactly", "[trainer]") {
