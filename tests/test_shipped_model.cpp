@@ -163,6 +163,8 @@ TEST_CASE("shipped model: straight lines walk with the real style's cadence, no 
       CHECK(g15.repetition >= 2.0);
       CHECK(g30.contact_speed <= 15.0);
       CHECK(g30.spike_frames == 0);
+      // Knee flexion grows with speed (mg eval fits the exponent within styles: 0.18).
+      CHECK(g30.knee_range >= 0.7 * real.knee_range * std::pow(factor, 0.18));
       prev_cadence = g30.cadence;
     }
   }
