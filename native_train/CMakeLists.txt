@@ -2,7 +2,7 @@
 # and (when LibTorch is found) the trainer.
 find_package(CLI11 REQUIRED)
 
-add_library(mg_data STATIC io.cpp progress.cpp dataset.cpp gait_eval.cpp)
+add_library(mg_data STATIC io.cpp progress.cpp dataset.cpp cmu_manifest.cpp gait_eval.cpp)
 target_include_directories(mg_data PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(mg_data PUBLIC mg_core)
 

@@ -6,6 +6,7 @@
 #include <CLI/CLI.hpp>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <chrono>
 #include <climits>
@@ -17,6 +18,7 @@
 
 #include "bench.h"
 #include "bvh.h"
+#include "cmu_manifest.h"
 #include "curve.h"
 #include "dataset.h"
 #include "dist_options.h"
@@ -114,6 +116,33 @@ int cmd_data_build(const std::string& manifest, const std::string& out, const st
   std::printf("%s", mg::dataset_summary_table(b.summary).c_str());
   std::printf("wrote %s: %d clips, %lld frames at %g fps, %.1f MB, in %.1f s\n", out.c_str(), b.clips, b.frames, fps,
               b.bytes.size() / 1e6, bar.elapsed_s());
+  return 0;
+}
+
+int cmd_data_cmu_manifest(const std::string& trials_path, const mg::CmuManifestOptions& base, const std::string& out) {
+  std::string text;
+  mg::Status st = mg::file_read(trials_path, &text, mg::kMaxTextBytes);
+  if (!st) return fail(st);
+  std::vector<mg::CmuTrial> trials;
+  st = mg::cmu_trials_parse(text, &trials);
+  if (!st) return fail(mg::Status::error(trials_path + ": " + st.message()));
+  mg::CmuManifestOptions o = base;
+  o.out_dir = mg::path_dirname(out);
+  mg::CmuManifest m;
+  st = mg::cmu_manifest_make(trials, o, &m);
+  if (!st) return fail(st);
+  st = mg::file_write_atomic(out, m.tsv);
+  if (!st) return fail(st);
+  std::printf("%s", m.report().c_str());
+  std::vector<std::string> all, found;
+  for (const mg::CmuTrial& t : trials)
+    if (mg::cmu_paper_style(t)) all.push_back(t.label);
+  for (const mg::CmuManifest::Row& r : m.rows) found.push_back(r.style);
+  std::sort(all.begin(), all.end());
+  std::sort(found.begin(), found.end());
+  std::printf("wrote %s: %zu of the paper's %zu walking styles in %zu trials (%zu not found, %zu refused)\n", out.c_str(),
+              static_cast<size_t>(std::unique(found.begin(), found.end()) - found.begin()), static_cast<size_t>(std::unique(all.begin(), all.end()) - all.begin()),
+              m.rows.size(), m.missing.size(), m.refused.size());
   return 0;
 }
 
@@ -268,6 +297,15 @@ int main(int argc, char** argv) {
   build->add_option("--out", out, "dataset file to write (safetensors)")->capture_default_str();
   build->add_option("--skeletons", skel_dir, "folder of canonical.tsv and joint maps (default: <manifest dir>/skeletons)");
   build->add_option("--fps", fps, "frame rate of the dataset")->capture_default_str()->check(number_in(1, 240));
+  std::string cmu_trials = "data/cmu/WANTED_STYLE_TRIALS.tsv", cmu_out;
+  mg::CmuManifestOptions cmu;
+  cmu.skeleton_dir = "data/skeletons";
+  CLI::App* cmu_cmd = data->add_subcommand("cmu-manifest", "write a manifest of the paper's CMU walking styles from fetched BVH (scripts/fetch_cmu_styles.sh)");
+  cmu_cmd->add_option("--dir", cmu.dir, "folder holding the CMU BVH files (SS_TT.bvh, searched recursively)")->required();
+  cmu_cmd->add_option("--trials", cmu_trials, "the paper's trials and styles")->capture_default_str();
+  cmu_cmd->add_option("--skeletons", cmu.skeleton_dir, "folder of canonical.tsv and joint maps")->capture_default_str();
+  cmu_cmd->add_option("--out", cmu_out, "manifest to write (default: <dir>/manifest.tsv)");
+  cmu_cmd->add_option("--test-share", cmu.test_share, "the last part of each trial held out as test")->capture_default_str()->check(number_in(0, 0.9));
   std::string info_path;
   CLI::App* info = data->add_subcommand("info", "print a dataset's summary table");
   info->add_option("dataset", info_path, "dataset file")->required();
@@ -418,5 +456,6 @@ int main(int argc, char** argv) {
   }
   if (build->parsed()) return cmd_data_build(manifest, out, skel_dir, fps);
   if (info->parsed()) return cmd_data_info(info_path);
+  if (cmu_cmd->parsed()) return cmd_data_cmu_manifest(cmu_trials, cmu, cmu_out.empty() ? mg::path_join(cmu.dir, "manifest.tsv") : cmu_out);
   return 0;
 }
