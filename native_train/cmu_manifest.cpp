@@ -16,17 +16,6 @@ namespace mg {
 
 namespace {
 
-std::vector<std::string> split_tabs(const std::string& line) {
-  std::vector<std::string> f;
-  size_t a = 0;
-  for (;;) {
-    size_t b = line.find('\t', a);
-    f.push_back(line.substr(a, b == std::string::npos ? std::string::npos : b - a));
-    if (b == std::string::npos) return f;
-    a = b + 1;
-  }
-}
-
 bool digits(const std::string& s) {
   return !s.empty() && s.size() <= 3 && std::all_of(s.begin(), s.end(), [](unsigned char c) { return std::isdigit(c); });
 }

@@ -17,18 +17,6 @@ using json = nlohmann::json;
 
 namespace {
 
-std::vector<std::string> split_tabs(const std::string& line) {
-  std::vector<std::string> f;
-  size_t b = 0;
-  while (true) {
-    size_t t = line.find('\t', b);
-    f.push_back(line.substr(b, t == std::string::npos ? std::string::npos : t - b));
-    if (t == std::string::npos) break;
-    b = t + 1;
-  }
-  return f;
-}
-
 bool parse_frame(const std::string& s, int* v) {
   if (s == "-" || s.empty()) return true;
   char* e = nullptr;
@@ -69,6 +57,13 @@ Status manifest_parse(const std::string& text, const std::string& dir, Manifest*
     r.file = path_join(dir, get("file"));
     r.style = get("style");
     r.skeleton = get("skeleton");
+    r.source = get("source");
+    if (r.source.empty()) {  // the folder the file is in
+      const std::string folder = path_dirname(r.file);
+      const size_t slash = folder.find_last_of('/');
+      r.source = slash == std::string::npos ? folder : folder.substr(slash + 1);
+    }
+    r.source_style = get("source_style");
     if (get("file").empty() || r.style.empty() || r.skeleton.empty())
       return errorf("manifest line %d: file, style and skeleton must not be empty", n);
     std::string split = get("split");
@@ -105,11 +100,15 @@ Status dataset_build(const Manifest& m, const DatasetOptions& opt, DatasetBuild*
   std::sort(styles.begin(), styles.end());
 
   const int J = canon.size();
-  std::vector<float> positions, root;
-  std::vector<int64_t> cstart, cframes, cstyle, ctest;
-  std::vector<std::string> names;
+  // Every clip at the dataset's rate first; then, when they are retargeted,
+  // onto the median bone lengths over clips.
+  struct Loaded {
+    const ManifestRow* row;
+    Motion motion;
+  };
+  std::vector<Loaded> loaded;
   std::vector<std::vector<double>> lengths(J);
-  std::map<std::string, StyleSummary> sum;
+  long long total_frames = 0;
   for (size_t i = 0; i < m.rows.size(); ++i) {
     const ManifestRow& r = m.rows[i];
     if (progress) progress(static_cast<int>(i), static_cast<int>(m.rows.size()), r.file);
@@ -135,18 +134,40 @@ Status dataset_build(const Manifest& m, const DatasetOptions& opt, DatasetBuild*
       return errorf("manifest line %d (%s): the clip is %.1f s long; clips of at most %g s are accepted (cut it with first/last)", r.line,
                     quote(r.file, 200).c_str(), seconds, opt.max_clip_seconds);
     const long long frames_after = static_cast<long long>(seconds * opt.fps) + 2;
-    if (static_cast<long long>(root.size() / 3) + frames_after > opt.max_frames)
+    if (total_frames + frames_after > opt.max_frames)
       return errorf("manifest line %d: the dataset would pass %lld frames at %g fps; split the manifest", r.line, opt.max_frames, opt.fps);
     Motion rs = motion_resample(mo, mo.fps, opt.fps);
     if (rs.num_frames < 2) return errorf("%s: fewer than two frames at %g fps", r.file.c_str(), opt.fps);
+    total_frames += rs.num_frames;
     std::vector<double> bl = motion_bone_lengths(rs, canon);
     for (int j = 0; j < J; ++j) lengths[j].push_back(bl[j]);
+    loaded.push_back({&r, std::move(rs)});
+  }
+  if (progress) progress(static_cast<int>(m.rows.size()), static_cast<int>(m.rows.size()), "");
+  for (int j = 0; j < J; ++j) {
+    std::vector<double>& v = lengths[j];
+    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+    canon.bone_length[j] = v[v.size() / 2];
+  }
+  const bool retarget = opt.retarget == Retarget::On || (opt.retarget == Retarget::Auto && maps.size() > 1);
+
+  std::vector<float> positions, root;
+  std::vector<int64_t> cstart, cframes, cstyle, ctest;
+  std::vector<std::string> names, sources, source_styles;
+  std::map<std::string, StyleSummary> sum;
+  std::map<std::pair<std::string, std::string>, SourceSummary> by_source;
+  for (Loaded& l : loaded) {
+    const ManifestRow& r = *l.row;
+    Motion& rs = l.motion;
+    if (retarget) motion_retarget(canon, canon.bone_length, &rs);
     cstart.push_back(static_cast<int64_t>(root.size() / 3));
     cframes.push_back(rs.num_frames);
     cstyle.push_back(std::find(styles.begin(), styles.end(), r.style) - styles.begin());
     ctest.push_back(r.test ? 1 : 0);
     size_t slash = r.file.find_last_of('/');
     names.push_back(slash == std::string::npos ? r.file : r.file.substr(slash + 1));
+    sources.push_back(r.source);
+    source_styles.push_back(r.source_style.empty() ? r.style : r.source_style);
     for (int f = 0; f < rs.num_frames; ++f) {
       Vec3 h = rs.at(f, 0);
       root.insert(root.end(), {static_cast<float>(h.x), 0.f, static_cast<float>(h.z)});
@@ -155,17 +176,18 @@ Status dataset_build(const Manifest& m, const DatasetOptions& opt, DatasetBuild*
         positions.insert(positions.end(), {static_cast<float>(p.x - h.x), static_cast<float>(p.y), static_cast<float>(p.z - h.z)});
       }
     }
+    const double secs = (rs.num_frames - 1) / opt.fps;
     StyleSummary& s = sum[r.style];
     s.style = r.style;
     (r.test ? s.test_clips : s.train_clips)++;
     s.frames += rs.num_frames;
-    s.seconds += (rs.num_frames - 1) / opt.fps;
-  }
-  if (progress) progress(static_cast<int>(m.rows.size()), static_cast<int>(m.rows.size()), "");
-  for (int j = 0; j < J; ++j) {
-    std::vector<double>& v = lengths[j];
-    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
-    canon.bone_length[j] = v[v.size() / 2];
+    s.seconds += secs;
+    SourceSummary& so = by_source[{r.style, r.source}];
+    so.style = r.style;
+    so.source = r.source;
+    if (std::find(so.labels.begin(), so.labels.end(), source_styles.back()) == so.labels.end()) so.labels.push_back(source_styles.back());
+    so.clips++;
+    so.seconds += secs;
   }
   // Normalisation statistics over training frames.
   std::vector<double> mean(J * 3, 0.0), sq(J * 3, 0.0);
@@ -208,12 +230,17 @@ Status dataset_build(const Manifest& m, const DatasetOptions& opt, DatasetBuild*
   w.metadata["rest_dirs"] = dirs.dump();
   w.metadata["styles"] = json(styles).dump();
   w.metadata["clips"] = json(names).dump();
+  w.metadata["clip_sources"] = json(sources).dump();
+  w.metadata["clip_source_styles"] = json(source_styles).dump();
+  w.metadata["retargeted"] = retarget ? "1" : "0";
 
   DatasetBuild b;
   b.bytes = w.serialize();
   b.clips = static_cast<int>(C);
   b.frames = N;
   for (const std::string& s : styles) b.summary.push_back(sum[s]);
+  for (auto& kv : by_source) b.sources.push_back(kv.second);
+  b.retargeted = retarget;
   *out = std::move(b);
   return Status();
 }
@@ -316,6 +343,18 @@ std::string dataset_summary_table(const std::vector<StyleSummary>& rows) {
   }
   std::snprintf(buf, sizeof buf, "| %-14s | %5d | %4d | %7.1f | %6lld |\n", "total", tot.train_clips, tot.test_clips, tot.seconds, tot.frames);
   s += buf;
+  return s;
+}
+
+std::string dataset_source_table(const std::vector<SourceSummary>& rows) {
+  std::string s = "| style | source | labels there | clips | seconds |\n|---|---|---|---|---|\n";
+  char buf[64];
+  for (const SourceSummary& r : rows) {
+    std::string labels;
+    for (const std::string& l : r.labels) labels += (labels.empty() ? "" : ", ") + l;
+    std::snprintf(buf, sizeof buf, " | %d | %.1f |\n", r.clips, r.seconds);
+    s += "| " + r.style + " | " + r.source + " | " + labels + buf;
+  }
   return s;
 }
 

@@ -27,6 +27,8 @@ struct ManifestRow {
   std::string file;      // resolved path
   std::string style;
   std::string skeleton;  // joint map name: <skeleton_dir>/<name>.tsv
+  std::string source;        // the dataset it comes from: the 'source' column, else the file's folder
+  std::string source_style;  // the label the source used ('source_style' column; empty: style)
   bool test = false;
   int first = 0, last = -1;  // source frames, last exclusive; -1 = end
   int line = 0;
@@ -40,8 +42,13 @@ struct Manifest {
 Status manifest_parse(const std::string& text, const std::string& dir, Manifest* out);
 Status manifest_load(const std::string& path, Manifest* out);
 
+// Retargeting onto one body (motion_retarget, to the median bone lengths
+// over clips): Auto does it when the manifest mixes joint maps.
+enum class Retarget { Auto, On, Off };
+
 struct DatasetOptions {
   double fps = 15;           // [1, 240]
+  Retarget retarget = Retarget::Auto;
   std::string skeleton_dir;  // default: <manifest dir>/skeletons
   double max_clip_seconds = 3600;               // one clip, after its frame range
   long long max_frames = 20'000'000;            // the whole dataset at fps (about 2 GB for 25 joints)
@@ -54,9 +61,19 @@ struct StyleSummary {
   double seconds = 0;
 };
 
+// One style from one source: its clips, seconds and the labels it had there.
+struct SourceSummary {
+  std::string style, source;
+  std::vector<std::string> labels;
+  int clips = 0;
+  double seconds = 0;
+};
+
 struct DatasetBuild {
   std::string bytes;  // the safetensors file
   std::vector<StyleSummary> summary;
+  std::vector<SourceSummary> sources;  // by style, then source
+  bool retargeted = false;
   int clips = 0;
   long long frames = 0;
 };
@@ -86,5 +103,6 @@ struct Dataset {
 
 Status dataset_parse(const std::string& bytes, Dataset* out);
 std::string dataset_summary_table(const std::vector<StyleSummary>& rows);
+std::string dataset_source_table(const std::vector<SourceSummary>& rows);
 
 }  // namespace mg

@@ -180,6 +180,17 @@ uint64_t checksum64(const void* bytes, size_t n) {
   return h;
 }
 
+std::vector<std::string> split_tabs(const std::string& line) {
+  std::vector<std::string> f;
+  size_t b = 0;
+  while (true) {
+    size_t t = line.find('\t', b);
+    f.push_back(line.substr(b, t == std::string::npos ? std::string::npos : t - b));
+    if (t == std::string::npos) return f;
+    b = t + 1;
+  }
+}
+
 std::string path_dirname(const std::string& p) {
   size_t s = p.find_last_of('/');
   if (s == std::string::npos) return ".";

@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <functional>
 #include <string>
+#include <vector>
 #include <string_view>
 
 #include "status.h"
@@ -42,6 +43,8 @@ Status file_write_atomic(const std::string& path, const std::string& bytes);
 // any flipped byte of a damaged file; not a defence against a forger.
 uint64_t checksum64(const void* bytes, size_t n);
 std::string path_dirname(const std::string& path);
+// The fields of one line of a TSV file.
+std::vector<std::string> split_tabs(const std::string& line);
 std::string path_join(const std::string& dir, const std::string& rel);
 
 }  // namespace mg

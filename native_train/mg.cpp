@@ -96,13 +96,14 @@ CLI::Validator whole_in(long long lo, long long hi) {
       desc);
 }
 
-int cmd_data_build(const std::string& manifest, const std::string& out, const std::string& skel_dir, double fps) {
+int cmd_data_build(const std::string& manifest, const std::string& out, const std::string& skel_dir, double fps, const std::string& retarget) {
   mg::Manifest m;
   mg::Status st = mg::manifest_load(manifest, &m);
   if (!st) return fail(st);
   mg::DatasetOptions opt;
   opt.fps = fps;
   opt.skeleton_dir = skel_dir;
+  opt.retarget = retarget == "on" ? mg::Retarget::On : retarget == "off" ? mg::Retarget::Off : mg::Retarget::Auto;
   mg::Progress bar("data build", static_cast<long long>(m.rows.size()));
   mg::DatasetBuild b;
   st = mg::dataset_build(m, opt, &b, [&](int done, int, const std::string& file) {
@@ -114,6 +115,8 @@ int cmd_data_build(const std::string& manifest, const std::string& out, const st
   st = mg::file_write_atomic(out, b.bytes);
   if (!st) return fail(st);
   std::printf("%s", mg::dataset_summary_table(b.summary).c_str());
+  std::printf("\nby source (%s):\n%s", b.retargeted ? "every clip retargeted onto the median bone lengths" : "as captured, one joint map",
+              mg::dataset_source_table(b.sources).c_str());
   std::printf("wrote %s: %d clips, %lld frames at %g fps, %.1f MB, in %.1f s\n", out.c_str(), b.clips, b.frames, fps,
               b.bytes.size() / 1e6, bar.elapsed_s());
   return 0;
@@ -297,6 +300,10 @@ int main(int argc, char** argv) {
   build->add_option("--out", out, "dataset file to write (safetensors)")->capture_default_str();
   build->add_option("--skeletons", skel_dir, "folder of canonical.tsv and joint maps (default: <manifest dir>/skeletons)");
   build->add_option("--fps", fps, "frame rate of the dataset")->capture_default_str()->check(number_in(1, 240));
+  std::string retarget = "auto";
+  build->add_option("--retarget", retarget, "onto the median bone lengths over clips: auto (when the manifest mixes joint maps), on, off")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"auto", "on", "off"}));
   std::string cmu_trials = "data/cmu/WANTED_STYLE_TRIALS.tsv", cmu_out;
   mg::CmuManifestOptions cmu;
   cmu.skeleton_dir = "data/skeletons";
@@ -454,7 +461,7 @@ int main(int argc, char** argv) {
     return run_in_torch_tool(argc, argv, "mg train");
 #endif
   }
-  if (build->parsed()) return cmd_data_build(manifest, out, skel_dir, fps);
+  if (build->parsed()) return cmd_data_build(manifest, out, skel_dir, fps, retarget);
   if (info->parsed()) return cmd_data_info(info_path);
   if (cmu_cmd->parsed()) return cmd_data_cmu_manifest(cmu_trials, cmu, cmu_out.empty() ? mg::path_join(cmu.dir, "manifest.tsv") : cmu_out);
   return 0;

@@ -177,6 +177,42 @@ std::vector<double> motion_bone_lengths(const Motion& m, const Skeleton& canon) 
   return len;
 }
 
+double motion_retarget(const Skeleton& canon, const std::vector<double>& lengths, Motion* m) {
+  const int J = canon.size();
+  if (m->num_frames == 0 || m->num_joints != J || static_cast<int>(lengths.size()) != J) return 1.0;
+  const std::vector<double> own = motion_bone_lengths(*m, canon);
+  double leg_own = 0, leg_new = 0;
+  for (const char* n : {"LeftLeg", "LeftFoot", "RightLeg", "RightFoot"}) {
+    const int j = canon.find(n);
+    if (j >= 0) leg_own += own[j], leg_new += lengths[j];
+  }
+  if (!(leg_own > 1e-6 && leg_new > 1e-6))  // no legs by these names: the whole body's ratio
+    for (int j = 1; j < J; ++j) leg_own += own[j], leg_new += lengths[j];
+  const double k = leg_own > 1e-6 && leg_new > 1e-6 ? leg_new / leg_own : 1.0;
+  std::vector<Vec3> src(J);
+  std::vector<double> lowest(m->num_frames);
+  for (int f = 0; f < m->num_frames; ++f) {
+    for (int j = 0; j < J; ++j) src[j] = m->at(f, j);
+    double lo = 1e300;
+    for (int j = 0; j < J; ++j) {
+      const int p = canon.parents[j];
+      if (p < 0) {
+        m->at(f, j) = src[j] * k;
+      } else {
+        const Vec3 d = src[j] - src[p];
+        const double len = norm(d);
+        m->at(f, j) = m->at(f, p) + (len > 1e-9 ? d * (lengths[j] / len) : canon.rest_dir[j] * lengths[j]);
+      }
+      lo = std::min(lo, m->at(f, j).y);
+    }
+    lowest[f] = lo;
+  }
+  std::nth_element(lowest.begin(), lowest.begin() + lowest.size() / 20, lowest.end());
+  const double floor = lowest[lowest.size() / 20];
+  for (Vec3& p : m->positions) p.y -= floor;
+  return k;
+}
+
 Motion motion_resample(const Motion& m, double src_fps, double dst_fps) {
   Motion r;
   r.num_joints = m.num_joints;

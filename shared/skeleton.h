@@ -75,6 +75,15 @@ std::vector<double> motion_bone_lengths(const Motion& m, const Skeleton& canon);
 // src_fps is frame-rate augmentation (src_fps = 1.5 * m.fps plays 1.5x faster).
 Motion motion_resample(const Motion& m, double src_fps, double dst_fps);
 
+// Retargets motion onto bones of the given lengths (per canonical joint,
+// from its parent), so that mixed performers and skeletons share one body:
+// each joint moves along its own bone direction, parents first; the root's
+// translation scales by the ratio of the legs' lengths (hip to knee to
+// ankle, target over the motion's own median), so a longer-legged body takes
+// longer strides instead of sliding; then the floor is put back at y = 0
+// (the 5th percentile of the lowest joint). Returns that leg ratio.
+double motion_retarget(const Skeleton& canon, const std::vector<double>& lengths, Motion* m);
+
 }  // namespace mg
 
 namespace mg {

@@ -57,3 +57,18 @@ execute_process(COMMAND ${MG} data cmu-manifest --dir ${fix}/data --trials ${SRC
 if(rc EQUAL 0 OR NOT err MATCHES "header must start subject")
   message(FATAL_ERROR "a manifest given as the trials file must fail with a message (${rc}): ${err}")
 endif()
+# One manifest across skeletons (Bandai and CMU joint maps): every clip is
+# retargeted onto one body, and the table says where each style came from.
+file(WRITE ${fix}/mixed.tsv "file\tstyle\tskeleton\tsplit\tfirst\tlast\tsource_style\n"
+  "${SRC}/data/bandai-namco-2/dataset-2_walk_normal_001.bvh\tnormal\tbandai\ttrain\t-\t-\tnormal\n"
+  "${SRC}/data/bandai-namco-2/dataset-2_walk_elderly_001.bvh\told\tbandai\ttrain\t-\t-\telderly\n"
+  "data/137/137_04.bvh\tcat\tcmu_motionbuilder\ttrain\t1\t-\tCat\n"
+  "data/142/142_08.bvh\thappy\tcmu_motionbuilder\ttest\t1\t-\tHappy\n")
+execute_process(COMMAND ${MG} data build --manifest ${fix}/mixed.tsv --skeletons ${SRC}/data/skeletons --out ${fix}/mixed.safetensors
+                RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+foreach(want "every clip retargeted onto the median bone lengths" "| old | bandai-namco-2 | elderly | 1 |" "| cat | 137 | Cat | 1 |" "4 clips")
+  string(FIND "${out}" "${want}" at)
+  if(NOT rc EQUAL 0 OR at EQUAL -1)
+    message(FATAL_ERROR "mg data build of a mixed manifest (${rc}) lacks '${want}':\n${out}${err}")
+  endif()
+endforeach()

@@ -159,10 +159,17 @@ TEST_CASE("skeleton: resampling keeps duration and endpoints", "[skeleton]") {
 // matches the header, FK bone lengths are constant, the hips are at human height.
 TEST_CASE("skeleton: every BVH under data/ is sound", "[skeleton][data]") {
   mg::Skeleton canon = canonical();
-  mg::JointMap map = joint_map(canon, "bandai");
   int files = 0;
-  for (const char* set : {"data/bandai-namco-1", "data/bandai-namco-2"}) {
-    for (const std::string& rel : list_bvh(set)) {
+  // The CMU skeleton has joints between some canonical ones (Neck1 in the
+  // neck, Spine1 to the shoulders): those canonical bones bend a few mm.
+  struct Set {
+    const char *dir, *map;
+    double spread;
+  };
+  for (const Set& set : {Set{"data/bandai-namco-1", "bandai", 1e-4}, Set{"data/bandai-namco-2", "bandai", 1e-4},
+                         Set{"data/cmu137-louislar", "cmu_motionbuilder", 5e-3}, Set{"data/cmu142-stylelearning", "cmu_motionbuilder", 5e-3}}) {
+    mg::JointMap map = joint_map(canon, set.map);
+    for (const std::string& rel : list_bvh(set.dir)) {
       INFO(rel);
       std::string text = read_src(rel);
       mg::Bvh b;
@@ -175,7 +182,7 @@ TEST_CASE("skeleton: every BVH under data/ is sound", "[skeleton][data]") {
       CHECK(b.motion.size() == static_cast<size_t>(b.num_frames) * b.num_channels);
       mg::Motion m;
       REQUIRE(mg::motion_from_bvh(b, canon, map, &m).ok());
-      CHECK(bone_length_spread(m, canon) <= 1e-4);
+      CHECK(bone_length_spread(m, canon) <= set.spread);
       std::vector<double> hips;
       for (int f = 0; f < m.num_frames; ++f) hips.push_back(m.at(f, 0).y);
       std::sort(hips.begin(), hips.end());
@@ -185,5 +192,39 @@ TEST_CASE("skeleton: every BVH under data/ is sound", "[skeleton][data]") {
       ++files;
     }
   }
-  CHECK(files == 114);
+  CHECK(files == 114 + 1 + 5);
+}
+
+TEST_CASE("skeleton: retargeting puts every bone at its target length and scales the stride with the legs", "[skeleton]") {
+  mg::Skeleton canon = canonical();
+  mg::JointMap map = joint_map(canon, "cmu_motionbuilder");
+  mg::Bvh b;
+  REQUIRE(mg::bvh_parse(read_src("data/cmu137-louislar/137_04.bvh"), &b).ok());
+  mg::Motion m;
+  REQUIRE(mg::motion_from_bvh(b, canon, map, &m, 1).ok());
+  const std::vector<double> own = mg::motion_bone_lengths(m, canon);
+  std::vector<double> target(own.size());
+  for (size_t j = 0; j < own.size(); ++j) target[j] = own[j] * (j % 2 ? 1.2 : 0.9);  // another body, unevenly
+  const int ll = canon.find("LeftLeg"), lf = canon.find("LeftFoot"), rl = canon.find("RightLeg"), rf = canon.find("RightFoot");
+  const double want_k = (target[ll] + target[lf] + target[rl] + target[rf]) / (own[ll] + own[lf] + own[rl] + own[rf]);
+  mg::Motion r = m;
+  const double k = mg::motion_retarget(canon, target, &r);
+  CHECK(k == Approx(want_k));
+  CHECK(std::fabs(k - 1) > 0.02);  // the case is not trivial
+  const std::vector<double> got = mg::motion_bone_lengths(r, canon);
+  double worst = 0, lowest = 1e9;
+  for (int f = 0; f < r.num_frames; ++f)
+    for (int j = 1; j < canon.size(); ++j) {
+      worst = std::max(worst, std::fabs(mg::norm(r.at(f, j) - r.at(f, canon.parents[j])) - target[j]));
+      lowest = std::min(lowest, r.at(f, j).y);
+    }
+  CHECK(worst < 1e-9);
+  // The root's ground path scales by k (the floor offset only moves y).
+  const int last = r.num_frames - 1;
+  const double dx0 = m.at(last, 0).x - m.at(0, 0).x, dz0 = m.at(last, 0).z - m.at(0, 0).z;
+  CHECK(r.at(last, 0).x - r.at(0, 0).x == Approx(dx0 * k));
+  CHECK(r.at(last, 0).z - r.at(0, 0).z == Approx(dz0 * k));
+  CHECK(lowest > -0.05);  // the floor back at 0 (5th percentile of the lowest joint)
+  CHECK(lowest < 0.0);
+  for (int j = 0; j < canon.size(); ++j) CHECK(got[j] == Approx(target[j]).margin(1e-9));
 }
