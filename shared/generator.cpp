@@ -580,7 +580,7 @@ void Generator::Impl::winograd_layer(Layer& L, int max_t) const {
   // F(6, K) where the pass is planned at other than a power of two frames
   // (measured on the paper config, 1 thread, interleaved: 3-9 % quicker at
   // 96 to 320 frames, a 10 s walk's 192 included; 4-5 % slower at 64 and
-  // 128, even at 256).
+  // 128, no quicker at 256).
   if (wg_wide.m && (max_t & (max_t - 1)) != 0) L.wg = &wg_wide;
   const Winograd& wl = *L.wg;
   const int A = wl.alpha, r = wl.r, kd = L.cin * L.kh;
