@@ -9,6 +9,7 @@
 #include <system_error>
 
 #include "bvh.h"
+#include "dataset.h"
 #include "io.h"
 #include "skeleton.h"
 
@@ -97,8 +98,7 @@ Status cmu_manifest_make(const std::vector<CmuTrial>& trials, const CmuManifestO
   if (!(o.test_share >= 0 && o.test_share < 1)) return errorf("the test share %g is outside [0, 1)", o.test_share);
   std::string text;
   Skeleton canon;
-  MG_TRY(file_read(path_join(o.skeleton_dir, "canonical.tsv"), &text, kMaxConfigBytes));
-  MG_TRY(skeleton_parse(text, &canon));
+  MG_TRY(skeleton_dir_canonical(o.skeleton_dir, &canon));
   // Every joint map of the folder, by name.
   std::vector<std::pair<std::string, JointMap>> maps;
   {
@@ -109,11 +109,8 @@ Status cmu_manifest_make(const std::vector<CmuTrial>& trials, const CmuManifestO
     if (ec) return Status::error("cannot read '" + quote(o.skeleton_dir, 200) + "': " + ec.message());
     std::sort(names.begin(), names.end());
     for (const std::string& n : names) {
-      JointMap jm;
-      MG_TRY(file_read(path_join(o.skeleton_dir, n + ".tsv"), &text, kMaxConfigBytes));
-      Status st = jointmap_parse(text, canon, &jm);
-      if (!st) return Status::error(n + ".tsv: " + st.message());
-      maps.push_back({n, jm});
+      maps.push_back({n, JointMap()});
+      MG_TRY(skeleton_dir_map(o.skeleton_dir, n, canon, &maps.back().second));
     }
   }
   std::map<std::string, std::string> files;

@@ -86,13 +86,26 @@ Status manifest_load(const std::string& path, Manifest* out) {
   return Status();
 }
 
+Status skeleton_dir_canonical(const std::string& dir, Skeleton* out) {
+  std::string text;
+  MG_TRY(file_read(path_join(dir, "canonical.tsv"), &text, kMaxConfigBytes));
+  return skeleton_parse(text, out);
+}
+
+Status skeleton_dir_map(const std::string& dir, const std::string& name, const Skeleton& canon, JointMap* out) {
+  std::string text, path = path_join(dir, name + ".tsv");
+  MG_TRY(file_read(path, &text, kMaxConfigBytes));
+  Status st = jointmap_parse(text, canon, out);
+  if (!st) return Status::error(path + ": " + st.message());
+  return Status();
+}
+
 Status dataset_build(const Manifest& m, const DatasetOptions& opt, DatasetBuild* out, const ProgressFn& progress) {
   if (!(opt.fps >= 1 && opt.fps <= 240)) return errorf("dataset frame rate %g is outside [1, 240] fps", opt.fps);
   std::string skel_dir = opt.skeleton_dir.empty() ? path_join(m.dir, "skeletons") : opt.skeleton_dir;
   std::string text;
   Skeleton canon;
-  MG_TRY(file_read(path_join(skel_dir, "canonical.tsv"), &text, kMaxConfigBytes));
-  MG_TRY(skeleton_parse(text, &canon));
+  MG_TRY(skeleton_dir_canonical(skel_dir, &canon));
   std::map<std::string, JointMap> maps;
   std::vector<std::string> styles;
   for (const ManifestRow& r : m.rows)
@@ -112,14 +125,7 @@ Status dataset_build(const Manifest& m, const DatasetOptions& opt, DatasetBuild*
   for (size_t i = 0; i < m.rows.size(); ++i) {
     const ManifestRow& r = m.rows[i];
     if (progress) progress(static_cast<int>(i), static_cast<int>(m.rows.size()), r.file);
-    if (!maps.count(r.skeleton)) {
-      JointMap jm;
-      std::string path = path_join(skel_dir, r.skeleton + ".tsv");
-      MG_TRY(file_read(path, &text, kMaxConfigBytes));
-      Status st = jointmap_parse(text, canon, &jm);
-      if (!st) return Status::error(path + ": " + st.message());
-      maps[r.skeleton] = jm;
-    }
+    if (!maps.count(r.skeleton)) MG_TRY(skeleton_dir_map(skel_dir, r.skeleton, canon, &maps[r.skeleton]));
     MG_TRY(file_read(r.file, &text, kMaxBvhBytes, bvh_check_start));
     Bvh bvh;
     Status st = bvh_parse(text, &bvh);

@@ -42,6 +42,11 @@ struct Manifest {
 Status manifest_parse(const std::string& text, const std::string& dir, Manifest* out);
 Status manifest_load(const std::string& path, Manifest* out);
 
+// A skeleton folder: its canonical.tsv, and the joint map <name>.tsv read
+// against it (errors name the file).
+Status skeleton_dir_canonical(const std::string& dir, Skeleton* out);
+Status skeleton_dir_map(const std::string& dir, const std::string& name, const Skeleton& canon, JointMap* out);
+
 // Retargeting onto one body (motion_retarget, to the median bone lengths
 // over clips): Auto does it when the manifest mixes joint maps.
 enum class Retarget { Auto, On, Off };
