@@ -25,13 +25,13 @@ bool digits(const std::string& s) {
 Status find_bvh_files(const std::string& dir, int max_entries, std::map<std::string, std::string>* out) {
   namespace fs = std::filesystem;
   std::error_code ec;
-  if (!fs::is_directory(dir, ec)) return Status::error("'" + quote(dir, 200) + "' is not a folder");
+  if (!fs::is_directory(dir, ec)) return Status::error(quote(dir, 200) + " is not a folder");
   fs::recursive_directory_iterator it(dir, fs::directory_options::skip_permission_denied, ec), end;
-  if (ec) return Status::error("cannot read '" + quote(dir, 200) + "': " + ec.message());
+  if (ec) return Status::error("cannot read " + quote(dir, 200) + ": " + ec.message());
   int n = 0;
   for (; it != end; it.increment(ec)) {
-    if (ec) return Status::error("cannot read '" + quote(dir, 200) + "': " + ec.message());
-    if (++n > max_entries) return errorf("'%s' holds more than %d entries; point --dir at the fetched CMU folders", quote(dir, 200).c_str(), max_entries);
+    if (ec) return Status::error("cannot read " + quote(dir, 200) + ": " + ec.message());
+    if (++n > max_entries) return errorf("%s holds more than %d entries; point --dir at the fetched CMU folders", quote(dir, 200).c_str(), max_entries);
     const fs::path& p = it->path();
     if (p.extension() != ".bvh" || !it->is_regular_file(ec)) continue;
     const std::string name = p.filename().string();
@@ -71,7 +71,7 @@ Status cmu_trials_parse(const std::string& tsv, std::vector<CmuTrial>* out) {
       continue;
     }
     if (f.size() < 5) return errorf("line %d: %zu columns, want at least 5", line, f.size());
-    if (!digits(f[0]) || !digits(f[1])) return errorf("line %d: subject and trial must be numbers, not '%s', '%s'", line, quote(f[0]).c_str(), quote(f[1]).c_str());
+    if (!digits(f[0]) || !digits(f[1])) return errorf("line %d: subject and trial must be numbers, not %s, %s", line, quote(f[0]).c_str(), quote(f[1]).c_str());
     out->push_back({f[0], f[1], f[2], f[3], f[4]});
   }
   if (out->empty()) return Status::error("no trials listed");
@@ -106,7 +106,7 @@ Status cmu_manifest_make(const std::vector<CmuTrial>& trials, const CmuManifestO
     std::vector<std::string> names;
     for (std::filesystem::directory_iterator it(o.skeleton_dir, ec), end; !ec && it != end; it.increment(ec))
       if (it->path().extension() == ".tsv" && it->path().stem() != "canonical") names.push_back(it->path().stem().string());
-    if (ec) return Status::error("cannot read '" + quote(o.skeleton_dir, 200) + "': " + ec.message());
+    if (ec) return Status::error("cannot read " + quote(o.skeleton_dir, 200) + ": " + ec.message());
     std::sort(names.begin(), names.end());
     for (const std::string& n : names) {
       maps.push_back({n, JointMap()});
@@ -166,7 +166,7 @@ Status cmu_manifest_make(const std::vector<CmuTrial>& trials, const CmuManifestO
   }
   if (out->rows.empty())
     return Status::error("none of the paper's " + std::to_string(std::count_if(trials.begin(), trials.end(), cmu_paper_style)) +
-                         " walking trials was found usable under '" + quote(o.dir, 200) + "'" +
+                         " walking trials was found usable under " + quote(o.dir, 200) +
                          (out->refused.empty() ? std::string() : "; " + out->refused.front()));
   std::string& m = out->tsv;
   m = "# The paper's CMU walking styles (subjects 137 and 142), written by `mg data cmu-manifest`.\n"
