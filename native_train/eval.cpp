@@ -297,7 +297,7 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
     for (const DrawnPath& p : paths) {
       for (int k = 1; k <= seeds; ++k) {
         Row r{s, p.name, 0, true, static_cast<uint32_t>(k), {}};
-        MG_TRY(drawn_walk(m, walker, p, mix, 0, static_cast<uint32_t>(k), &r.w));
+        MG_TRY(drawn_walk(m, walker, p, StyleSpec{mix}, 0, static_cast<uint32_t>(k), &r.w));
         r.speed = r.w.speed;
         Clipish g{s, r.w.walk.frames, r.w.walk.positions, r.w.walk.path};
         auto pr = classify(g);
@@ -314,7 +314,7 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
       if (p.name != "line" && p.name != "circle") continue;
       for (double v : sweep) {
         Row r{s, p.name, v, false, 1, {}};
-        MG_TRY(drawn_walk(m, walker, p, mix, v, 1, &r.w));
+        MG_TRY(drawn_walk(m, walker, p, StyleSpec{mix}, v, 1, &r.w));
         r.w.walk = Walk();
         rows.push_back(std::move(r));
       }
@@ -451,7 +451,7 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
       std::vector<float> mix(S, 0.f);
       mix[s] = 1;
       DrawnWalk w;
-      MG_TRY(drawn_walk(m, walker, drawn_paths()[0], mix, 0, 1, &w));
+      MG_TRY(drawn_walk(m, walker, drawn_paths()[0], StyleSpec{mix}, 0, 1, &w));
       gen.push_back({s, w.walk.frames, w.walk.positions, w.walk.path});
       gen_speed.push_back(w.speed);
     }
@@ -472,6 +472,119 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
 }
 
 }  // namespace
+
+// Layer mixing: which AdaIN levels carry which part of a style. Pairs of
+// styles far apart in gait walk the straight line at one speed, pure and
+// mixed both ways (coarse=A;fine=B and coarse=B;fine=A) at every split;
+// "fine's share" of a feature is (mix - pure coarse) / (pure fine - pure
+// coarse), seed means, over the pairs whose pure walks differ by more than
+// the feature's noise floor.
+Status eval_layer_mix(const Model& m, const Dataset& d, bool quick, const std::string& out, const ClassifyFn& classify, std::string* report) {
+  const int S = static_cast<int>(d.styles.size()), seeds = quick ? 1 : 3, L = m.config.levels();
+  const double speed = 1.1;
+  std::vector<std::pair<int, int>> pairs;
+  for (auto [a, b] : {std::pair<const char*, const char*>{"old", "happy"}, {"proud", "tired"}, {"sad", "active"}, {"giant", "feminine"}}) {
+    const int ia = m.style_index(a), ib = m.style_index(b);
+    if (ia >= 0 && ib >= 0) pairs.push_back({ia, ib});
+  }
+  if (pairs.empty() && S >= 2) pairs.push_back({0, S - 1});
+  if (pairs.empty()) return Status();
+  if (quick) pairs.resize(1);
+  Walker walker;
+  MG_TRY(walker.init(m));
+  const DrawnPath line = drawn_paths()[0];
+  struct Feat {
+    double v[5] = {0, 0, 0, 0, 0};  // lean, arm swing, knee range, toe still %, cadence
+    double p_coarse = 0, p_fine = 0;
+  };
+  const double floor_[5] = {2.0, 4.0, 5.0, 5.0, 0.1};  // degrees, cm, degrees, %, steps/s
+  auto walk = [&](const StyleSpec& spec, int coarse, int fine, Feat* f, Walk* keep) -> Status {
+    *f = Feat();
+    for (int k = 1; k <= seeds; ++k) {
+      DrawnWalk w;
+      MG_TRY(drawn_walk(m, walker, line, spec, speed, static_cast<uint32_t>(k), &w));
+      const GaitMeasures& g = w.g30;
+      const double v[5] = {g.lean, g.arm_swing, g.knee_range, 100 * g.toe_still, g.cadence};
+      for (int i = 0; i < 5; ++i) f->v[i] += v[i] / seeds;
+      auto pr = classify(Clipish{coarse, w.walk.frames, w.walk.positions, w.walk.path});
+      if (pr.defined()) {
+        f->p_coarse += pr[coarse].item<double>() / seeds;
+        f->p_fine += pr[fine].item<double>() / seeds;
+      }
+      if (keep && k == 1) *keep = std::move(w.walk);
+    }
+    return Status();
+  };
+  auto one = [&](int s) {
+    std::vector<float> mix(S, 0.f);
+    mix[s] = 1;
+    return mix;
+  };
+  std::vector<Feat> pure(S);
+  for (auto [a, b] : pairs)
+    for (int s : {a, b}) MG_TRY(walk(StyleSpec(one(s)), s, s, &pure[s], nullptr));
+  std::string r = "## Layer mixing\n\n`--style \"coarse=A;fine=B\"` (and the page's layer control) gives the AdaIN layers of the levels below the split B's style and the rest A's; "
+                  "the walk's cadence and natural speed are A's (the gait plan comes from the coarse mix). Level l runs at 1/2^l of the frame rate: "
+                  "level 0 holds enc0, up1 and dec1 (the finest time steps and the full joint axis), the deepest level enc" + std::to_string(L) + " alone. "
+                  "Measured on the straight line at " + fmt(speed, 1) + " m/s, " + std::to_string(seeds) + " seed(s), for the pairs ";
+  for (size_t k = 0; k < pairs.size(); ++k) r += (k ? ", " : "") + d.styles[pairs[k].first] + " / " + d.styles[pairs[k].second];
+  r += " in both directions. Fine's share: (mixed - pure coarse) / (pure fine - pure coarse) of each feature, the median over the pairs whose pure walks differ by at least "
+       "2 degrees of lean, 4 cm of arm swing, 5 degrees of knee range, 5 % toe still, 0.1 steps/s (n: how many); 0 % means the coarse layers set it, 100 % the fine layers. "
+       "Classified: the independent classifier's mean probability of the coarse and the fine style.\n\n"
+       "| split (fine levels) | lean | arm swing | knee range | toe still | cadence | classified coarse / fine |\n|---|---|---|---|---|---|---|\n";
+  Walk example[3];
+  const int ex_split = std::min(kStyleSplit, L);
+  for (int split = 1; split <= L; ++split) {
+    Agg share[5], pc, pf;
+    int n[5] = {0, 0, 0, 0, 0};
+    for (auto [a, b] : pairs)
+      for (int dir = 0; dir < 2; ++dir) {
+        const int c = dir ? b : a, f = dir ? a : b;
+        StyleSpec spec(one(c));
+        spec.fine = one(f);
+        spec.split = split;
+        Feat x;
+        MG_TRY(walk(spec, c, f, &x, split == ex_split && dir == 0 && a == pairs[0].first ? &example[2] : nullptr));
+        for (int i = 0; i < 5; ++i) {
+          const double den = pure[f].v[i] - pure[c].v[i];
+          if (std::fabs(den) < floor_[i]) continue;
+          share[i].add(100 * (x.v[i] - pure[c].v[i]) / den);
+          ++n[i];
+        }
+        pc.add(x.p_coarse);
+        pf.add(x.p_fine);
+      }
+    r += "| " + std::to_string(split) + " (0" + (split > 1 ? "-" + std::to_string(split - 1) : std::string()) + ") |";
+    for (int i = 0; i < 5; ++i) r += " " + (n[i] ? fmt(share[i].median(), 0) + " % (n " + std::to_string(n[i]) + ")" : std::string("-")) + " |";
+    double mc = 0, mf = 0;
+    for (double v : pc.v) mc += v / pc.v.size();
+    for (double v : pf.v) mf += v / pf.v.size();
+    r += " " + fmt(mc) + " / " + fmt(mf) + " |\n";
+  }
+  // The first pair, pure and mixed at the default split, side by side.
+  const int a = pairs[0].first, b = pairs[0].second;
+  r += "\nThe first pair at split " + std::to_string(ex_split) + " (the default), seed means:\n\n| walk | lean | arm swing cm | knee range | toe still % | cadence |\n|---|---|---|---|---|---|\n";
+  auto row = [&](const std::string& what, const Feat& f) {
+    r += "| " + what + " | " + fmt(f.v[0], 1) + " | " + fmt(f.v[1], 1) + " | " + fmt(f.v[2], 0) + " | " + fmt(f.v[3], 0) + " | " + fmt(f.v[4], 2) + " |\n";
+  };
+  Feat fa, fb, fx;
+  MG_TRY(walk(StyleSpec(one(a)), a, a, &fa, &example[0]));
+  MG_TRY(walk(StyleSpec(one(b)), b, b, &fb, &example[1]));
+  StyleSpec mixed(one(a));
+  mixed.fine = one(b);
+  mixed.split = ex_split;
+  MG_TRY(walk(mixed, a, b, &fx, nullptr));
+  row(d.styles[a], fa);
+  row(d.styles[b], fb);
+  const std::string mixed_text = "coarse=" + d.styles[a] + ";fine=" + d.styles[b];
+  row("`" + mixed_text + "`", fx);
+  std::vector<Clipish> strips_c;
+  for (int k = 0; k < 3; ++k) strips_c.push_back({k == 1 ? b : a, example[k].frames, example[k].positions, example[k].path});
+  MG_TRY(filmstrips(out + "/layer_mix.png", {{d.styles[a], &strips_c[0]}, {d.styles[b], &strips_c[1]}, {mixed_text, &strips_c[2]}}, m.skeleton, d.fps));
+  r += "\n![layer mix filmstrips](layer_mix.png)\n\n";
+  *report = r;
+  return Status();
+}
 
 Status eval_run(const EvalOptions& o) {
   torch::manual_seed(7);
@@ -636,6 +749,8 @@ Status eval_run(const EvalOptions& o) {
   std::string drawn_report, drawn_summary;
   MG_TRY(eval_drawn(m, d, o.quick ? 1 : std::max(seeds, 5), o.quick, o.out, [&](const Clipish& c) { return classify(c, nullptr); }, &drawn_report,
                     &drawn_summary));
+  std::string layer_report;
+  MG_TRY(eval_layer_mix(m, d, o.quick, o.out, [&](const Clipish& c) { return classify(c, nullptr); }, &layer_report));
 
   // ---- the paper's analyses -------------------------------------------------
   // Nearest styles in w-space (Euclidean between mean w).
@@ -737,6 +852,7 @@ Status eval_run(const EvalOptions& o) {
        "- **Frechet distance**: between Gaussians fitted to classifier features (128-d) of real test windows and generated windows.\n"
        "- **Diversity**: mean distance (m) between joint positions of walks with different seeds, same style and path.\n\n";
   r += drawn_report;
+  r += layer_report;
   r += "## Headline (test clips' own smoothed root paths)\n\n| | real test clips | model | shuffled-style baseline |\n|---|---|---|---|\n";
   r += "| style accuracy (%) | " + fmt(real.acc(), 1) + " | " + fmt(gen.acc(), 1) + " | " + fmt(shuf.acc(), 1) + " |\n";
   r += "| trajectory error (m) | " + fmt(real.traj / std::max(1, real.n), 3) + " | " + fmt(gen.traj / std::max(1, gen.n), 3) + " | - |\n";

@@ -32,11 +32,11 @@ double trajectory_error(const Vec3* pos, int J, const Vec3* path, int T, double 
   return sum / std::max(1, T);
 }
 
-Status drawn_walk(const Model& m, Walker& walker, const DrawnPath& p, const std::vector<float>& mix, double speed, uint32_t seed,
+Status drawn_walk(const Model& m, Walker& walker, const DrawnPath& p, const StyleSpec& style, double speed, uint32_t seed,
                   DrawnWalk* out) {
   DrawnWalk d;
   WalkOptions wo;
-  const bool known = style_gait(m, mix, seed, 1.0f, &wo.gait);
+  const bool known = style_gait(m, style, seed, 1.0f, &wo.gait);
   d.natural = speed <= 0;
   d.speed = style_walk_speed(speed, known, wo.gait);
   CurveOptions co;
@@ -44,9 +44,8 @@ Status drawn_walk(const Model& m, Walker& walker, const DrawnPath& p, const std:
   co.fps = m.config.fps;
   CurveSamples c;
   MG_TRY(curve_resample(p.xz.data(), p.xz.size() / 2, co, &c));
-  std::vector<float> w(m.config.style_dim);
-  style_w(walker.generator(), m, mix, seed, 1.0f, w.data());
-  style_track(walker.generator(), m, mix, seed, 1.0f, c.num_frames(), &wo.w_track);
+  std::vector<float> w;
+  style_walk(walker.generator(), m, style, seed, 1.0f, c.num_frames(), &w, &wo);
   MG_TRY(walker.generate(c, w.data(), wo, &d.walk));
   const Walk& wk = d.walk;
   const int lag = m.config.time_multiple();

@@ -4,7 +4,7 @@
 //
 //   for (const mg::DrawnPath& p : mg::drawn_paths()) ...
 //   mg::DrawnWalk dw;
-//   mg::drawn_walk(model, walker, path, mix, /*speed=*/0, /*seed=*/1, &dw);   // speed 0: the mix's natural speed
+//   mg::drawn_walk(model, walker, path, mg::StyleSpec{mix}, /*speed=*/0, /*seed=*/1, &dw);   // speed 0: the mix's natural speed
 //   dw.g30.cadence, dw.g30.contact_speed, dw.g15.repetition ...
 #pragma once
 
@@ -14,6 +14,7 @@
 #include "gait.h"
 #include "model_file.h"
 #include "status.h"
+#include "style.h"
 #include "walk.h"
 
 namespace mg {
@@ -35,7 +36,7 @@ struct DrawnWalk {
   Walk walk;                    // as generated (cleanup on)
 };
 // speed 0: the mix's natural speed (1.3 m/s for a model without one).
-Status drawn_walk(const Model& m, Walker& walker, const DrawnPath& p, const std::vector<float>& mix, double speed, uint32_t seed,
+Status drawn_walk(const Model& m, Walker& walker, const DrawnPath& p, const StyleSpec& style, double speed, uint32_t seed,
                   DrawnWalk* out);
 
 // Mean over frames of the root's ground distance to the nearest path sample

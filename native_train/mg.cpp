@@ -230,8 +230,11 @@ int cmd_generate(const GenerateArgs& a) {
   st = mg::model_load(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size(), &model);
   if (!st) return fail(mg::Status::error(a.model + ": " + st.message()));
   mark("model read and load");
-  if (a.list_styles) {
-    for (const std::string& s : model.styles) std::printf("%s\n", s.c_str());
+  if (a.list_styles) {  // name, then its natural speed and cadence where the model stores them
+    const bool gait = model.gait.size() == model.styles.size();
+    for (size_t s = 0; s < model.styles.size(); ++s)
+      if (gait) std::printf("%-16s %.2f m/s  %.2f steps/s\n", model.styles[s].c_str(), model.gait[s].speed, model.gait[s].cadence);
+      else std::printf("%s\n", model.styles[s].c_str());
     return 0;
   }
   mg::Backend backend;
@@ -239,11 +242,11 @@ int cmd_generate(const GenerateArgs& a) {
   std::vector<double> xz;
   st = a.path_file.empty() ? parse_path(a.path, &xz) : read_path_file(a.path_file, &xz);
   if (!st) return fail(st);
-  std::vector<float> mix, w(model.config.style_dim);
-  if (!(st = mg::style_parse(model, a.style, &mix))) return fail(st);
+  mg::StyleSpec style;
+  if (!(st = mg::style_spec_parse(model, a.style, &style))) return fail(st);
   mg::WalkOptions wo;
   wo.foot_cleanup = !a.no_cleanup;
-  const bool natural = mg::style_gait(model, mix, a.seed, static_cast<float>(a.strength), &wo.gait);
+  const bool natural = mg::style_gait(model, style, a.seed, static_cast<float>(a.strength), &wo.gait);
   mg::CurveOptions co;
   co.speed = mg::style_walk_speed(a.speed, natural, wo.gait);
   co.fps = model.config.fps;
@@ -253,8 +256,8 @@ int cmd_generate(const GenerateArgs& a) {
   mark("path");
   if (!(st = walker.init(model, backend, std::min(512, mg::walk_pass_frames(model.config, curve.num_frames()))))) return fail(st);
   mark("buffer planning");
-  mg::style_w(walker.generator(), model, mix, a.seed, static_cast<float>(a.strength), w.data());
-  mg::style_track(walker.generator(), model, mix, a.seed, static_cast<float>(a.strength), curve.num_frames(), &wo.w_track);
+  std::vector<float> w;
+  mg::style_walk(walker.generator(), model, style, a.seed, static_cast<float>(a.strength), curve.num_frames(), &w, &wo);
   mg::Walk walk;
   if (!(st = walker.generate(curve, w.data(), wo, &walk))) return fail(st);
   mark("generation");
@@ -271,7 +274,7 @@ int cmd_generate(const GenerateArgs& a) {
   if (!(st = mg::file_write_atomic(a.out, out))) return fail(st);
   mark("write");
   std::printf("wrote %s: %d frames (%.1f s along a %.1f m path), style %s, seed %u, backend %s\n", a.out.c_str(), walk.frames,
-              (walk.frames - 1) / model.config.fps, curve.length, mg::style_format(model, mix).c_str(), a.seed,
+              (walk.frames - 1) / model.config.fps, curve.length, mg::style_spec_format(model, style).c_str(), a.seed,
               mg::backend_name(walker.generator().backend()));
   std::printf("speed %.2f m/s (%s)", co.speed, a.speed > 0 ? "--speed" : natural ? "the mix's natural speed" : "default; the model stores no natural speed");
   if (model.config.phase) std::printf(", cadence %.2f steps/s", mg::gait_cadence(wo.gait.gait, wo.gait.exponent, co.speed));
@@ -354,7 +357,7 @@ int main(int argc, char** argv) {
   GenerateArgs ga;
   CLI::App* gen = app.add_subcommand("generate", "generate a walk along a path in a style (or a mix) -> BVH or JSON");
   gen->add_option("--model", ga.model, "weight file")->capture_default_str();
-  gen->add_option("--style", ga.style, "style, weights or arithmetic: \"happy\", \"happy:0.8,sad:0.2\", \"old - normal + proud\"")->capture_default_str();
+  gen->add_option("--style", ga.style, "style, weights or arithmetic: \"happy\", \"happy:0.8,sad:0.2\", \"old - normal + proud\"; by layer: \"coarse=old;fine=happy[;split=2]\" (docs/results: Layer mixing)")->capture_default_str();
   CLI::Option* path_opt = gen->add_option("--path", ga.path, "control points in metres on the ground: \"x,z;x,z;...\"")->capture_default_str();
   gen->add_option("--path-file", ga.path_file, "JSON file of [[x, z], ...] control points (instead of --path)")->excludes(path_opt);
   gen->add_option("--speed", ga.speed, "walking speed along the path, m/s (default: the style mix's natural speed)")->check(number_in(0.2, 5.0));

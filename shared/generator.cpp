@@ -242,6 +242,7 @@ struct Generator::Impl {
   std::vector<float> input_buf;
   std::vector<std::vector<float>> enc_buf, up_buf, skip_buf, dec_buf;
   std::vector<float> input, result, scratch, cols, skip_sum;
+  std::vector<LayerStyle> one_style;  // [AdaIN layers]: forward with one style for every layer
   std::vector<float> w_level;  // a w per frame: w averaged per level, [W][T >> l] each
   mutable std::vector<float> track_scratch;  // AdaIN's scale and shift per frame
   std::vector<int> off;
@@ -288,14 +289,16 @@ struct Generator::Impl {
                    std::vector<float> w, std::vector<float> bias, bool adain) const;
   Status build(const Model& m, int frames);
   template <class F>
-  void each_adain_layer(F&& f) {  // every layer with AdaIN
-    for (Layer& L : enc) f(L);
+  void each_adain_layer(F&& f) {  // every layer with AdaIN, in adain_layers() order: f(layer, index)
+    int k = 0;
+    for (Layer& L : enc) f(L, k++);
     for (int i = 1; i <= cfg.levels(); ++i) {
-      f(up[i]);
-      f(dec[i]);
+      f(up[i], k++);
+      f(dec[i], k++);
     }
   }
-  void set_style(const float* w, const float* w_frames, int T);
+  int adain_count() const { return 3 * cfg.levels() + 1; }
+  void set_style(const LayerStyle* layers, int T);
   Act act(std::vector<float>& buf, int C, int H, int T) const { return Act{buf.data(), C, H, T, cfg.kernel / 2}; }
   void im2col(const Layer& L, const Act& x, int To, float* col);
   void conv(const Layer& L, const Act& x, GemmOut y, double* stats = nullptr);
@@ -459,7 +462,7 @@ Status Generator::Impl::build(const Model& m, int frames) {
   alloc(w_level, static_cast<size_t>(cfg.style_dim) * 2 * frames + kGemmSlack);
   off_max = std::max(off_max, static_cast<size_t>(cfg.style_dim));
   alloc(track_scratch, std::max(static_cast<size_t>(2) * (frames + kVL) * threads, static_cast<size_t>(2) * maxc * frames));
-  each_adain_layer([&](Layer& L) { alloc(L.gb_track, static_cast<size_t>(2) * L.cout * (frames >> L.level)); });
+  each_adain_layer([&](Layer& L, int) { alloc(L.gb_track, static_cast<size_t>(2) * L.cout * (frames >> L.level)); });
   size_t planned = 0;
   for (const auto& b : plan) {
     planned += b.second;
@@ -468,6 +471,7 @@ Status Generator::Impl::build(const Model& m, int frames) {
   }
   for (const auto& b : plan) b.first->assign(b.second, 0.f);
   off.assign(off_max, 0);
+  one_style.assign(adain_count(), LayerStyle{});
   stats.assign(2 * static_cast<size_t>(*std::max_element(cfg.widths.begin(), cfg.widths.end())), 0.0);
   input.resize(static_cast<size_t>(cfg.input_rows()) * frames);
   result.resize(static_cast<size_t>(cfg.out_channels()) * frames);
@@ -1104,38 +1108,54 @@ void Generator::style_w(int style, const float* z, float* w) const {
   std::memcpy(w, x.data(), sizeof(float) * c.style_dim);
 }
 
-// Each AdaIN layer's gamma and beta: affine(w), or with a w per frame
-// affine(w averaged over the frames of each of the layer's time steps).
-void Generator::Impl::set_style(const float* w, const float* w_frames, int T) {
-  const int W = cfg.style_dim;
-  if (w_frames) {  // level l (step t: frames [t 2^l, (t + 1) 2^l)), back to back, [W][T >> l] each; each level averages pairs of the one above
-    for (int k = 0; k < W; ++k)
-      for (int t = 0; t < T; ++t) w_level[static_cast<size_t>(k) * T + t] = w_frames[static_cast<size_t>(t) * W + k];
-    for (int l = 1; l <= cfg.levels(); ++l) {
-      const int Tl = T >> l;
-      const float* up = w_level.data() + static_cast<size_t>(W) * (2 * T - 4 * Tl);
-      float* wl = w_level.data() + static_cast<size_t>(W) * (2 * T - 2 * Tl);
-      for (int k = 0; k < W; ++k)
-        for (int t = 0; t < Tl; ++t) wl[static_cast<size_t>(k) * Tl + t] = 0.5f * (up[static_cast<size_t>(k) * 2 * Tl + 2 * t] + up[static_cast<size_t>(k) * 2 * Tl + 2 * t + 1]);
-    }
-  }
-  each_adain_layer([&](Layer& L) {
+// Each AdaIN layer's gamma and beta: affine(w) of its style, or with a w
+// per frame affine(w averaged over the frames of each of the layer's time
+// steps); the average pyramid is built once per distinct track.
+void Generator::Impl::set_style(const LayerStyle* layers, int T) {
+  const int W = cfg.style_dim, n = cfg.levels();
+  each_adain_layer([&](Layer& L, int i) {
+    const float* w = layers[i].w;
     L.track_frames = 0;
     for (int r = 0; r < 2 * L.cout; ++r) {
       float s = L.aff_b[r];
       for (int k = 0; k < W; ++k) s += L.aff_w[static_cast<size_t>(r) * W + k] * w[k];
       L.gamma_beta[r] = s;
     }
-    if (!w_frames) return;
-    const int Tl = T >> L.level;
-    const float* wl = w_level.data() + static_cast<size_t>(W) * (2 * T - 2 * Tl);
-    L.track_frames = Tl;
-    for (int k = 0; k < W; ++k) off[k] = k * Tl;
-    gemm_conv(L.aff_a, off.data(), wl, 0, 1, Tl, L.aff_b.data(), GemmOut{L.gb_track.data(), static_cast<size_t>(Tl), 0});
   });
+  for (int first = 0; first < adain_count(); ++first) {
+    const float* track = layers[first].w_frames;
+    bool seen = !track;
+    for (int i = 0; i < first && !seen; ++i) seen = layers[i].w_frames == track;
+    if (seen) continue;
+    // level l (step t: frames [t 2^l, (t + 1) 2^l)), back to back, [W][T >> l] each; each level averages pairs of the one above
+    for (int k = 0; k < W; ++k)
+      for (int t = 0; t < T; ++t) w_level[static_cast<size_t>(k) * T + t] = track[static_cast<size_t>(t) * W + k];
+    for (int l = 1; l <= n; ++l) {
+      const int Tl = T >> l;
+      const float* up = w_level.data() + static_cast<size_t>(W) * (2 * T - 4 * Tl);
+      float* wl = w_level.data() + static_cast<size_t>(W) * (2 * T - 2 * Tl);
+      for (int k = 0; k < W; ++k)
+        for (int t = 0; t < Tl; ++t) wl[static_cast<size_t>(k) * Tl + t] = 0.5f * (up[static_cast<size_t>(k) * 2 * Tl + 2 * t] + up[static_cast<size_t>(k) * 2 * Tl + 2 * t + 1]);
+    }
+    each_adain_layer([&](Layer& L, int i) {
+      if (layers[i].w_frames != track) return;
+      const int Tl = T >> L.level;
+      const float* wl = w_level.data() + static_cast<size_t>(W) * (2 * T - 2 * Tl);
+      L.track_frames = Tl;
+      for (int k = 0; k < W; ++k) off[k] = k * Tl;
+      gemm_conv(L.aff_a, off.data(), wl, 0, 1, Tl, L.aff_b.data(), GemmOut{L.gb_track.data(), static_cast<size_t>(Tl), 0});
+    });
+  }
 }
 
 Status Generator::forward(const float* features, int T, const float* w, const float* w_frames) {
+  if (!impl_->model) return Status::error("the generator is not initialised");
+  std::vector<LayerStyle>& layers = impl_->one_style;  // planned in init(): forward allocates nothing
+  std::fill(layers.begin(), layers.end(), LayerStyle{w, w_frames});
+  return forward(features, T, layers.data());
+}
+
+Status Generator::forward(const float* features, int T, const LayerStyle* layers) {
   Impl& I = *impl_;
   if (!I.model) return Status::error("the generator is not initialised");
   if (T < 2 * I.cfg.time_multiple() || T > I.max_frames || T % I.cfg.time_multiple() != 0)
@@ -1145,12 +1165,15 @@ Status Generator::forward(const float* features, int T, const float* w, const fl
   for (int i = 0; i < rows * T; ++i)
     if (!std::isfinite(features[i])) return Status::error("the path features hold a non-finite value");
   const int W = I.cfg.style_dim;
-  for (int k = 0; k < W; ++k)
-    if (!std::isfinite(w[k])) return Status::error("the style vector holds a non-finite value");
-  if (w_frames)
-    for (size_t k = 0; k < static_cast<size_t>(W) * T; ++k)
-      if (!std::isfinite(w_frames[k])) return Status::error("the style track holds a non-finite value");
-  I.set_style(w, w_frames, T);
+  for (int l = 0; l < I.adain_count(); ++l) {
+    if (!layers[l].w) return errorf("AdaIN layer %d has no style vector", l);
+    for (int k = 0; k < W; ++k)
+      if (!std::isfinite(layers[l].w[k])) return Status::error("the style vector holds a non-finite value");
+    if (layers[l].w_frames && (l == 0 || layers[l].w_frames != layers[l - 1].w_frames))
+      for (size_t k = 0; k < static_cast<size_t>(W) * T; ++k)
+        if (!std::isfinite(layers[l].w_frames[k])) return Status::error("the style track holds a non-finite value");
+  }
+  I.set_style(layers, T);
   std::memcpy(I.input.data(), features, sizeof(float) * rows * T);
 #if MG_HAVE_XNNPACK
   if (I.backend == Backend::Xnnpack) return I.xnn_run(T);
@@ -1160,6 +1183,18 @@ Status Generator::forward(const float* features, int T, const float* w, const fl
 }
 
 const float* Generator::output() const { return impl_->result.data(); }
+int Generator::adain_layers() const { return impl_->model ? impl_->adain_count() : 0; }
+std::string Generator::adain_layer_name(int i) const {
+  const int n = impl_->cfg.levels();
+  if (!impl_->model || i < 0 || i >= impl_->adain_count()) return "";
+  if (i <= n) return "enc" + std::to_string(i);
+  return (((i - n - 1) % 2) ? "dec" : "up") + std::to_string((i - n - 1) / 2 + 1);
+}
+int Generator::adain_layer_level(int i) const {
+  const int n = impl_->cfg.levels();
+  if (!impl_->model || i < 0 || i >= impl_->adain_count()) return -1;
+  return i <= n ? i : (i - n - 1) / 2;
+}
 void Generator::profile(bool on) {
   impl_->profiling = on;
   impl_->conv_s = 0;

@@ -35,6 +35,13 @@ const char* backend_name(Backend b);
 bool backend_available(Backend b);
 Status backend_parse(const std::string& name, Backend* out);
 
+// The style of one AdaIN layer: w, and optionally a w per frame that
+// replaces it (as forward's w_frames).
+struct LayerStyle {
+  const float* w = nullptr;
+  const float* w_frames = nullptr;
+};
+
 class Generator {
  public:
   Generator();
@@ -58,6 +65,13 @@ class Generator {
   // drifts, a style that changes along the walk), used in place of w by every
   // AdaIN layer, averaged over the frames of each of its time steps.
   Status forward(const float* features_ct, int frames, const float* w, const float* w_frames = nullptr);
+  // Layer mixing: a style per AdaIN layer, layers[i] for i < adain_layers().
+  Status forward(const float* features_ct, int frames, const LayerStyle* layers);
+  // The AdaIN layers in forward's order: enc0 .. enc{n}, then up{i}, dec{i}
+  // for i = 1 .. n; the level each runs at (frames / 2^level time steps).
+  int adain_layers() const;
+  std::string adain_layer_name(int i) const;
+  int adain_layer_level(int i) const;
   const float* output() const;
 
   // Profiling for benchmarks: seconds spent inside the conv layers

@@ -113,6 +113,61 @@ std::string style_format(const Model& m, const std::vector<float>& weights) {
   return s;
 }
 
+Status style_spec_parse(const Model& m, const std::string& text, StyleSpec* out) {
+  StyleSpec r;
+  if (text.find('=') == std::string::npos && text.find(';') == std::string::npos) {
+    MG_TRY(style_parse(m, text, &r.coarse));
+    *out = std::move(r);
+    return Status();
+  }
+  if (text.size() > 4096) return Status::error("the style text is longer than 4096 characters");
+  auto trim = [](std::string v) {
+    while (!v.empty() && std::isspace(static_cast<unsigned char>(v.back()))) v.pop_back();
+    size_t b = 0;
+    while (b < v.size() && std::isspace(static_cast<unsigned char>(v[b]))) ++b;
+    return v.substr(b);
+  };
+  bool have_coarse = false, have_fine = false, have_split = false;
+  r.split = std::min(kStyleSplit, m.config.levels());
+  for (size_t i = 0; i <= text.size();) {
+    size_t semi = text.find(';', i);
+    if (semi == std::string::npos) semi = text.size();
+    const std::string part = trim(text.substr(i, semi - i));
+    i = semi + 1;
+    if (part.empty()) continue;
+    const size_t eq = part.find('=');
+    if (eq == std::string::npos)
+      return errorf("layer mix: %s has no '='; write coarse=<style>;fine=<style>[;split=N]", quote(part, 24).c_str());
+    std::string key = trim(part.substr(0, eq));
+    for (char& ch : key) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+    const std::string val = part.substr(eq + 1);
+    if (key == "coarse" || key == "fine") {
+      bool& have = key == "coarse" ? have_coarse : have_fine;
+      if (have) return errorf("layer mix: %s= is given twice", key.c_str());
+      have = true;
+      Status st = style_parse(m, val, key == "coarse" ? &r.coarse : &r.fine);
+      if (!st) return errorf("layer mix, %s: %s", key.c_str(), st.message().c_str());
+    } else if (key == "split") {
+      if (have_split) return Status::error("layer mix: split= is given twice");
+      have_split = true;
+      const std::string v = trim(val);
+      if (v.size() != 1 || v[0] < '1' || v[0] - '0' > m.config.levels())
+        return errorf("layer mix: split=%s; expected a level from 1 to %d (fine layers: the levels below it)", quote(v, 8).c_str(), m.config.levels());
+      r.split = v[0] - '0';
+    } else {
+      return errorf("layer mix: unknown key %s (coarse, fine, split)", quote(key, 16).c_str());
+    }
+  }
+  if (!have_coarse || !have_fine) return Status::error("layer mix: give both coarse=<style> and fine=<style>");
+  *out = std::move(r);
+  return Status();
+}
+
+std::string style_spec_format(const Model& m, const StyleSpec& s) {
+  if (!s.layered()) return style_format(m, s.coarse);
+  return "coarse=" + style_format(m, s.coarse) + ";fine=" + style_format(m, s.fine) + ";split=" + std::to_string(s.split);
+}
+
 void style_noise(uint32_t seed, int n, float* z) { normal_noise(seed, n, z); }
 
 namespace {
@@ -220,6 +275,26 @@ bool style_gait(const Model& m, const std::vector<float>& a, uint32_t seed, floa
   return true;
 }
 
+bool style_gait(const Model& m, const StyleSpec& s, uint32_t seed, float strength, GaitPlan* out) {
+  return style_gait(m, s.coarse, seed, strength, out);
+}
+
+void style_walk(const Generator& g, const Model& m, const StyleSpec& s, uint32_t seed, float strength, int frames, std::vector<float>* w,
+                WalkOptions* wo) {
+  const size_t D = static_cast<size_t>(m.config.style_dim);
+  w->assign(D, 0.f);
+  style_w(g, m, s.coarse, seed, strength, w->data());
+  style_track(g, m, s.coarse, seed, strength, frames, &wo->w_track);
+  wo->fine_layers.clear();
+  wo->fine_w.clear();
+  wo->fine_track.clear();
+  if (!s.layered()) return;
+  for (int i = 0; i < g.adain_layers(); ++i) wo->fine_layers.push_back(g.adain_layer_level(i) < s.split);
+  wo->fine_w.assign(D, 0.f);
+  style_w(g, m, s.fine, seed, strength, wo->fine_w.data());
+  style_track(g, m, s.fine, seed, strength, frames, &wo->fine_track);
+}
+
 // ---- URL state ------------------------------------------------------------
 
 namespace {
@@ -307,7 +382,7 @@ std::string url_escape(const std::string& s) {
   std::string o;
   char buf[4];
   for (unsigned char c : s) {
-    if (std::isalnum(c) || c == '-' || c == '_' || c == '.' || c == ':' || c == ',' || c == '*') o += static_cast<char>(c);
+    if (std::isalnum(c) || c == '-' || c == '_' || c == '.' || c == ':' || c == ',' || c == '*' || c == '=' || c == ';') o += static_cast<char>(c);
     else {
       std::snprintf(buf, sizeof buf, "%%%02X", c);
       o += buf;

@@ -19,15 +19,35 @@
 
 #include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "generator.h"
 #include "model_file.h"
 #include "status.h"
+#include "walk.h"
 
 namespace mg {
 
 Status style_parse(const Model& m, const std::string& spec, std::vector<float>* weights);
+
+// Layer mixing: "coarse=old;fine=happy" walks with old's style in the coarse
+// layers (the deep levels, long time steps) and happy's in the fine ones;
+// each side is a mix as style_parse reads it; ";split=N" puts the boundary
+// at level N (fine: levels 0 .. N-1; default kStyleSplit, at most the
+// model's levels). Text without '=' is one mix for every layer.
+constexpr int kStyleSplit = 2;
+struct StyleSpec {
+  StyleSpec() = default;
+  explicit StyleSpec(std::vector<float> mix) : coarse(std::move(mix)) {}  // one mix for every layer
+  std::vector<float> coarse;  // weights per style: every layer's, or the coarse layers' when fine is set
+  std::vector<float> fine;    // empty: no layer mix
+  int split = 0;              // fine layers: levels below split (0 when fine is empty)
+  bool layered() const { return !fine.empty(); }
+};
+Status style_spec_parse(const Model& m, const std::string& text, StyleSpec* out);
+// Canonical text: style_format's for one mix, else "coarse=...;fine=...;split=N".
+std::string style_spec_format(const Model& m, const StyleSpec& s);
 // Canonical text of a mix: "happy:0.8,sad:0.2" (zero weights left out).
 std::string style_format(const Model& m, const std::vector<float>& weights);
 // Deterministic standard-normal noise for a seed (identical natively and in wasm).
@@ -68,6 +88,14 @@ void style_track(const Generator& g, const Model& m, const std::vector<float>& w
 // step alike). Returns false, leaving out as it is, when the
 // model stores no gait.
 bool style_gait(const Model& m, const std::vector<float>& weights, uint32_t seed, float strength, GaitPlan* out);
+// A spec's gait: its coarse mix's (the coarse layers carry the legs' motion;
+// docs/results/README.md, Layer mixing).
+bool style_gait(const Model& m, const StyleSpec& s, uint32_t seed, float strength, GaitPlan* out);
+// The style of a walk of `frames` frames: w and wo->w_track (style_w and
+// style_track of the coarse mix), and for a layer mix wo's fine_* from the
+// fine mix with the same seed.
+void style_walk(const Generator& g, const Model& m, const StyleSpec& s, uint32_t seed, float strength, int frames, std::vector<float>* w,
+                WalkOptions* wo);
 // The speed a walk goes at: `requested` when positive, else the plan's
 // natural speed when style_gait knew one (`known`), else 1.3 m/s.
 inline double style_walk_speed(double requested, bool known, const GaitPlan& plan) {

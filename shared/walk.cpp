@@ -17,6 +17,8 @@ Status Walker::init(const Model& model, Backend backend, int window, int threads
   window_ = window;
   feat_.assign(static_cast<size_t>(model.config.input_rows()) * window, 0.f);
   win_.assign(static_cast<size_t>(model.config.style_dim) * window, 0.f);
+  win_fine_.assign(win_.size(), 0.f);
+  layers_.assign(gen_.adain_layers(), LayerStyle{});
   return Status();
 }
 
@@ -123,6 +125,13 @@ Status Walker::generate(const CurveSamples& curve, const float* w, const WalkOpt
   const bool track = !opt.w_track.empty();
   if (track && opt.w_track.size() != D * T)
     return errorf("the style track holds %zu floats; the path's %d frames need %zu", opt.w_track.size(), T, D * T);
+  const int A = gen_.adain_layers();
+  const bool mixed = !opt.fine_layers.empty(), fine_track = mixed && !opt.fine_track.empty();
+  if (mixed && opt.fine_layers.size() != static_cast<size_t>(A))
+    return errorf("the layer mix names %zu layers; the model has %d AdaIN layers", opt.fine_layers.size(), A);
+  if (mixed && opt.fine_w.size() != D) return errorf("the fine layers' style holds %zu floats; the model's w has %zu", opt.fine_w.size(), D);
+  if (fine_track && opt.fine_track.size() != D * T)
+    return errorf("the fine layers' style track holds %zu floats; the path's %d frames need %zu", opt.fine_track.size(), T, D * T);
   std::vector<double> heading;
   path_headings(curve.position.data(), T, &heading);
   std::vector<float> path_feat(static_cast<size_t>(T) * kPathFeatures);
@@ -166,9 +175,14 @@ Status Walker::generate(const CurveSamples& curve, const float* w, const WalkOpt
     for (int t = 0; t < padded; ++t) {
       int src = s0 + std::min(t, n - 1);  // repeat the last frame to fill the window
       for (int q = 0; q < R; ++q) feat_[static_cast<size_t>(q) * padded + t] = feat[static_cast<size_t>(src) * R + q];
-      if (track) std::copy_n(&opt.w_track[static_cast<size_t>(std::clamp(src - kLead, 0, T - 1)) * D], D, &win_[static_cast<size_t>(t) * D]);
+      const size_t at = static_cast<size_t>(std::clamp(src - kLead, 0, T - 1)) * D;
+      if (track) std::copy_n(&opt.w_track[at], D, &win_[static_cast<size_t>(t) * D]);
+      if (fine_track) std::copy_n(&opt.fine_track[at], D, &win_fine_[static_cast<size_t>(t) * D]);
     }
-    MG_TRY(gen_.forward(feat_.data(), padded, w, track ? win_.data() : nullptr));
+    for (int i = 0; i < A; ++i)
+      layers_[i] = mixed && opt.fine_layers[i] ? LayerStyle{opt.fine_w.data(), fine_track ? win_fine_.data() : nullptr}
+                                               : LayerStyle{w, track ? win_.data() : nullptr};
+    MG_TRY(gen_.forward(feat_.data(), padded, layers_.data()));
     const float* y = gen_.output();
     for (int t = 0; t < n; ++t) {
       float wt = 1.f;

@@ -39,6 +39,12 @@ struct WalkOptions {
   // A w per path frame ([frames][style_dim], style_track): the take drifts
   // along the walk. Empty: generate's w throughout.
   std::vector<float> w_track;
+  // Layer mixing (style.h, StyleSpec): AdaIN layer i (in
+  // Generator::adain_layers() order) takes fine_w, or fine_track per frame
+  // when it is set (as w_track), where fine_layers[i] is 1, in place of
+  // generate's w and w_track. Empty: one style throughout.
+  std::vector<uint8_t> fine_layers;
+  std::vector<float> fine_w, fine_track;
 };
 
 struct Walk {
@@ -76,7 +82,8 @@ class Walker {
   const Model* model_ = nullptr;
   Generator gen_;
   int window_ = 0;
-  std::vector<float> feat_, win_;
+  std::vector<float> feat_, win_, win_fine_;
+  std::vector<LayerStyle> layers_;
 };
 
 // Foot cleanup alone, on a walk's positions (used by generate; public for tests).

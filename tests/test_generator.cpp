@@ -281,6 +281,75 @@ TEST_CASE("generator: a w per frame equals one w when constant, agrees across ba
   CHECK_THAT(st.message(), Catch::Matchers::Contains("style track"));
 }
 
+TEST_CASE("generator: a style per AdaIN layer, the same on every backend; one style everywhere is the one-w pass", "[generator][layers]") {
+  std::string keep;
+  mg::Model m = load_model("models/default.safetensors", &keep);
+  const int T = 128, W = m.config.style_dim, C = m.config.out_channels(), rows = m.config.input_rows(), n = m.config.levels();
+  std::vector<float> feat(static_cast<size_t>(rows) * T), wa(W), wb(W), track(static_cast<size_t>(W) * T);
+  for (int i = 0; i < rows * T; ++i) feat[i] = std::sin(i * 0.07f) * (i < T ? 1.5f : 0.3f);
+  mg::Generator g;
+  REQUIRE(g.init(m, T, mg::Backend::Eigen, 1).ok());
+  std::vector<float> z(m.config.z_dim, 0.f);
+  g.style_w(m.style_index("old"), z.data(), wa.data());
+  g.style_w(m.style_index("happy"), z.data(), wb.data());
+  for (int t = 0; t < T; ++t)
+    for (int k = 0; k < W; ++k) track[static_cast<size_t>(t) * W + k] = t < T / 2 ? wa[k] : wb[k];
+  REQUIRE(g.adain_layers() == 3 * n + 1);
+  CHECK(g.adain_layer_name(0) == "enc0");
+  CHECK(g.adain_layer_name(n) == "enc" + std::to_string(n));
+  CHECK(g.adain_layer_name(n + 1) == "up1");
+  CHECK(g.adain_layer_name(n + 2) == "dec1");
+  CHECK(g.adain_layer_name(3 * n) == "dec" + std::to_string(n));
+  CHECK(g.adain_layer_level(n + 2) == 0);
+  CHECK(g.adain_layer_level(3 * n) == n - 1);
+  CHECK(g.adain_layer_name(3 * n + 1).empty());
+  CHECK(g.adain_layer_level(-1) == -1);
+  auto run = [&](mg::Backend b, const std::vector<mg::LayerStyle>& layers) {
+    mg::Generator q;
+    REQUIRE(q.init(m, T, b, 2).ok());
+    REQUIRE(q.forward(feat.data(), T, layers.data()).ok());
+    return std::vector<float>(q.output(), q.output() + static_cast<size_t>(C) * T);
+  };
+  auto one = [&](mg::Backend b, const float* w, const float* tr) {
+    mg::Generator q;
+    REQUIRE(q.init(m, T, b, 2).ok());
+    REQUIRE(q.forward(feat.data(), T, w, tr).ok());
+    return std::vector<float>(q.output(), q.output() + static_cast<size_t>(C) * T);
+  };
+  const int A = g.adain_layers();
+  const std::vector<mg::LayerStyle> all_a(A, mg::LayerStyle{wa.data(), nullptr}), all_b(A, mg::LayerStyle{wb.data(), nullptr});
+  std::vector<mg::LayerStyle> fine_b = all_a, fine_track = all_a;  // levels 0-1 take b (or the track), the deeper ones a
+  for (int i = 0; i < A; ++i)
+    if (g.adain_layer_level(i) < 2) {
+      fine_b[i] = mg::LayerStyle{wb.data(), nullptr};
+      fine_track[i] = mg::LayerStyle{wa.data(), track.data()};
+    }
+  const std::vector<float> ya = one(mg::Backend::Eigen, wa.data(), nullptr), yb = one(mg::Backend::Eigen, wb.data(), nullptr),
+                           ymix = run(mg::Backend::Eigen, fine_b), ytr = run(mg::Backend::Eigen, fine_track);
+  CHECK(run(mg::Backend::Eigen, all_a) == ya);  // exactly the one-w pass
+  CHECK(run(mg::Backend::Eigen, all_b) == yb);
+  auto dist = [&](const std::vector<float>& p, const std::vector<float>& q) {
+    double s = 0;
+    for (size_t i = 0; i < p.size(); ++i) s += std::pow(p[i] - q[i], 2);
+    return std::sqrt(s);
+  };
+  const double ab = dist(ya, yb);
+  CHECK(dist(ymix, ya) > 0.1 * ab);  // neither pure style
+  CHECK(dist(ymix, yb) > 0.1 * ab);
+  CHECK(dist(ytr, ymix) > 0.01 * ab);  // the fine layers' track acts
+  std::vector<mg::Backend> backends = {mg::Backend::Portable};
+  if (mg::backend_available(mg::Backend::Xnnpack)) backends.push_back(mg::Backend::Xnnpack);
+  for (mg::Backend b : backends) {
+    INFO(mg::backend_name(b));
+    CHECK(max_rel_err(run(b, fine_b).data(), ymix) <= 1e-5);
+    CHECK(max_rel_err(run(b, fine_track).data(), ytr) <= 1e-5);
+  }
+  std::vector<mg::LayerStyle> missing = all_a;
+  missing[A - 1].w = nullptr;
+  mg::Status st = g.forward(feat.data(), T, missing.data());
+  CHECK_THAT(st.message(), Catch::Matchers::Contains("no style vector"));
+}
+
 TEST_CASE("generator: a plan too big for memory is refused with a message, before allocating", "[generator]") {
   std::string keep;
   mg::Model m = load_model("models/default.safetensors", &keep);

@@ -71,6 +71,61 @@ TEST_CASE("style: w is linear in the mix and noise is deterministic", "[style]")
   CHECK(var == Approx(1.0).epsilon(0.05));
 }
 
+TEST_CASE("style: a layer mix names a coarse and a fine style and a split level", "[style][layers]") {
+  std::string keep;
+  mg::Model m = tiny(&keep);
+  const int happy = m.style_index("happy"), sad = m.style_index("sad"), old = m.style_index("old"), L = m.config.levels();
+  mg::StyleSpec s;
+  REQUIRE(mg::style_spec_parse(m, "happy:0.8,sad:0.2", &s).ok());
+  CHECK_FALSE(s.layered());
+  CHECK(s.coarse[happy] == Approx(0.8));
+  CHECK(s.split == 0);
+  CHECK(mg::style_spec_format(m, s) == "happy:0.8,sad:0.2");
+  REQUIRE(mg::style_spec_parse(m, " coarse = old ; FINE=happy:0.5,sad:0.5 ", &s).ok());
+  REQUIRE(s.layered());
+  CHECK(s.coarse[old] == 1);
+  CHECK(s.fine[happy] == Approx(0.5));
+  CHECK(s.fine[sad] == Approx(0.5));
+  CHECK(s.split == std::min(mg::kStyleSplit, L));
+  const std::string text = mg::style_spec_format(m, s);
+  CHECK(text == "coarse=old:1;fine=happy:0.5,sad:0.5;split=" + std::to_string(s.split));
+  mg::StyleSpec back;
+  REQUIRE(mg::style_spec_parse(m, text, &back).ok());
+  CHECK(back.coarse == s.coarse);
+  CHECK(back.fine == s.fine);
+  CHECK(back.split == s.split);
+  REQUIRE(mg::style_spec_parse(m, "fine=old - sad + happy;coarse=sad;split=1", &s).ok());
+  CHECK(s.split == 1);
+  CHECK(s.fine[sad] == -1);
+  REQUIRE(mg::style_spec_parse(m, "coarse=sad;fine=happy;split=" + std::to_string(L), &s).ok());
+  CHECK(s.split == L);
+  auto err = [&](const std::string& t) {
+    mg::StyleSpec x;
+    mg::Status st = mg::style_spec_parse(m, t, &x);
+    CHECK_FALSE(st.ok());
+    return st.message();
+  };
+  CHECK_THAT(err("coarse=old"), Catch::Contains("both coarse=<style> and fine=<style>"));
+  CHECK_THAT(err("fine=old"), Catch::Contains("both"));
+  CHECK_THAT(err("coarse=old;fine=grumpy"), Catch::Contains("layer mix, fine: unknown style 'grumpy'"));
+  CHECK_THAT(err("coarse=old;fine=happy;split=0"), Catch::Contains("expected a level from 1 to " + std::to_string(L)));
+  CHECK_THAT(err("coarse=old;fine=happy;split=" + std::to_string(L + 1)), Catch::Contains("split="));
+  CHECK_THAT(err("coarse=old;fine=happy;split=1.5"), Catch::Contains("split='1.5'"));
+  CHECK_THAT(err("coarse=old;coarse=sad;fine=happy"), Catch::Contains("coarse= is given twice"));
+  CHECK_THAT(err("coarse=old;fine=happy;legs=sad"), Catch::Contains("unknown key 'legs'"));
+  CHECK_THAT(err("coarse=old;happy"), Catch::Contains("'happy' has no '='"));
+  CHECK_THAT(err("coarse=;fine=happy"), Catch::Contains("names no style"));
+  CHECK_THAT(err(std::string(5000, ';')), Catch::Contains("longer than 4096"));
+  // In a link the mix stays readable and comes back as typed.
+  mg::UrlState u, d;
+  u.path_xz = {0, 0, 1, 0};
+  u.style = "coarse=old;fine=happy;split=1";
+  const std::string enc = mg::url_state_encode(u);
+  CHECK(enc.find("s=coarse=old;fine=happy;split=1") != std::string::npos);
+  REQUIRE(mg::url_state_decode(enc, &d).ok());
+  CHECK(d.style == u.style);
+}
+
 TEST_CASE("url state: round trip", "[style][url]") {
   mg::UrlState s;
   s.model = "default";

@@ -17,6 +17,10 @@ static std::atomic<long> g_allocs{0};
 #define MG_COUNT_ALLOCS 0
 #else
 #define MG_COUNT_ALLOCS 1
+// GCC 12 inlines these into callers and then flags free() of a new'd pointer (malloc underneath: a false positive).
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+#endif
 void* operator new(size_t n) {
   ++g_allocs;
   if (void* p = std::malloc(n ? n : 1)) return p;
@@ -83,6 +87,59 @@ TEST_CASE("generator: bad sizes and values are refused", "[generator][bad]") {
   CHECK_THAT(g.forward(feat.data(), 30, w.data()).message(), Catch::Contains("multiple"));
   feat[5] = NAN;
   CHECK_THAT(g.forward(feat.data(), 64, w.data()).message(), Catch::Contains("non-finite"));
+}
+
+TEST_CASE("walk: a layer mix walks between its two styles; the same style on both sides is the plain walk", "[walk][layers]") {
+  Loaded l = load("models/default.safetensors");
+  const mg::Model& m = l.model;
+  mg::Walker walker;
+  REQUIRE(walker.init(m, mg::Backend::Portable, 256, 1).ok());
+  const mg::CurveSamples c = circle(2.5, 16, 1.1);
+  auto walk = [&](const std::string& text) {
+    mg::StyleSpec spec;
+    REQUIRE(mg::style_spec_parse(m, text, &spec).ok());
+    mg::WalkOptions wo;
+    REQUIRE(mg::style_gait(m, spec, 3, 1.0f, &wo.gait));
+    std::vector<float> w;
+    mg::style_walk(walker.generator(), m, spec, 3, 1.0f, c.num_frames(), &w, &wo);
+    CHECK(wo.fine_layers.size() == (spec.layered() ? static_cast<size_t>(walker.generator().adain_layers()) : 0u));
+    mg::Walk out;
+    REQUIRE(walker.generate(c, w.data(), wo, &out).ok());
+    return out.positions;
+  };
+  auto dist = [](const std::vector<mg::Vec3>& a, const std::vector<mg::Vec3>& b) {
+    double s = 0;
+    for (size_t i = 0; i < a.size(); ++i) s += mg::norm(a[i] - b[i]);
+    return s / a.size();
+  };
+  const auto old = walk("old"), happy = walk("happy"), same = walk("coarse=old;fine=old;split=2"), mixed = walk("coarse=old;fine=happy;split=2");
+  REQUIRE(old.size() == happy.size());
+  CHECK(dist(same, old) == 0);
+  const double ab = dist(old, happy);
+  CHECK(ab > 0.02);
+  CHECK(dist(mixed, old) > 0.1 * ab);
+  CHECK(dist(mixed, happy) > 0.1 * ab);
+  // Each split gives its own walk (the fine side grows with it).
+  const auto split1 = walk("coarse=old;fine=happy;split=1"), split3 = walk("coarse=old;fine=happy;split=3");
+  CHECK(dist(split1, mixed) > 0.05 * ab);
+  CHECK(dist(split3, mixed) > 0.05 * ab);
+  // The gait plan (cadence, natural speed) is the coarse mix's.
+  mg::StyleSpec spec, coarse;
+  REQUIRE(mg::style_spec_parse(m, "coarse=old;fine=happy", &spec).ok());
+  REQUIRE(mg::style_spec_parse(m, "old", &coarse).ok());
+  mg::GaitPlan p1, p2;
+  REQUIRE(mg::style_gait(m, spec, 3, 1.0f, &p1));
+  REQUIRE(mg::style_gait(m, coarse, 3, 1.0f, &p2));
+  CHECK(p1.gait.cadence == p2.gait.cadence);
+  CHECK(p1.gait.speed == p2.gait.speed);
+  // A mask of the wrong size is refused.
+  mg::WalkOptions wo;
+  std::vector<float> w;
+  mg::style_walk(walker.generator(), m, spec, 3, 1.0f, c.num_frames(), &w, &wo);
+  wo.fine_layers.pop_back();
+  mg::Walk out;
+  mg::Status st = walker.generate(c, w.data(), wo, &out);
+  CHECK_THAT(st.message(), Catch::Contains("AdaIN layers"));
 }
 
 TEST_CASE("walk: BVH export reproduces the walk's positions by FK", "[walk][bvh]") {

@@ -118,11 +118,11 @@ double natural_speed(val style_v, val seed_v, val strength_v) {
       !whole_arg("naturalSpeed", seed_v, 0, 4294967295.0, "seed must be a whole number in [0, 2^32)", &seed) ||
       !num_arg("naturalSpeed", strength_v, -3, 3, "strength must be a number in [-3, 3]", &strength))
     return -1;
-  std::vector<float> mix;
+  mg::StyleSpec spec;
   mg::GaitPlan plan;
-  mg::Status st = mg::style_parse(g.model, style, &mix);
+  mg::Status st = mg::style_spec_parse(g.model, style, &spec);
   if (!st) return (g.error = st.message(), -1);
-  if (!mg::style_gait(g.model, mix, static_cast<uint32_t>(seed), static_cast<float>(strength), &plan)) return -1;
+  if (!mg::style_gait(g.model, spec, static_cast<uint32_t>(seed), static_cast<float>(strength), &plan)) return -1;
   return plan.gait.speed;
 }
 
@@ -141,21 +141,21 @@ int generate(val path_v, val style_v, val speed_v, val seed_v, val strength_v, v
     return -1;
   if (speed > 0 && speed < 0.2) return (arg_error("generate", "speed must be at least 0.2 m/s (or 0 for the natural speed)"), -1);
   const bool cleanup = cleanup_v.isUndefined() ? true : cleanup_v.as<bool>();
-  std::vector<float> mix, w(g.model.config.style_dim);
-  mg::Status st = mg::style_parse(g.model, style, &mix);
+  mg::StyleSpec spec;
+  mg::Status st = mg::style_spec_parse(g.model, style, &spec);
   if (!st) return (g.error = st.message(), -1);
   mg::WalkOptions wo;
   wo.foot_cleanup = cleanup;
   const uint32_t sd = static_cast<uint32_t>(seed);
-  const bool natural = mg::style_gait(g.model, mix, sd, static_cast<float>(strength), &wo.gait);
+  const bool natural = mg::style_gait(g.model, spec, sd, static_cast<float>(strength), &wo.gait);
   mg::CurveOptions co;
   co.speed = mg::style_walk_speed(speed, natural, wo.gait);
   co.fps = g.model.config.fps;
   co.max_points = kMaxPoints;
   mg::CurveSamples c;
   if (!(st = mg::curve_resample(xz.data(), xz.size() / 2, co, &c))) return (g.error = st.message(), -1);
-  mg::style_w(g.walker->generator(), g.model, mix, sd, static_cast<float>(strength), w.data());
-  mg::style_track(g.walker->generator(), g.model, mix, sd, static_cast<float>(strength), c.num_frames(), &wo.w_track);
+  std::vector<float> w;
+  mg::style_walk(g.walker->generator(), g.model, spec, sd, static_cast<float>(strength), c.num_frames(), &w, &wo);
   if (!(st = g.walker->generate(c, w.data(), wo, &g.walk))) return (g.error = st.message(), -1);
   return g.walk.frames;
 }
@@ -211,14 +211,22 @@ val bvh(val fps_v) {
   return val(mg::bvh_write(b));
 }
 
-// styleParse(text) -> weights per style, or null (lastError).
+// styleParse(text) -> {coarse: weights per style, fine: weights per style or
+// null (no layer mix), split: the fine layers' levels (0: none), levels: the
+// model's, text: canonical}, or null (lastError). Text: see style.h.
 val style_parse(val text_v) {
   std::string text;
   if (!model_loaded("styleParse") || !str_arg("styleParse", text_v, 4096, "the style must be a string of at most 4096 characters", &text)) return val::null();
-  std::vector<float> w;
-  mg::Status st = mg::style_parse(g.model, text, &w);
+  mg::StyleSpec spec;
+  mg::Status st = mg::style_spec_parse(g.model, text, &spec);
   if (!st) return (g.error = st.message(), val::null());
-  return val::array(w.begin(), w.end());
+  val o = val::object();
+  o.set("coarse", val::array(spec.coarse.begin(), spec.coarse.end()));
+  o.set("fine", spec.layered() ? val::array(spec.fine.begin(), spec.fine.end()) : val::null());
+  o.set("split", spec.split);
+  o.set("levels", g.model.config.levels());
+  o.set("text", mg::style_spec_format(g.model, spec));
+  return o;
 }
 
 // Frames a network pass can take: a multiple of the model's time multiple, at most 4096 here.
