@@ -212,8 +212,9 @@ val bvh(val fps_v) {
 }
 
 // styleParse(text) -> {coarse: weights per style, fine: weights per style or
-// null (no layer mix), split: the fine layers' levels (0: none), levels: the
-// model's, text: canonical}, or null (lastError). Text: see style.h.
+// null (no layer mix), split: the fine layers are the levels below it (0:
+// none), levels: the model's, text, coarseText, fineText: canonical}, or
+// null (lastError). Text: see style.h.
 val style_parse(val text_v) {
   std::string text;
   if (!model_loaded("styleParse") || !str_arg("styleParse", text_v, 4096, "the style must be a string of at most 4096 characters", &text)) return val::null();
@@ -226,6 +227,8 @@ val style_parse(val text_v) {
   o.set("split", spec.split);
   o.set("levels", g.model.config.levels());
   o.set("text", mg::style_spec_format(g.model, spec));
+  o.set("coarseText", mg::style_format(g.model, spec.coarse));
+  o.set("fineText", mg::style_format(g.model, spec.fine));
   return o;
 }
 

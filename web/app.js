@@ -38,12 +38,27 @@ function mixText() {
   weights.forEach((w, i) => { if (Math.abs(w) > 1e-3) parts.push(`${styles[i]}:${+w.toFixed(3)}`); });
   return parts.join(',') || styles[0];
 }
+// Layer mixing: the fine layers' style ('' : the mix above everywhere) and the split level.
+let fineText = '', split = 2;
+function styleText() { return fineText ? `coarse=${mixText()};fine=${fineText};split=${split}` : mixText(); }
 function setWeightsFromText(text) {
-  const w = mg.styleParse(text);
-  if (!w) return false;
-  weights = Array.from(w);
+  const s = mg.styleParse(text);
+  if (!s) return false;
+  weights = Array.from(s.coarse);
+  fineText = s.fine ? s.fineText : '';
+  if (s.fine) split = s.split;
+  $('split').max = s.levels;
   state.style = text;
   return true;
+}
+function syncLayers() {
+  const sel = $('fine');
+  const known = fineText === '' || styles.some((n) => `${n}:1` === fineText);
+  sel.innerHTML = '<option value="">same as above (all layers)</option>' + styles.map((n) => `<option value="${n}:1">${n}</option>`).join('') +
+    (known ? '' : `<option value="${fineText}">${fineText}</option>`);
+  sel.value = fineText;
+  $('split').value = split; $('splitv').textContent = split;
+  $('split').disabled = !fineText;
 }
 function buildSliders() {
   const box = $('sliders');
@@ -58,7 +73,7 @@ function buildSliders() {
     if (Number.isNaN(i)) return;
     weights[i] = +e.target.value;
     if (weights.every((w) => Math.abs(w) < 1e-3)) weights[i] = 0.05;
-    state.style = mixText();
+    state.style = styleText();
     changed();
   });
   for (const id of ['ia', 'ib']) $(id).innerHTML = styles.map((s) => `<option>${s}</option>`).join('');
@@ -80,6 +95,7 @@ function syncSliders() {
   $('strength').value = state.strength; $('strengthv').textContent = state.strength.toFixed(2);
   $('seed').value = state.seed;
   if (document.activeElement !== $('expr')) { $('expr').value = state.style; setExprError(''); }
+  syncLayers();
 }
 function setExprError(text) {
   $('exprerr').textContent = text;
@@ -164,7 +180,7 @@ function mapPick(ev) {
     const near = d.slice(0, 3), inv = near.map(([dist]) => 1 / dist), s = inv.reduce((a, b) => a + b, 0);
     near.forEach(([, i], k) => { weights[i] = +(inv[k] / s).toFixed(2); });
   }
-  state.style = mixText();
+  state.style = styleText();
   changed();
 }
 
@@ -576,7 +592,7 @@ function wire() {
     else if ((e.key === 'Enter' || e.key === ' ') && mapFocus >= 0) {
       e.preventDefault();
       weights = new Array(styles.length).fill(0); weights[mapFocus] = 1;
-      state.style = mixText(); changed();
+      state.style = styleText(); changed();
     }
   });
   $('map').addEventListener('focus', () => { if (mapFocus < 0) { mapFocus = Math.max(weights.indexOf(Math.max(...weights)), 0); drawMap(); } });
@@ -586,6 +602,8 @@ function wire() {
     changed();
   };
   $('strength').oninput = (e) => { state.strength = +e.target.value; changed(); };
+  $('fine').onchange = (e) => { fineText = e.target.value; state.style = styleText(); changed(); };
+  $('split').oninput = (e) => { split = +e.target.value; state.style = styleText(); changed(); };
   $('seed').onchange = (e) => { state.seed = Math.max(0, Math.min(4294967295, Math.floor(+e.target.value) || 0)); changed(); };
   $('reroll').onclick = () => { state.seed = 1 + Math.floor(Math.random() * 1e9); changed(); };
   const interp = () => {
@@ -593,13 +611,13 @@ function wire() {
     weights = new Array(styles.length).fill(0);
     weights[styles.indexOf($('ia').value)] += +(1 - t).toFixed(2);
     weights[styles.indexOf($('ib').value)] += +t.toFixed(2);
-    state.style = mixText();
+    state.style = styleText();
     changed();
   };
   $('ib-t').oninput = interp; $('ia').onchange = interp; $('ib').onchange = interp;
   $('arith').onclick = () => {
     const want = ['old', 'normal', 'proud'].every((s) => styles.includes(s)) ? 'old - normal + proud' : `${styles[0]} - ${styles[1]} + ${styles[2]}`;
-    if (setWeightsFromText(want)) { state.style = mixText(); changed(); }
+    if (setWeightsFromText(want)) { state.style = styleText(); changed(); }
   };
   // Click a dot for that style; drag across the map to blend the nearest ones.
   let mapDrag = false;

@@ -110,6 +110,48 @@ test('a typed style expression drives the walk, the sliders and the link; a bad 
   await page.close();
 });
 
+test('the layer control gives the fine layers another style, keeps it in the link, and a link with a layer mix sets it back', async () => {
+  const { page, errors } = await openWith([-4, 0, 4, 0]);
+  assert.equal(await page.inputValue('#fine'), '');
+  assert.equal(await page.isDisabled('#split'), true, 'no split without a fine style');
+  const walk = () => page.evaluate(() => Array.from(window.__mgCore.positions()));
+  const plain = await walk();
+  await page.selectOption('#fine', 'happy:1');
+  await page.waitForFunction(() => window.__mg.generatedFor === location.hash && /fine=/.test(location.hash), null, { timeout: 10000 });
+  const hash = await page.evaluate(() => location.hash);
+  assert.match(hash, /s=coarse=normal:1;fine=happy:1;split=2/);
+  assert.equal(await page.inputValue('#expr'), 'coarse=normal:1;fine=happy:1;split=2');
+  const mixed = await walk();
+  assert.equal(mixed.length, plain.length, 'the coarse style keeps its cadence and speed: the same number of frames');
+  assert.ok(mixed.some((v, i) => Math.abs(v - plain[i]) > 0.01), 'the fine layers change the walk');
+  await page.locator('#split').fill('1');
+  await page.waitForFunction(() => window.__mg.generatedFor === location.hash && /split=1/.test(location.hash), null, { timeout: 10000 });
+  assert.equal(await page.textContent('#splitv'), '1');
+  await page.locator('#stylepanel').screenshot({ path: `${art}/page_layer_mix.png` });
+  // The link opens with the layer mix in the controls.
+  const link = await page.evaluate(() => location.hash);
+  const { page: p2, errors: e2 } = await openPage(browser, srv.url + link);
+  await p2.waitForFunction((h) => window.__mg.generatedFor === h, link, { timeout: 10000 });
+  assert.equal(await p2.inputValue('#fine'), 'happy:1');
+  assert.equal(await p2.inputValue('#split'), '1');
+  assert.equal(await p2.isDisabled('#split'), false);
+  // A typed layer mix with a blend on the fine side shows it in the select; back to one style for all layers.
+  await p2.fill('#expr', 'coarse=old;fine=happy:0.5,sad:0.5;split=3');
+  await p2.waitForFunction(() => window.__mg.generatedFor === location.hash && /split=3/.test(location.hash), null, { timeout: 10000 });
+  assert.equal(await p2.inputValue('#fine'), 'happy:0.5,sad:0.5');
+  await p2.selectOption('#fine', '');
+  await p2.waitForFunction(() => window.__mg.generatedFor === location.hash && !/fine=/.test(location.hash), null, { timeout: 10000 });
+  assert.equal(await p2.isDisabled('#split'), true);
+  // A layer mix the model cannot read says why, inline.
+  await p2.fill('#expr', 'coarse=old;fine=grumpy');
+  await p2.waitForTimeout(200);
+  assert.match(await p2.textContent('#exprerr'), /fine: unknown style 'grumpy'/);
+  assert.deepEqual(errors, []);
+  assert.deepEqual(e2, []);
+  await page.close();
+  await p2.close();
+});
+
 test('clear and a single click leave no walk to play, download or share, and say so; undo and redo by keyboard', async () => {
   const { page } = await openPage(browser, srv.url);
   await page.click('#clear');

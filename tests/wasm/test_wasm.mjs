@@ -58,6 +58,29 @@ test('loads the tiny model and matches the golden vectors', () => {
   checkGolden('models/tiny.golden.safetensors', 1e-4);
 });
 
+test('a layer mix parses to both sides and a split, and walks differently from either style', () => {
+  const s = mg.styleParse('coarse=old;fine=happy:0.5,sad:0.5;split=1');
+  assert.ok(s, mg.lastError());
+  const names = Array.from(mg.styles());
+  assert.equal(s.coarse[names.indexOf('old')], 1);
+  assert.equal(s.fine[names.indexOf('sad')], 0.5);
+  assert.equal(s.split, 1);
+  assert.equal(s.fineText, 'happy:0.5,sad:0.5');
+  assert.equal(s.text, 'coarse=old:1;fine=happy:0.5,sad:0.5;split=1');
+  const plain = mg.styleParse('old');
+  assert.equal(plain.fine, null);
+  assert.equal(plain.split, 0);
+  assert.equal(mg.styleParse('coarse=old;fine=happy;split=9'), null);
+  assert.match(mg.lastError(), /split/);
+  const path = [0, 0, 4, 0];
+  const walk = (style) => { assert.ok(mg.generate(path, style, 1.1, 2, 1, true) > 0, mg.lastError()); return Array.from(mg.positions()); };
+  const old = walk('old'), happy = walk('happy'), mixed = walk('coarse=old;fine=happy');
+  assert.equal(mixed.length, old.length);
+  const dist = (a, b) => a.reduce((m, v, i) => Math.max(m, Math.abs(v - b[i])), 0), ab = dist(old, happy);
+  assert.ok(ab > 0 && dist(mixed, old) > 0.05 * ab && dist(mixed, happy) > 0.05 * ab, `${dist(mixed, old)} ${dist(mixed, happy)} of ${ab}`);
+  assert.equal(mg.naturalSpeed('coarse=old;fine=happy', 2, 1), mg.naturalSpeed('old', 2, 1), 'the gait is the coarse side\'s');
+});
+
 test('generates a walk along a path, exports BVH, round-trips URL state', () => {
   const path = [0, 0, 2, 0, 2, 2, 0, 2];
   const frames = mg.generate(path, 'happy:0.7,sad:0.3', 1.3, 5, 1.0, true);
