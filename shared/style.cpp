@@ -95,6 +95,8 @@ Status style_parse(const Model& m, const std::string& spec, std::vector<float>* 
       return errorf("style text, column %zu: expected ',', '+' or '-' after a style", i + 1);
   }
   if (terms == 0) return Status::error("the style text names no style");
+  for (size_t k = 0; k < w.size(); ++k)  // the total too, so that the canonical text (style_format) parses again
+    if (std::fabs(w[k]) > 100) return errorf("style %s adds up to weight %g, outside [-100, 100]", quote(m.styles[k]).c_str(), w[k]);
   double sum = 0;
   for (double x : w) sum += std::fabs(x);
   if (sum < 1e-6) return Status::error("the style weights cancel out to zero");
@@ -106,7 +108,7 @@ std::string style_format(const Model& m, const std::vector<float>& weights) {
   std::string s;
   char buf[32];
   for (size_t i = 0; i < weights.size() && i < m.styles.size(); ++i) {
-    if (std::fabs(weights[i]) < 1e-6) continue;
+    if (weights[i] == 0) continue;
     std::snprintf(buf, sizeof buf, "%.4g", weights[i]);
     s += (s.empty() ? "" : ",") + m.styles[i] + ":" + buf;
   }

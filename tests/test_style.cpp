@@ -33,6 +33,12 @@ TEST_CASE("style: names, weights and arithmetic", "[style]") {
   REQUIRE(mg::style_parse(m, "happy:-0.5, sad:1.5", &w).ok());
   CHECK(w[happy] == Approx(-0.5));
   CHECK(mg::style_format(m, w) == "happy:-0.5,sad:1.5");
+  // The canonical text parses again: totals stay within the term limit, tiny weights are kept.
+  CHECK_THAT(mg::style_parse(m, "happy:100 + happy:100", &w).message(), Catch::Contains("'happy' adds up to weight 200"));
+  REQUIRE(mg::style_parse(m, "happy:5e-7,sad:5e-7,old:5e-7", &w).ok());
+  std::vector<float> back;
+  REQUIRE(mg::style_parse(m, mg::style_format(m, w), &back).ok());
+  CHECK(back[happy] == Approx(5e-7));
   CHECK_THAT(mg::style_parse(m, "grumpy", &w).message(), Catch::Contains("unknown style 'grumpy'"));
   CHECK_THAT(mg::style_parse(m, "happy - happy", &w).message(), Catch::Contains("cancel"));
   CHECK_THAT(mg::style_parse(m, "", &w).message(), Catch::Contains("names no style"));
