@@ -136,6 +136,10 @@ run "11 --seed 4294967296" fail "expected a whole number" -- "${GEN[@]}" --seed 
 run "19 --style 'happy +'" fail "ends where a style name should follow" -- "${GEN[@]}" --style "happy +" --out w.bvh
 run "19 --style '3'" fail "ends where a style name should follow" -- "${GEN[@]}" --style "3" --out w.bvh
 run "19 --style an emoji" fail "found '😀'" -- "${GEN[@]}" --style "😀" --out w.bvh
+run "13 --style layer mix without fine" fail "give both coarse=<style> and fine=<style>" -- "${GEN[@]}" --style "coarse=old" --out w.bvh
+run "13 --style layer mix split 0" fail "split='0'; expected a level from 1 to" -- "${GEN[@]}" --style "coarse=old;fine=happy;split=0" --out w.bvh
+run "13 --style 10000 semicolons" fail "longer than 4096 characters" -- "${GEN[@]}" --style "$(printf ';%.0s' $(seq 10000))" --out w.bvh
+run "13 --style a layer mix walks" ok "style coarse=old:1;fine=happy:1;split=1" -- "${GEN[@]}" --style "coarse=old;fine=happy;split=1" --out w.bvh
 run "19 --path-file with broken JSON says where" fail "breaks at line 3, column 2" -- generate --model "$MODEL" --path-file badjson.json --out w.bvh
 run "19 --path and --path-file together" fail "excludes" -- generate --model "$MODEL" --path "0,0;1,0" --path-file good.json --out w.bvh
 run "   --path with one point" fail "at least two distinct points" -- generate --model "$MODEL" --path "1,1" --out w.bvh
