@@ -88,8 +88,9 @@ void style_track(const Generator& g, const Model& m, const std::vector<float>& w
 // step alike). Returns false, leaving out as it is, when the
 // model stores no gait.
 bool style_gait(const Model& m, const std::vector<float>& weights, uint32_t seed, float strength, GaitPlan* out);
-// A spec's gait: its coarse mix's (the coarse layers carry the legs' motion;
-// docs/results/README.md, Layer mixing).
+// A spec's gait: its coarse mix's, so a layer mix keeps the coarse style's
+// cadence and natural speed (the gait plan drives the phase input, which no
+// layer group owns; what each group moves: docs/results/README.md, Layer mixing).
 bool style_gait(const Model& m, const StyleSpec& s, uint32_t seed, float strength, GaitPlan* out);
 // The style of a walk of `frames` frames: w and wo->w_track (style_w and
 // style_track of the coarse mix), and for a layer mix wo's fine_* from the
