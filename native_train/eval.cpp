@@ -206,7 +206,8 @@ using ClassifyFn = std::function<torch::Tensor(const Clipish&)>;
 // Side-view stick figures of `poses` frames 0.2 s apart of each motion, one
 // row per motion, each pose drawn about its own root (forward, height in
 // the path's frame) and set 1 m after the previous one, as a gnuplot PNG.
-Status filmstrips(const std::string& png, const std::vector<std::pair<std::string, const Clipish*>>& rows, const Skeleton& sk, double fps) {
+Status filmstrips(const std::string& png, const std::vector<std::pair<std::string, const Clipish*>>& rows, const Skeleton& sk, double fps,
+                  const std::string& legend = "blue: real take, red: generated") {
   const int J = sk.size(), poses = 8;
   const int step = std::max(1, static_cast<int>(std::lround(0.2 * fps)));
   std::string dat = png + ".dat", text;
@@ -232,7 +233,7 @@ Status filmstrips(const std::string& png, const std::vector<std::pair<std::strin
   const int row_px = 230;
   std::string scr = "set terminal pngcairo size 1500," + std::to_string(row_px * rows.size() + 50) + " font 'DejaVu Sans,11'\nset output '" + png + "'\n" +
                     "set multiplot layout " + std::to_string(rows.size()) + ",1 title 'Side views: " + std::to_string(poses) +
-                    " poses 0.2 s apart, each about its own root, 1 m apart (blue: real take, red: generated)'\n" +
+                    " poses 0.2 s apart, each about its own root, 1 m apart (" + legend + ")'\n" +
                     "set size ratio -1\nunset key\nunset xtics\nset ytics 0.5\nset xrange [-0.8:" + std::to_string(poses) + ".2]\nset yrange [-0.05:1.9]\nset tmargin 1.5\nset bmargin 0.5\n";
   for (size_t r = 0; r < rows.size(); ++r)
     scr += "set title '" + rows[r].first + "' noenhanced offset 0,-0.6\nplot '" + dat + "' index " + std::to_string(r) + " with lines lw 2 lc rgb '" +
@@ -580,7 +581,8 @@ Status eval_layer_mix(const Model& m, const Dataset& d, bool quick, const std::s
   row("`" + mixed_text + "`", fx);
   std::vector<Clipish> strips_c;
   for (int k = 0; k < 3; ++k) strips_c.push_back({k == 1 ? b : a, example[k].frames, example[k].positions, example[k].path});
-  MG_TRY(filmstrips(out + "/layer_mix.png", {{d.styles[a], &strips_c[0]}, {d.styles[b], &strips_c[1]}, {mixed_text, &strips_c[2]}}, m.skeleton, d.fps));
+  MG_TRY(filmstrips(out + "/layer_mix.png", {{d.styles[a], &strips_c[0]}, {d.styles[b], &strips_c[1]}, {mixed_text, &strips_c[2]}}, m.skeleton, d.fps,
+                    "all generated, straight line at " + fmt(speed, 1) + " m/s, seed 1"));
   r += "\n![layer mix filmstrips](layer_mix.png)\n\n";
   *report = r;
   return Status();
@@ -881,7 +883,7 @@ Status eval_run(const EvalOptions& o) {
               real.acc(), gen.acc(), shuf.acc(), gen.traj / std::max(1, gen.n), gen.bone / std::max(1, gen.n), gen.skate / std::max(1, gen.n),
               gen.skate_clean / std::max(1, gen.n), real.skate / std::max(1, real.n));
   std::printf("%s\n", drawn_summary.c_str());
-  std::printf("eval: wrote %s/README.md, confusion.png, pca.png, cadence_speed.png, filmstrips.png\n", o.out.c_str());
+  std::printf("eval: wrote %s/README.md, confusion.png, pca.png, cadence_speed.png, filmstrips.png, layer_mix.png\n", o.out.c_str());
   return Status();
 }
 

@@ -14,7 +14,8 @@ file(READ ${OUT}/eval/README.md report)
 foreach(want "## Definitions" "## Walks on drawn paths" "walks that pass" "cadence within 25 %" "median contact toe speed"
              "Style accuracy of the independent classifier on the drawn-path walks" "### Straight line" "### Seeds that differ like takes"
              "### Real clips, per style" "## Headline" "style accuracy" "trajectory error" "bone error" "speed-gated skate" "Frechet distance"
-             "diversity over seeds" "## Per style" "## Confusion matrix" "## Style map" "## Interpolation" "## Arithmetic")
+             "diversity over seeds" "## Per style" "## Confusion matrix" "## Style map" "## Interpolation" "## Arithmetic"
+             "## Layer mixing" "| split (fine levels) |")
   string(FIND "${report}" "${want}" at)
   if(at EQUAL -1)
     message(FATAL_ERROR "the eval report lacks '${want}'")
@@ -24,7 +25,7 @@ string(TOLOWER "${report}" lower)
 if(lower MATCHES "[^a-z](nan|inf)[^a-z]")
   message(FATAL_ERROR "the eval report has a non-finite number:\n${report}")
 endif()
-foreach(png pca.png confusion.png cadence_speed.png filmstrips.png)
+foreach(png pca.png confusion.png cadence_speed.png filmstrips.png layer_mix.png)
   if(NOT EXISTS ${OUT}/eval/${png})
     message(FATAL_ERROR "mg eval wrote no ${png}")
   endif()
