@@ -213,7 +213,7 @@ val bvh(val fps_v) {
 
 // styleParse(text) -> {coarse: weights per style, fine: weights per style or
 // null (no layer mix), split: the fine layers are the levels below it (0:
-// none), levels: the model's, text, coarseText, fineText: canonical}, or
+// none), levels: the model's, text and fineText: canonical}, or
 // null (lastError). Text: see style.h.
 val style_parse(val text_v) {
   std::string text;
@@ -227,7 +227,6 @@ val style_parse(val text_v) {
   o.set("split", spec.split);
   o.set("levels", g.model.config.levels());
   o.set("text", mg::style_spec_format(g.model, spec));
-  o.set("coarseText", mg::style_format(g.model, spec.coarse));
   o.set("fineText", mg::style_format(g.model, spec.fine));
   return o;
 }
