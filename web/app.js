@@ -54,7 +54,7 @@ function setWeightsFromText(text) {
 function syncLayers() {
   const sel = $('fine');
   const known = fineText === '' || styles.some((n) => `${n}:1` === fineText);
-  sel.innerHTML = '<option value="">same as above (all layers)</option>' + styles.map((n) => `<option value="${n}:1">${n}</option>`).join('') +
+  sel.innerHTML = '<option value="">none: one style</option>' + styles.map((n) => `<option value="${n}:1">${n}</option>`).join('') +
     (known ? '' : `<option value="${fineText}">${fineText}</option>`);
   sel.value = fineText;
   $('split').value = split; $('splitv').textContent = split;
