@@ -78,6 +78,7 @@ struct Layer {
   // [(cout, kh)][(cin, 2 taps)], and the bias of each of its rows.
   PackedA a_phase[2];
   std::vector<float> bias_rows;
+  std::string name;  // its tensors' prefix: enc0, up1, dec1, ...
 };
 
 // AdaIN folded into one affine per channel: y = x * scale + shift, from the
@@ -237,6 +238,7 @@ struct Generator::Impl {
   bool wino_forced = false;  // asked for explicitly: on every layer it can serve
   int max_frames = 0;
   std::vector<Layer> enc, up, dec, skip;  // up/dec/skip indexed by level 1..n (0 unused); skip: dec's skip half
+  std::vector<Layer*> adain_order;  // the layers with AdaIN in Generator::adain_layers() order: enc0 .. enc{n}, then up{i}, dec{i}
   Layer out;
   // Planned buffers (padded activations, see Act).
   std::vector<float> input_buf;
@@ -289,15 +291,10 @@ struct Generator::Impl {
                    std::vector<float> w, std::vector<float> bias, bool adain) const;
   Status build(const Model& m, int frames);
   template <class F>
-  void each_adain_layer(F&& f) {  // every layer with AdaIN, in adain_layers() order: f(layer, index)
-    int k = 0;
-    for (Layer& L : enc) f(L, k++);
-    for (int i = 1; i <= cfg.levels(); ++i) {
-      f(up[i], k++);
-      f(dec[i], k++);
-    }
+  void each_adain_layer(F&& f) {  // f(layer, index) over adain_order
+    for (size_t k = 0; k < adain_order.size(); ++k) f(*adain_order[k], static_cast<int>(k));
   }
-  int adain_count() const { return 3 * cfg.levels() + 1; }
+  int adain_count() const { return static_cast<int>(adain_order.size()); }
   void set_style(const LayerStyle* layers, int T);
   Act act(std::vector<float>& buf, int C, int H, int T) const { return Act{buf.data(), C, H, T, cfg.kernel / 2}; }
   void im2col(const Layer& L, const Act& x, int To, float* col);
@@ -313,7 +310,7 @@ struct Generator::Impl {
 
 Layer Generator::Impl::make_layer(const std::string& prefix, Kind kind, int cin, int cout, int kh, int kw, int stride_t, int up, int h_in,
                                   int h_out, std::vector<float> w, std::vector<float> bias, bool with_adain) const {
-  Layer L{kind, cin, cout, kh, kw, stride_t, up, h_in, h_out, std::move(w), {}, {}, std::move(bias), {}, {}, {}, 0, 0, {}, {}, {}, 0, nullptr, {}, {}, {}, {}};
+  Layer L{kind, cin, cout, kh, kw, stride_t, up, h_in, h_out, std::move(w), {}, {}, std::move(bias), {}, {}, {}, 0, 0, {}, {}, {}, 0, nullptr, {}, {}, {}, {}, prefix};
   if (backend == Backend::Portable && kind == Kind::ConvT) {
     // Output frame 2t takes taps kw = 1 (input frame t) and 3 (t - 1), frame
     // 2t + 1 taps 2 (t) and 0 (t + 1): A_q[(co, kh)][(ci, j)] = w[ci][co][kh][tap_q,j].
@@ -379,6 +376,12 @@ Status Generator::Impl::build(const Model& m, int frames) {
     dec[i] = make_layer(pd, Kind::Conv, c, c, 3, K, 1, 1, hout, hout, slice_in(wd, c, 2 * c, 3 * K, 0, c), conv_b(pd), true);
     up[i].level = dec[i].level = i - 1;
     skip[i] = make_layer(pd, Kind::Conv, c, c, 3, K, 1, 1, skip_rows(hout), skip_rows(hout), slice_in(wd, c, 2 * c, 3 * K, c, c), {}, false);
+  }
+  adain_order.clear();
+  for (Layer& L : enc) adain_order.push_back(&L);
+  for (int i = 1; i <= n; ++i) {
+    adain_order.push_back(&up[i]);
+    adain_order.push_back(&dec[i]);
   }
   // Winograd F(m, K) for the portable backend's stride-1 convs, with m cut
   // so that the tile fits (m + K - 1 <= kWinogradMaxAlpha).
@@ -1108,6 +1111,14 @@ void Generator::style_w(int style, const float* z, float* w) const {
   std::memcpy(w, x.data(), sizeof(float) * c.style_dim);
 }
 
+// Whether layers[i] is the first layer given its style's `field` (w or a
+// track): per-style work (checks, a track's pyramid) is done once.
+static bool first_use(const LayerStyle* layers, int i, const float* LayerStyle::*field) {
+  for (int j = 0; j < i; ++j)
+    if (layers[j].*field == layers[i].*field) return false;
+  return true;
+}
+
 // Each AdaIN layer's gamma and beta: affine(w) of its style, or with a w
 // per frame affine(w averaged over the frames of each of the layer's time
 // steps); the average pyramid is built once per distinct track.
@@ -1124,9 +1135,7 @@ void Generator::Impl::set_style(const LayerStyle* layers, int T) {
   });
   for (int first = 0; first < adain_count(); ++first) {
     const float* track = layers[first].w_frames;
-    bool seen = !track;
-    for (int i = 0; i < first && !seen; ++i) seen = layers[i].w_frames == track;
-    if (seen) continue;
+    if (!track || !first_use(layers, first, &LayerStyle::w_frames)) continue;
     // level l (step t: frames [t 2^l, (t + 1) 2^l)), back to back, [W][T >> l] each; each level averages pairs of the one above
     for (int k = 0; k < W; ++k)
       for (int t = 0; t < T; ++t) w_level[static_cast<size_t>(k) * T + t] = track[static_cast<size_t>(t) * W + k];
@@ -1167,9 +1176,10 @@ Status Generator::forward(const float* features, int T, const LayerStyle* layers
   const int W = I.cfg.style_dim;
   for (int l = 0; l < I.adain_count(); ++l) {
     if (!layers[l].w) return errorf("AdaIN layer %d has no style vector", l);
-    for (int k = 0; k < W; ++k)
-      if (!std::isfinite(layers[l].w[k])) return Status::error("the style vector holds a non-finite value");
-    if (layers[l].w_frames && (l == 0 || layers[l].w_frames != layers[l - 1].w_frames))
+    if (first_use(layers, l, &LayerStyle::w))
+      for (int k = 0; k < W; ++k)
+        if (!std::isfinite(layers[l].w[k])) return Status::error("the style vector holds a non-finite value");
+    if (layers[l].w_frames && first_use(layers, l, &LayerStyle::w_frames))
       for (size_t k = 0; k < static_cast<size_t>(W) * T; ++k)
         if (!std::isfinite(layers[l].w_frames[k])) return Status::error("the style track holds a non-finite value");
   }
@@ -1185,15 +1195,10 @@ Status Generator::forward(const float* features, int T, const LayerStyle* layers
 const float* Generator::output() const { return impl_->result.data(); }
 int Generator::adain_layers() const { return impl_->model ? impl_->adain_count() : 0; }
 std::string Generator::adain_layer_name(int i) const {
-  const int n = impl_->cfg.levels();
-  if (!impl_->model || i < 0 || i >= impl_->adain_count()) return "";
-  if (i <= n) return "enc" + std::to_string(i);
-  return (((i - n - 1) % 2) ? "dec" : "up") + std::to_string((i - n - 1) / 2 + 1);
+  return impl_->model && i >= 0 && i < impl_->adain_count() ? impl_->adain_order[i]->name : "";
 }
 int Generator::adain_layer_level(int i) const {
-  const int n = impl_->cfg.levels();
-  if (!impl_->model || i < 0 || i >= impl_->adain_count()) return -1;
-  return i <= n ? i : (i - n - 1) / 2;
+  return impl_->model && i >= 0 && i < impl_->adain_count() ? impl_->adain_order[i]->level : -1;
 }
 void Generator::profile(bool on) {
   impl_->profiling = on;
