@@ -172,6 +172,7 @@ struct Agg {
     std::nth_element(s.begin(), s.begin() + s.size() / 2, s.end());
     return s[s.size() / 2];
   }
+  double max() const { return v.empty() ? NAN : *std::max_element(v.begin(), v.end()); }
   double sd() const {
     if (v.size() < 2) return NAN;
     double m = 0, q = 0;
@@ -332,15 +333,20 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
                 {"median contact toe speed <= 15 cm/s"},          {"no spike frame (> 100 m/s^2 at 30 fps)"},
                 {"30 fps acceleration p99 <= 1.3 x the 15 fps figure"},
                 {"strides differ like real ones: closest self-repetition >= 0.7 x real"},
+                {"floor penetration at 30 fps <= the style's real takes' (largest)"},
+                {"toe float at 30 fps <= the style's real takes' (largest)"},
                 {"(knee flexion range >= 0.7 x the real style's median at any speed)"}};
+  constexpr int kBars = sizeof(bars) / sizeof(bars[0]);
   for (const Row& r : rows) {
     const GaitMeasures &g = r.w.g15, &g30 = r.w.g30;
     const int s = r.style;
     const bool ok[] = {g.repetition >= 2, g30.steps >= 4 && std::fabs(g30.cadence / real_cadence_at(s, r.speed) - 1) <= 0.25,
                        g30.knee_range >= 0.7 * real_knee_at(s, r.speed), 100 * g30.toe_still >= 0.6 * real[s].still.median(),
                        g30.contact_speed <= 15, g30.spike_frames == 0, g30.accel_p99 <= 1.3 * g.accel_p99,
-                       g.closest_repetition >= 0.7 * real[s].crep.median(), g30.knee_range >= 0.7 * real[s].knee.median()};
-    for (int b = 0; b < 9; ++b) {
+                       g.closest_repetition >= 0.7 * real[s].crep.median(), g30.penetration <= real[s].pen.max(),
+                       g30.float_height <= real[s].flt.max(), g30.knee_range >= 0.7 * real[s].knee.median()};
+    static_assert(sizeof(ok) / sizeof(ok[0]) == kBars, "one test per bar");
+    for (int b = 0; b < kBars; ++b) {
       bars[b].n++;
       bars[b].pass += ok[b];
     }
@@ -354,8 +360,8 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
   r += " m/s. Each walk is measured as exported at 30 fps (cleanup on), with the same code that measures the real clips (`shared/gait.h`): "
        "cadence from the fore-aft extremes of the feet, knee flexion range (p95 - p5), the share of frames a toe moves slower than 15 cm/s, "
        "the median horizontal toe speed while the toe is within 3 cm of the floor (height only: no speed gate), frames with a joint accelerating past 100 m/s^2, "
-       "the acceleration p99 at 30 fps and at the generated 15 fps, and self-repetition: the median over frames of the largest root-relative joint move between t and t + " +
-       std::to_string(lag) + " generated frames (the network's time multiple), and the closest self-repetition: the same at the lag between " + fmt(kRepeatMinSeconds, 2) + " and " + fmt(kRepeatMaxSeconds, 1) + " s where it is smallest (strides that are copies of each other give near 0; real strides never repeat exactly). Real clips: every Bandai-Namco take (train and test), as captured. "
+       "the acceleration p99 at 30 fps and at the generated 15 fps, floor penetration (the mean depth of the lower toe below the floor) and toe float (the median height of the lower toe), and self-repetition: the median over frames of the largest root-relative joint move between t and t + " +
+       std::to_string(lag) + " generated frames (the network's time multiple), and the closest self-repetition: the same at the lag between " + fmt(kRepeatMinSeconds, 2) + " and " + fmt(kRepeatMaxSeconds, 1) + " s where it is smallest (strides that are copies of each other give near 0; real strides never repeat exactly). Real clips: every Bandai-Namco take (train and test), as captured (at the dataset's " + fmt(d.fps, 0) + " fps). "
        "The real style's cadence at another speed is its median cadence times (v / its median speed)^" + fmt(beta, 2) +
        ", and its knee flexion range its median range times (v / its median speed)^" + fmt(knee_beta, 2) +
        ", both exponents fitted within styles on the real takes (knee flexion grows with walking speed; Lelas et al., Gait & Posture 2003). "
@@ -366,8 +372,8 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
        std::to_string(total) + " walks).\n\n";
   auto cell = [](double gen, double real, int prec) { return fmt(gen, prec) + " / " + fmt(real, prec); };
   auto table = [&](const std::string& path, bool natural, const std::string& title) {
-    std::string t = "### " + title + "\n\nGenerated / real. Cadence in steps/s, knee in degrees, toe-still in %, contact toe speed in cm/s, acceleration p99 at 30 fps in m/s^2 (its ratio to the 15 fps figure), repetition and closest self-repetition (at its lag) in cm, trajectory error in cm.\n\n"
-                    "| style | speed m/s | cadence | knee range | toe still | contact speed | spike frames | accel p99 (30/15) | repetition | closest repetition | trajectory |\n|---|---|---|---|---|---|---|---|---|---|---|\n";
+    std::string t = "### " + title + "\n\nGenerated / real. Cadence in steps/s, knee in degrees, toe-still in %, contact toe speed in cm/s, acceleration p99 at 30 fps in m/s^2 (its ratio to the 15 fps figure), penetration and float in cm (real: the median take), repetition and closest self-repetition (at its lag) in cm, trajectory error in cm.\n\n"
+                    "| style | speed m/s | cadence | knee range | toe still | contact speed | spike frames | accel p99 (30/15) | penetration | float | repetition | closest repetition | trajectory |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     for (int s = 0; s < S; ++s)
       for (const Row& w : rows) {
         if (w.style != s || w.path != path || w.natural != natural || w.seed != 1) continue;
@@ -375,7 +381,7 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
         t += "| " + d.styles[s] + " | " + fmt(w.speed, 2) + " | " + cell(g.cadence, real_cadence_at(s, w.speed), 2) + " | " + cell(g.knee_range, real_knee_at(s, w.speed), 0) +
              " | " + cell(100 * g.toe_still, real[s].still.median(), 0) + " | " + cell(g.contact_speed, real[s].cspeed.median(), 1) + " | " +
              std::to_string(g.spike_frames) + " | " + fmt(g.accel_p99, 1) + " (" + fmt(g.accel_p99 / std::max(g15.accel_p99, 1e-9), 2) + ") | " +
-             cell(g15.repetition, real[s].rep.median(), 1) + " | " + cell(g15.closest_repetition, real[s].crep.median(), 1) + " (" +
+             cell(g.penetration, real[s].pen.median(), 2) + " | " + cell(g.float_height, real[s].flt.median(), 2) + " | " + cell(g15.repetition, real[s].rep.median(), 1) + " | " + cell(g15.closest_repetition, real[s].crep.median(), 1) + " (" +
              fmt(g15.closest_lag, 2) + " s) | " + fmt(100 * w.w.trajectory_error, 1) + " |\n";
       }
     return t + "\n";

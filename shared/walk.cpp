@@ -45,6 +45,43 @@ void two_bone_ik(Vec3 hip, Vec3* knee, Vec3* ankle, Vec3 target) {
   *ankle = hip + u * dist;
 }
 
+// Moves one leg's ankle (and the toe with it) by d, keeping the hip fixed
+// and the bone lengths.
+void leg_move(const GaitJoints& gj, int side, Vec3* P, Vec3 d) {
+  const Vec3 old_ankle = P[gj.ankle[side]];
+  two_bone_ik(P[gj.hip[side]], &P[gj.knee[side]], &P[gj.ankle[side]], old_ankle + d);
+  P[gj.toe[side]] = P[gj.toe[side]] + (P[gj.ankle[side]] - old_ankle);
+}
+
+// m/s: a locked toe slower than the first is pulled onto the floor, one
+// faster than the second (lifting off) keeps its height.
+constexpr double kStillSpeed = 0.15, kLiftSpeed = 0.5;
+// A planted toe's height is bounded to this share of lock_residual (real
+// planted toes sit within 1-2 mm of the floor at the median).
+constexpr double kHeightResidual = 0.25;
+
+// Toes never below the floor after resampling: the rigid solve gives each
+// bone back the length a spline through fast-turning bones cut, and so
+// lowers the toes (millimetres in stance, up to 2-3 cm in a fast swing).
+// Each toe below the floor is raised onto it by pitching its foot about the
+// ankle (toe bone length kept); lifting the ankle instead bends a straight
+// knee by sqrt(2 L dy), centimetres for millimetres (25 knees past 100 m/s^2
+// in the 448 walks of mg eval). Returns whether it moved any.
+bool feet_above_floor(const GaitJoints& gj, Vec3* positions, int frames, int J) {
+  bool moved = false;
+  for (int f = 0; f < frames; ++f)
+    for (int side = 0; side < 2; ++side) {
+      Vec3* P = positions + static_cast<size_t>(f) * J;
+      const Vec3 a = P[gj.ankle[side]], o = P[gj.toe[side]] - a;
+      const double len = norm(o), h = std::hypot(o.x, o.z);
+      if (a.y + o.y >= 0 || h < 1e-12) continue;
+      const double oy = std::min(-a.y, len), k = std::sqrt(std::max(0.0, len * len - oy * oy)) / h;
+      P[gj.toe[side]] = a + Vec3{o.x * k, oy, o.z * k};
+      moved = true;
+    }
+  return moved;
+}
+
 }  // namespace
 
 void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w) {
@@ -54,14 +91,16 @@ void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w) {
   if (!gj.ok || T < 3) return;
   auto P = [&](int f, int j) -> Vec3& { return w->positions[static_cast<size_t>(f) * J + j]; };
   for (int side = 0; side < 2; ++side) {
-    const int hip = gj.hip[side], knee = gj.knee[side], ank = gj.ankle[side], toe = gj.toe[side];
+    const int toe = gj.toe[side];
     // Planted: the toe near the floor and not swinging (a swinging toe that
     // skims the floor moves at 2 m/s and more; a planted one that slides, far slower).
     std::vector<uint8_t> c(T, 0);
+    std::vector<double> speed(T);  // m/s, horizontal
     for (int f = 0; f < T; ++f) {
       int a = std::max(f - 1, 0), b = std::min(f + 1, T - 1);
       Vec3 v = (P(b, toe) - P(a, toe)) * (w->fps / std::max(b - a, 1));
-      c[f] = P(f, toe).y < opt.contact_height && std::hypot(v.x, v.z) < opt.contact_speed;
+      speed[f] = std::hypot(v.x, v.z);
+      c[f] = P(f, toe).y < opt.contact_height && speed[f] < opt.contact_speed;
     }
     for (int f = 1; f + 1 < T; ++f)  // fill one-frame gaps, drop one-frame contacts
       if (!c[f] && c[f - 1] && c[f + 1]) c[f] = 1;
@@ -78,7 +117,7 @@ void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w) {
     for (const auto& sg : seg)
       for (int k = sg.first; k < sg.second; ++k) w->contact[static_cast<size_t>(k) * 2 + side] = 1;
     if (!opt.foot_cleanup) continue;
-    // Each contact locks the toe (on the ground plane) at its mean position,
+    // Each contact locks the toe (on the floor) at its mean ground position,
     // blended in and out with a smoothstep over at most blend_frames, and
     // never past half the gap to the next contact, so locks never overlap
     // and the correction has no jump.
@@ -96,21 +135,25 @@ void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w) {
         weight[k] = x * x * (3 - 2 * x);
         // The toe keeps the network's own small motion about the anchor (a
         // foot rolls and pivots: real toes move 1-15 cm/s while down), softly
-        // bounded to lock_residual: o' = o r / sqrt(r^2 + |o|^2).
+        // bounded to lock_residual: o' = o r / sqrt(r^2 + |o|^2). Its height
+        // above the floor the same way where it is still (real planted toes
+        // sit within 1 cm of the floor, the network's up to the contact
+        // height), fading out as it speeds up to lift off: pulling a lifting
+        // toe down straightens the knee that swings it.
         Vec3 o = P(k, toe) - anchor;
         o.y = 0;
-        const double r = opt.lock_residual, len = norm(o);
-        const double keep = r > 0 ? r / std::sqrt(r * r + len * len) : 0.0;
-        shift[k] = o * (keep - 1);
+        auto keep = [](double len, double r) { return r > 0 ? r / std::sqrt(r * r + len * len) : 0.0; };
+        shift[k] = o * (keep(norm(o), opt.lock_residual) - 1);
+        const double h = std::max(0.0, P(k, toe).y);
+        const double still = 1.0 - std::clamp((speed[k] - kStillSpeed) / (kLiftSpeed - kStillSpeed), 0.0, 1.0);
+        shift[k].y = h * (keep(h, kHeightResidual * opt.lock_residual) - 1) * still * still * (3 - 2 * still);
       }
     }
     for (int f = 0; f < T; ++f) {
       Vec3 d = shift[f] * weight[f];
-      d.y = std::max(0.0, -P(f, toe).y);  // and never below the floor
-      if (norm(d) < 1e-9) continue;
-      Vec3 old_ankle = P(f, ank);
-      two_bone_ik(P(f, hip), &P(f, knee), &P(f, ank), old_ankle + d);
-      P(f, toe) = P(f, toe) + (P(f, ank) - old_ankle);
+      const double y = P(f, toe).y;
+      d.y = std::max(y + d.y, 0.0) - y;  // and never below the floor
+      if (norm(d) >= 1e-9) leg_move(gj, side, &P(f, 0), d);
     }
   }
 }
@@ -275,9 +318,14 @@ Status walk_resample(const Walk& w, const Skeleton& s, double out_fps, WalkFrame
       for (int j = 0; j < J; ++j)
         pos[static_cast<size_t>(f) * J + j] = cp(a - 1, j) * b0 + cp(a, j) * b1 + cp(a + 1, j) * b2 + cp(a + 2, j) * b3;
     }
-    skeleton_solve(s, w.rest, pos.data(), r.globals.data(), r.frames);
-    for (int f = 0; f < r.frames; ++f)
-      skeleton_fk(s, w.rest, pos[static_cast<size_t>(f) * J], &r.globals[static_cast<size_t>(f) * J], &r.positions[static_cast<size_t>(f) * J]);
+    auto rigid = [&](const std::vector<Vec3>& p) {
+      skeleton_solve(s, w.rest, p.data(), r.globals.data(), r.frames);
+      for (int f = 0; f < r.frames; ++f)
+        skeleton_fk(s, w.rest, p[static_cast<size_t>(f) * J], &r.globals[static_cast<size_t>(f) * J], &r.positions[static_cast<size_t>(f) * J]);
+    };
+    rigid(pos);
+    const GaitJoints gj = gait_joints(s);
+    if (gj.ok && feet_above_floor(gj, r.positions.data(), r.frames, J)) rigid(r.positions);
   }
   for (int f = 0; f < r.frames; ++f) r.roots[f] = r.positions[static_cast<size_t>(f) * J];
   *out = std::move(r);

@@ -155,7 +155,8 @@ TEST_CASE("shipped model: straight lines walk with the real style's cadence, no 
       const double lo = real.cadence * std::pow(factor, 0.2) * 0.75, hi = real.cadence * std::pow(factor, 1.0) * 1.25;
       INFO("at " << v << " m/s: cadence " << g30.cadence << " steps/s (want " << lo << " .. " << hi << "), repetition at " << lag
                  << " frames " << g15.repetition << " cm, contact toe speed " << g30.contact_speed << " cm/s, toes still "
-                 << g30.toe_still << ", knee range " << g30.knee_range << " (real " << real.knee_range << ")");
+                 << g30.toe_still << ", knee range " << g30.knee_range << " (real " << real.knee_range << "), penetration "
+                 << g30.penetration << " cm (real " << real.penetration << ")");
       CHECK(g30.steps >= 6);
       CHECK(g30.cadence >= lo);
       CHECK(g30.cadence <= hi);
@@ -163,6 +164,7 @@ TEST_CASE("shipped model: straight lines walk with the real style's cadence, no 
       CHECK(g15.repetition >= 2.0);
       CHECK(g30.contact_speed <= 15.0);
       CHECK(g30.spike_frames == 0);
+      CHECK(g30.penetration <= real.penetration);  // toes never below the floor at 30 fps (the spline used to dip them)
       // Knee flexion grows with speed (mg eval fits the exponent within styles: 0.18).
       CHECK(g30.knee_range >= 0.7 * real.knee_range * std::pow(factor, 0.18));
       prev_cadence = g30.cadence;

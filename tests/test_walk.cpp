@@ -215,7 +215,7 @@ TEST_CASE("walk: foot cleanup plants a sliding foot", "[walk]") {
   for (int f = 0; f < w.frames; ++f) {
     double x = 0.02 * f;
     w.positions[f * w.joints + hip] = {0.1, 0.9, 0};
-    w.positions[f * w.joints + knee] = {0.1 + x / 2, 0.5, 0.05};
+    w.positions[f * w.joints + knee] = {0.1 + x / 2, 0.5, 0.15};  // bent: the ankle can reach the floor
     w.positions[f * w.joints + ank] = {0.1 + x, 0.1, 0};
     w.positions[f * w.joints + toe] = {0.1 + x, 0.02, 0.12};
   }
@@ -223,9 +223,12 @@ TEST_CASE("walk: foot cleanup plants a sliding foot", "[walk]") {
   mg::WalkOptions o;
   o.lock_residual = 0;  // locked still
   mg::walk_foot_cleanup(s, o, &w);
-  auto spread = [&](const mg::Walk& v) {
+  auto spread = [&](const mg::Walk& v) {  // on the ground (the lock's height is tested below)
     double d = 0;
-    for (int f = 1; f < v.frames; ++f) d = std::max(d, mg::norm(v.positions[f * v.joints + toe] - v.positions[toe]));
+    for (int f = 1; f < v.frames; ++f) {
+      mg::Vec3 m = v.positions[f * v.joints + toe] - v.positions[toe];
+      d = std::max(d, std::hypot(m.x, m.z));
+    }
     return d;
   };
   CHECK(spread(w) < 0.005);
@@ -236,7 +239,45 @@ TEST_CASE("walk: foot cleanup plants a sliding foot", "[walk]") {
   CHECK(spread(soft) < 2 * mg::WalkOptions().lock_residual + 0.001);
   CHECK(spread(soft) > 0.001);
   for (int f = 0; f < w.frames; ++f) {  // leg lengths are kept
-    CHECK(mg::norm(w.positions[f * w.joints + knee] - w.positions[f * w.joints + hip]) == Approx(std::sqrt(0.01 * 0.01 * f * f + 0.16 + 0.0025)).margin(0.03));
+    CHECK(mg::norm(w.positions[f * w.joints + knee] - w.positions[f * w.joints + hip]) == Approx(std::sqrt(0.01 * 0.01 * f * f + 0.16 + 0.0225)).margin(0.03));
+  }
+}
+
+// A still toe the network holds 4 cm up is planted on the floor; one that
+// moves like a lifting toe (0.6 m/s, still under the contact speed) keeps
+// its height, so the knee that swings it is not straightened.
+TEST_CASE("walk: foot cleanup puts a still toe on the floor, not a lifting one", "[walk]") {
+  mg::Skeleton s;
+  REQUIRE(mg::skeleton_parse(read_src("data/skeletons/canonical.tsv"), &s).ok());
+  const int hip = s.find("LeftUpLeg"), knee = s.find("LeftLeg"), ank = s.find("LeftFoot"), toe = s.find("LeftToe");
+  auto leg = [&](double speed) {
+    mg::Walk w;
+    w.frames = 12;
+    w.joints = s.size();
+    w.fps = 15;
+    w.positions.assign(static_cast<size_t>(w.frames) * w.joints, mg::Vec3{0, 1, 0});
+    for (int f = 0; f < w.frames; ++f) {
+      const double x = speed / w.fps * f;
+      w.positions[f * w.joints + hip] = {0.1 + x, 0.9, 0};
+      w.positions[f * w.joints + knee] = {0.1 + x, 0.5, 0.15};
+      w.positions[f * w.joints + ank] = {0.1 + x, 0.12, 0};
+      w.positions[f * w.joints + toe] = {0.1 + x, 0.04, 0.12};
+    }
+    mg::walk_foot_cleanup(s, mg::WalkOptions(), &w);
+    return w;
+  };
+  const mg::Walk still = leg(0.0), lifting = leg(0.6);
+  for (int f = 0; f < still.frames; ++f) {
+    CAPTURE(f);
+    CHECK(still.contact[2 * f] == 1);
+    CHECK(lifting.contact[2 * f] == 1);
+    CHECK(still.positions[f * still.joints + toe].y < 0.01);
+    CHECK(still.positions[f * still.joints + toe].y >= 0.0);
+    CHECK(lifting.positions[f * lifting.joints + toe].y == Approx(0.04).margin(0.002));
+    // bone lengths kept
+    CHECK(mg::norm(still.positions[f * still.joints + knee] - still.positions[f * still.joints + hip]) == Approx(std::sqrt(0.16 + 0.0225)).epsilon(1e-9));
+    CHECK(mg::norm(still.positions[f * still.joints + ank] - still.positions[f * still.joints + knee]) == Approx(std::sqrt(0.38 * 0.38 + 0.0225)).epsilon(1e-9));
+    CHECK(mg::norm(still.positions[f * still.joints + toe] - still.positions[f * still.joints + ank]) == Approx(std::sqrt(0.08 * 0.08 + 0.0144)).epsilon(1e-9));
   }
 }
 
