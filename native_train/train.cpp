@@ -203,7 +203,7 @@ void train_gait_stats(const TrainData& td, int S, double fps, std::vector<GaitSt
   struct Take { int style; double lv, lc; };
   std::vector<Take> takes;
   for (const TrainData::Entry& e : td.entries) {
-    if (e.factor != 1.0 || e.steps < 4 || e.frames < 2) continue;
+    if (e.factor != 1.0 || e.steps < 3 || e.frames < 2) continue;  // 3 steps: a 2 s take (Xia) has 3-4
     // Over the frames where the take walks (path faster than 0.3 m/s), so
     // standing at the start or end counts for neither speed nor cadence.
     double vs = 0, rate = 0;
@@ -822,7 +822,12 @@ Status train_run_impl(const TrainOptions& o) {
 
   TrainData td = train_data_build(data, tc, window, false);
   if (td.entries.empty()) return errorf("no training clip is at least %d frames long", window);
-  train_gait_stats(td, static_cast<int>(data.styles.size()), data.fps, &t.st.gait, &t.st.gait_exponent);
+  {  // every take at its captured rate, shorter than a window or not (a 2 s take still has a gait)
+    TrainConfig captured = tc;
+    captured.speed_factors = {1.0};
+    const TrainData takes = train_data_build(data, captured, 2 * mc.time_multiple(), false);
+    train_gait_stats(takes, static_cast<int>(data.styles.size()), data.fps, &t.st.gait, &t.st.gait_exponent);
+  }
   if (!o.quiet && writer && mc.phase) {
     std::fprintf(stderr, "train: gait: cadence ~ speed^%.2f;", t.st.gait_exponent);
     for (size_t s = 0; s < data.styles.size(); ++s)
