@@ -326,7 +326,17 @@ Status dataset_parse(const std::string& bytes, Dataset* out) {
     if (cs[c] < 0 || cf[c] < 1 || cf[c] > INT32_MAX || !checked_add(cs[c], cf[c], &end) || end > N || cy[c] < 0 ||
         cy[c] >= static_cast<int64_t>(d.styles.size()) || !clips[c].is_string())
       return errorf("dataset clip %zu is out of range", c);
-    d.clips.push_back({clips[c].get<std::string>(), static_cast<int>(cy[c]), ct[c] != 0, cs[c], static_cast<int>(cf[c])});
+    d.clips.push_back({clips[c].get<std::string>(), static_cast<int>(cy[c]), ct[c] != 0, cs[c], static_cast<int>(cf[c]), "", ""});
+  }
+  // Optional (files from before sources were kept have none).
+  if (meta("clip_sources") && meta("clip_source_styles")) {
+    json so = json::parse(*meta("clip_sources"), nullptr, false), sl = json::parse(*meta("clip_source_styles"), nullptr, false);
+    if (!is_arr(so, d.clips.size()) || !is_arr(sl, d.clips.size())) return Status::error("dataset metadata 'clip_sources' does not match the clips");
+    for (size_t c = 0; c < d.clips.size(); ++c) {
+      if (!so[c].is_string() || !sl[c].is_string()) return errorf("dataset clip %zu: its source is not text", c);
+      d.clips[c].source = so[c].get<std::string>();
+      d.clips[c].source_style = sl[c].get<std::string>();
+    }
   }
   *out = std::move(d);
   return Status();
@@ -362,6 +372,22 @@ std::string dataset_source_table(const std::vector<SourceSummary>& rows) {
     s += "| " + r.style + " | " + r.source + " | " + labels + buf;
   }
   return s;
+}
+
+std::vector<std::string> dataset_style_sources(const Dataset& d) {
+  std::vector<std::vector<std::pair<std::string, std::string>>> seen(d.styles.size());
+  for (const Clip& c : d.clips) {
+    if (c.source.empty()) continue;
+    auto& v = seen[c.style];
+    const std::pair<std::string, std::string> k{c.source, c.source_style};
+    if (std::find(v.begin(), v.end(), k) == v.end()) v.push_back(k);
+  }
+  std::vector<std::string> out(d.styles.size());
+  for (size_t s = 0; s < seen.size(); ++s)
+    for (const auto& k : seen[s]) out[s] += (out[s].empty() ? "" : ", ") + k.first + " (" + k.second + ")";
+  for (const std::string& o : out)
+    if (!o.empty()) return out;
+  return {};
 }
 
 }  // namespace mg

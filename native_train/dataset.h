@@ -93,6 +93,7 @@ struct Clip {
   bool test = false;
   long long start = 0;
   int frames = 0;
+  std::string source, source_style;  // where it came from and its label there (empty in older files)
 };
 
 struct Dataset {
@@ -105,6 +106,10 @@ struct Dataset {
   std::vector<float> pos_mean, pos_std;  // J*3
   int num_joints() const { return skeleton.size(); }
 };
+
+// Per style, its sources and their labels, as "bandai-namco-1 (happy), cmu142-stylelearning (happy)"
+// (training clips and test clips alike; empty for a dataset file without sources).
+std::vector<std::string> dataset_style_sources(const Dataset& d);
 
 Status dataset_parse(const std::string& bytes, Dataset* out);
 std::string dataset_summary_table(const std::vector<StyleSummary>& rows);

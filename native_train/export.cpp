@@ -94,6 +94,7 @@ Status model_export_bytes(RunState& st, bool f16, int samples, std::string* weig
     for (const GaitStyle& gs : st.gait) sp.push_back(gs.speed), ca.push_back(gs.cadence), sd.push_back(gs.spread);
     w.metadata["gait"] = json{{"exponent", st.gait_exponent}, {"speed", sp}, {"cadence", ca}, {"spread", sd}}.dump();
   }
+  if (!st.style_sources.empty()) w.metadata["style_sources"] = json(st.style_sources).dump();
   w.metadata["producer"] = "motiongan-cpp mg export";
   *weights = w.serialize();
 

@@ -230,11 +230,14 @@ int cmd_generate(const GenerateArgs& a) {
   st = mg::model_load(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size(), &model);
   if (!st) return fail(mg::Status::error(a.model + ": " + st.message()));
   mark("model read and load");
-  if (a.list_styles) {  // name, then its natural speed and cadence where the model stores them
-    const bool gait = model.gait.size() == model.styles.size();
-    for (size_t s = 0; s < model.styles.size(); ++s)
-      if (gait) std::printf("%-16s %.2f m/s  %.2f steps/s\n", model.styles[s].c_str(), model.gait[s].speed, model.gait[s].cadence);
-      else std::printf("%s\n", model.styles[s].c_str());
+  if (a.list_styles) {  // name, then its natural speed and cadence and its sources where the model stores them
+    const bool gait = model.gait.size() == model.styles.size(), sources = model.style_sources.size() == model.styles.size();
+    for (size_t s = 0; s < model.styles.size(); ++s) {
+      std::printf("%-16s", model.styles[s].c_str());
+      if (gait) std::printf(" %.2f m/s  %.2f steps/s", model.gait[s].speed, model.gait[s].cadence);
+      if (sources) std::printf("  %s", model.style_sources[s].c_str());
+      std::printf("\n");
+    }
     return 0;
   }
   mg::Backend backend;

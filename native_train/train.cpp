@@ -599,6 +599,7 @@ Status meta_write(const std::string& run_dir, const Dataset& d, const RunState& 
     for (const GaitStyle& g : st.gait) sp.push_back(g.speed), ca.push_back(g.cadence), sd.push_back(g.spread);
     m["gait"] = {{"exponent", st.gait_exponent}, {"speed", sp}, {"cadence", ca}, {"spread", sd}};
   }
+  if (!st.style_sources.empty()) m["style_sources"] = st.style_sources;
   return file_write_atomic(run_dir + "/meta.json", m.dump(1) + "\n");
 }
 
@@ -622,6 +623,11 @@ Status meta_read(const std::string& run_dir, RunState* s) {
       auto sp = g.at("speed").get<std::vector<double>>(), ca = g.at("cadence").get<std::vector<double>>(), sd = g.at("spread").get<std::vector<double>>();
       if (sp.size() != s->styles.size() || ca.size() != sp.size() || sd.size() != sp.size()) return errorf("%s/meta.json: 'gait' lists do not match the styles", run_dir.c_str());
       for (size_t k = 0; k < sp.size(); ++k) s->gait.push_back({sp[k], ca[k], sd[k]});
+    }
+    s->style_sources.clear();
+    if (m.contains("style_sources")) {
+      s->style_sources = m.at("style_sources").get<std::vector<std::string>>();
+      if (s->style_sources.size() != s->styles.size()) return errorf("%s/meta.json: 'style_sources' does not match the styles", run_dir.c_str());
     }
   } catch (const std::exception& e) {
     return errorf("%s/meta.json: %s", run_dir.c_str(), e.what());
@@ -828,6 +834,7 @@ Status train_run_impl(const TrainOptions& o) {
     const TrainData takes = train_data_build(data, captured, 2 * mc.time_multiple(), false);
     train_gait_stats(takes, static_cast<int>(data.styles.size()), data.fps, &t.st.gait, &t.st.gait_exponent);
   }
+  t.st.style_sources = dataset_style_sources(data);
   if (!o.quiet && writer && mc.phase) {
     std::fprintf(stderr, "train: gait: cadence ~ speed^%.2f;", t.st.gait_exponent);
     for (size_t s = 0; s < data.styles.size(); ++s)
@@ -843,12 +850,11 @@ Status train_run_impl(const TrainOptions& o) {
 
   if (o.resume || from) {
     MG_TRY(checkpoint_load(from ? o.from : o.run_dir, &t, true));
-    if (from && writer) {  // the new run folder: the new config, the source's metadata and log so far
-      std::string meta, log;
-      MG_TRY(file_read(o.from + "/meta.json", &meta, kMaxConfigBytes));
+    if (from && writer) {  // the new run folder: the new config, the data's metadata and the source's log so far
+      std::string log;
       MG_TRY(file_read(o.from + "/log.csv", &log, kMaxLogBytes));
       MG_TRY(file_write_atomic(o.run_dir + "/config.json", text));
-      MG_TRY(file_write_atomic(o.run_dir + "/meta.json", meta));
+      MG_TRY(meta_write(o.run_dir, data, t.st));
       MG_TRY(file_write_atomic(o.run_dir + "/log.csv", log));
     }
   } else {

@@ -100,6 +100,7 @@ struct RunState {
   // the phase with. Empty for runs from before the gait model.
   std::vector<GaitStyle> gait;
   double gait_exponent = 0.5;
+  std::vector<std::string> style_sources;  // per style: its sources and labels there (may be empty)
 };
 Status run_load(const std::string& run_dir, RunState* out);
 

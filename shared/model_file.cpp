@@ -129,6 +129,16 @@ Status model_load(const uint8_t* bytes, size_t size, Model* out) {
       m.gait.push_back({sp[s], ca[s], sd[s]});
     }
   }
+  it = f.metadata.find("style_sources");
+  if (it != f.metadata.end()) {
+    json so = json::parse(it->second, nullptr, false);
+    if (!so.is_array() || so.size() != static_cast<size_t>(c.num_styles)) return Status::error("metadata 'style_sources' must list one text per style");
+    for (const json& t : so) {
+      if (!t.is_string() || t.get_ref<const std::string&>().size() > kMaxStyleSourceBytes)
+        return errorf("metadata 'style_sources' must hold texts of at most %zu bytes", kMaxStyleSourceBytes);
+      m.style_sources.push_back(t.get<std::string>());
+    }
+  }
   if (c.phase && m.gait.empty()) return Status::error("the model has a phase input but no 'gait' metadata to drive it");
 
   std::vector<TensorSpec> specs = model_tensor_specs(c);

@@ -26,6 +26,7 @@ namespace mg {
 
 constexpr const char* kModelFormat = "motiongan-model";
 constexpr int kModelVersion = 1;
+constexpr size_t kMaxStyleSourceBytes = 1024;
 
 struct Model {
   ModelConfig config;
@@ -37,6 +38,7 @@ struct Model {
   long long iterations = 0;
   std::vector<GaitStyle> gait;                   // [styles]: natural speed and cadence (metadata 'gait'; may be empty)
   double gait_exponent = 0.5;                    // cadence ~ speed^exponent
+  std::vector<std::string> style_sources;        // [styles] or empty: each style's datasets and labels there (metadata 'style_sources')
   bool f16 = false;                              // weights were stored as F16
   std::map<std::string, std::vector<float>> tensors;  // PyTorch layouts, F32
   const std::vector<float>& tensor(const std::string& name) const { return tensors.at(name); }

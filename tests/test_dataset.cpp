@@ -40,6 +40,21 @@ TEST_CASE("dataset: build from a mixed-skeleton manifest and load it back", "[da
   }
   for (float s : d.pos_std) CHECK(std::isfinite(s));
   CHECK(d.skeleton.bone_length[d.skeleton.find("LeftLeg")] > 0.3);
+  // Each clip keeps its source (the folder, without a 'source' column) and label there.
+  CHECK(d.clips[4].source == "data");
+  CHECK(d.clips[4].source_style == "normal");
+  CHECK(mg::dataset_style_sources(d) == std::vector<std::string>{"data (angry)", "data (happy)", "data (mj)", "data (normal)"});
+}
+
+TEST_CASE("dataset: each style lists its sources and labels once, in clip order", "[dataset]") {
+  mg::Dataset d;
+  d.styles = {"happy", "normal", "joy"};
+  CHECK(mg::dataset_style_sources(d).empty());
+  d.clips = {{"a", 0, false, 0, 1, "bandai-namco-1", "happy"}, {"b", 1, false, 1, 1, "bandai-namco-2", "normal"},
+             {"c", 0, true, 2, 1, "cmu142-stylelearning", "happy"}, {"d", 1, false, 3, 1, "xia", "neutral"},
+             {"e", 0, false, 4, 1, "bandai-namco-1", "happy"}};
+  CHECK(mg::dataset_style_sources(d) ==
+        std::vector<std::string>{"bandai-namco-1 (happy), cmu142-stylelearning (happy)", "bandai-namco-2 (normal), xia (neutral)", ""});
 }
 
 TEST_CASE("dataset: bad manifests and files name the problem", "[dataset][bad]") {

@@ -114,6 +114,28 @@ TEST_CASE("model file: gait metadata is checked, and a phase model needs it", "[
   CHECK(st.message().find("gait") != std::string::npos);
 }
 
+TEST_CASE("model file: style sources are one bounded text per style, or absent", "[model_file][bad][hostile]") {
+  std::string b = read_src("models/tiny.safetensors");
+  auto with = [&](const nlohmann::json& v) { return edit_header(b, [&](nlohmann::json& h) { h["__metadata__"]["style_sources"] = v.dump(); }); };
+  mg::Model m;
+  REQUIRE(mg::model_load(reinterpret_cast<const uint8_t*>(b.data()), b.size(), &m).ok());
+  CHECK(m.style_sources.empty());
+  std::vector<std::string> src(m.styles.size(), "xia (neutral)");
+  src[1] = "bandai-namco-1 (happy), cmu142-stylelearning (happy)";
+  std::string ok = with(src);
+  REQUIRE(mg::model_load(reinterpret_cast<const uint8_t*>(ok.data()), ok.size(), &m).ok());
+  REQUIRE(m.style_sources.size() == m.styles.size());
+  CHECK(m.style_sources[1] == src[1]);
+  std::vector<std::string> shorter(src.begin(), src.end() - 1), huge = src;
+  huge[0] = std::string(mg::kMaxStyleSourceBytes + 1, 'x');
+  for (const nlohmann::json& bad : {nlohmann::json(shorter), nlohmann::json(huge), nlohmann::json::object(), nlohmann::json(std::vector<int>(src.size(), 3))}) {
+    mg::Status st = load(with(bad));
+    INFO(bad.dump().substr(0, 80) << " -> " << st.message());
+    CHECK_FALSE(st.ok());
+    CHECK(st.message().find("style_sources") != std::string::npos);
+  }
+}
+
 // Issue 14 (3, 4): metadata finite as double but not as float, and a frame
 // rate inside the old (0, 240] that made walk_to_bvh allocate without bound.
 TEST_CASE("model file: metadata beyond float range and absurd frame rates are refused", "[model_file][bad][hostile]") {

@@ -21,6 +21,18 @@ else()
 endif()
 set(MG_WEB_MODEL ${MG_WEB_MODEL_DEFAULT} CACHE FILEPATH "model served by the page")
 set(WEB ${CMAKE_BINARY_DIR}/web)
+# The page's model picker: 'default' (MG_WEB_MODEL) and every other shipped
+# model, listed in models/index.json in this order.
+set(MG_WEB_MODEL_IDS default)
+set(MG_WEB_MODEL_COPIES COMMAND ${CMAKE_COMMAND} -E copy ${MG_WEB_MODEL} ${WEB}/models/default.safetensors)
+foreach(id wide)
+  if(EXISTS ${PROJECT_SOURCE_DIR}/models/${id}.safetensors)
+    list(APPEND MG_WEB_MODEL_IDS ${id})
+    list(APPEND MG_WEB_MODEL_COPIES COMMAND ${CMAKE_COMMAND} -E copy ${PROJECT_SOURCE_DIR}/models/${id}.safetensors ${WEB}/models/)
+  endif()
+endforeach()
+list(JOIN MG_WEB_MODEL_IDS "\", \"" MG_WEB_MODEL_JSON)
+file(WRITE ${CMAKE_BINARY_DIR}/models_index.json "[\"${MG_WEB_MODEL_JSON}\"]\n")
 set(THREE ${PROJECT_SOURCE_DIR}/node_modules/three)
 # app.js is bundled with the parts of three.js it uses and minified (Debian's
 # rollup and terser, scripts/deps.sh) into one file; without them the page
@@ -46,7 +58,8 @@ add_custom_target(web ALL
   COMMAND ${CMAKE_COMMAND} -E copy ${PROJECT_SOURCE_DIR}/web/index.html ${PROJECT_SOURCE_DIR}/web/style.css ${WEB}/
   ${APP_STEPS}
   COMMAND ${CMAKE_COMMAND} -E copy $<TARGET_FILE:mg_wasm> $<TARGET_FILE_DIR:mg_wasm>/mg_wasm.wasm ${WEB}/
-  COMMAND ${CMAKE_COMMAND} -E copy ${MG_WEB_MODEL} ${WEB}/models/default.safetensors
+  ${MG_WEB_MODEL_COPIES}
+  COMMAND ${CMAKE_COMMAND} -E copy ${CMAKE_BINARY_DIR}/models_index.json ${WEB}/models/index.json
   DEPENDS mg_wasm
   COMMENT "Assembling the page in ${WEB}")
 

@@ -102,6 +102,17 @@ val styles() {
   return a;
 }
 
+// modelInfo() -> {name, license, sources: each style's datasets (empty when the file stores none)}.
+val model_info() {
+  if (!model_loaded("modelInfo")) return val::null();
+  val o = val::object(), src = val::array();
+  for (const std::string& s : g.model.style_sources) src.call<void>("push", s);
+  o.set("name", g.model.config.name);
+  o.set("license", g.model.license);
+  o.set("sources", src);
+  return o;
+}
+
 // Mean w per style, for the page's PCA map.
 val style_vectors() {
   val a = val::array();
@@ -378,6 +389,7 @@ EMSCRIPTEN_BINDINGS(mg) {
   emscripten::function("load", &load);
   emscripten::function("lastError", &last_error);
   emscripten::function("styles", &styles);
+  emscripten::function("modelInfo", &model_info);
   emscripten::function("styleVectors", &style_vectors);
   emscripten::function("generate", &generate);
   emscripten::function("naturalSpeed", &natural_speed);

@@ -5,8 +5,8 @@ import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
 import createMg from './mg_wasm.mjs';
 
 const $ = (id) => document.getElementById(id);
-const MODEL_URL = 'models/default.safetensors';
-const MODEL_ID = 'default';
+// The models this page has (models/index.json, written by the build); the link's m= picks one.
+let modelIds = ['default'], modelId = 'default';
 const VIEW_M = 7;  // the path canvas shows [-VIEW_M, VIEW_M] metres
 
 const state = { path: [], style: 'normal', speed: 0, seed: 1, strength: 1 };  // speed 0: the mix's natural speed
@@ -67,14 +67,6 @@ function buildSliders() {
     const l = document.createElement('label');
     l.innerHTML = `<span>${name}</span><input type="range" min="-1.5" max="1.5" step="0.05" data-i="${i}" aria-label="${name}"><output></output>`;
     box.appendChild(l);
-  });
-  box.addEventListener('input', (e) => {
-    const i = +e.target.dataset.i;
-    if (Number.isNaN(i)) return;
-    weights[i] = +e.target.value;
-    if (weights.every((w) => Math.abs(w) < 1e-3)) weights[i] = 0.05;
-    state.style = styleText();
-    changed();
   });
   for (const id of ['ia', 'ib']) $(id).innerHTML = styles.map((s) => `<option>${s}</option>`).join('');
   $('ia').value = styles.includes('old') ? 'old' : styles[0];
@@ -487,7 +479,7 @@ function regenerate() {
   return true;
 }
 function writeUrl() {
-  const hash = '#' + mg.urlEncode({ model: MODEL_ID, path: state.path, style: state.style, speed: state.speed, seed: state.seed, strength: state.strength });
+  const hash = '#' + mg.urlEncode({ model: modelId, path: state.path, style: state.style, speed: state.speed, seed: state.seed, strength: state.strength });
   // The page runs exactly what its link holds (path points to 1 cm, speed
   // and strength to 3 digits), so that opening the link gives this motion.
   const held = mg.urlDecode(hash);
@@ -507,9 +499,11 @@ function readUrl() {
   const note = (t) => { linkNote = t; showMessage(t); return false; };
   const s = mg.urlDecode(h);
   if (!s) return note(`This link could not be read (${mg.lastError()}); showing the default walk instead.`);
-  if (!setWeightsFromText(s.style)) return note(`This link's style could not be used (${mg.lastError()}); showing the default walk instead.`);
-  if (s.path.length < 4) return note('This link has no path; showing the default walk instead.');
-  if (s.model !== MODEL_ID) note(`This link was made with model '${s.model}'; this page has '${MODEL_ID}', so the motion may differ.`);
+  // A model this page does not have: said, and the walk made with the one it has.
+  const missing = s.model !== modelId && !modelIds.includes(s.model) ? `This link names model '${s.model}', which this page does not have (it has ${modelIds.join(', ')}); using '${modelId}'. ` : '';
+  if (!setWeightsFromText(s.style)) return note(`${missing}This link's style could not be used (${mg.lastError()}); showing the default walk instead.`);
+  if (s.path.length < 4) return note(`${missing}This link has no path; showing the default walk instead.`);
+  if (missing) note(missing.trim());
   Object.assign(state, { path: Array.from(s.path), speed: s.speed, seed: s.seed, strength: s.strength });
   return true;
 }
@@ -521,8 +515,13 @@ function useDefault() {
 // cannot be read, or whose walk cannot be made (a path longer than the
 // frame limit), gives the default walk, so "showing the default walk
 // instead" is always what the page then does.
-function openLink() {
+async function openLink() {
   linkNote = '';
+  // A link for another model this page has: that model first.
+  const want = mg.urlDecode(location.hash || '#');
+  if (want && want.model !== modelId && modelIds.includes(want.model)) {
+    try { await loadModel(want.model); } catch (e) { linkNote = `Model '${want.model}' could not be loaded (${e.message || e}); using '${modelId}'.`; }
+  }
   let ok = readUrl();
   if (ok) {
     syncSliders();
@@ -643,26 +642,73 @@ function wire() {
     a.download = `walk_${state.style.replace(/[^a-z0-9]+/gi, '_').slice(0, 40)}.bvh`;
     document.body.appendChild(a); a.click(); a.remove();
   };
+  $('sliders').addEventListener('input', (e) => {
+    const i = +e.target.dataset.i;
+    if (Number.isNaN(i)) return;
+    weights[i] = +e.target.value;
+    if (weights.every((w) => Math.abs(w) < 1e-3)) weights[i] = 0.05;
+    state.style = styleText();
+    changed();
+  });
+  // Another model: its styles replace the sliders; the style text stays if it names styles the model has.
+  $('model').onchange = async (e) => {
+    const keep = state.style, id = e.target.value;
+    try { await loadModel(id); } catch (err) { showMessage(`Model '${id}' could not be loaded: ${err.message || err}`); $('model').value = modelId; return; }
+    if (!setWeightsFromText(keep)) {
+      const was = mg.lastError();
+      setWeightsFromText(styles.includes('normal') ? 'normal' : styles[0]);
+      linkNote = `'${keep}' is not a style of model '${id}' (${was}); showing ${state.style}.`;
+      syncSliders(); writeUrl(); regenerate(); showMessage(linkNote);
+      return;
+    }
+    changed();
+  };
   window.addEventListener('hashchange', openLink);
   window.addEventListener('resize', () => { drawPath(); drawMap(); });
 }
+
+// Loads models/<id>.safetensors into the core and rebuilds what depends on
+// the model: the figure, the sliders, the map, the status and the licence.
+async function loadModel(id) {
+  const url = `models/${id}.safetensors`;
+  const res = await fetch(url);
+  if (!res.ok) throw new Error(`cannot fetch ${url} (${res.status})`);
+  const bytes = new Uint8Array(await res.arrayBuffer());
+  if (!mg.load(bytes)) {
+    const err = mg.lastError();
+    if (loadedBytes) mg.load(loadedBytes);  // the page keeps the model it had
+    throw new Error(err);
+  }
+  loadedBytes = bytes;
+  modelId = id;
+  styles = Array.from(mg.styles()); parents = Array.from(mg.parents()); fps = mg.fps(); jointNames = Array.from(mg.joints());
+  buildFigure();
+  hook.fps = fps; hook.model = id;
+  weights = new Array(styles.length).fill(0);
+  buildSliders();
+  mapPts = pca2(Array.from(mg.styleVectors(), (v) => Array.from(v)));
+  mapFocus = -1;
+  const info = mg.modelInfo();
+  $('status').textContent = `model ${id}: ${styles.length} styles, ${parents.length} joints, ${fps} fps`;
+  $('licence').textContent = $('licence').title = `Model '${id}': ${info.license || 'no licence stated in the file'}`;
+  $('model').value = id;
+  // Each slider says where its style comes from, when the model file says.
+  document.querySelectorAll('#sliders label').forEach((l, i) => { if (info.sources[i]) l.title = `${styles[i]}: ${info.sources[i]}`; });
+}
+let loadedBytes = null;
 
 async function main() {
   try {
     mg = await createMg();
     window.__mgCore = mg;  // the core's API, for tests and the console
-    const res = await fetch(MODEL_URL);
-    if (!res.ok) throw new Error(`cannot fetch ${MODEL_URL} (${res.status})`);
-    if (!mg.load(new Uint8Array(await res.arrayBuffer()))) throw new Error(mg.lastError());
-    styles = Array.from(mg.styles()); parents = Array.from(mg.parents()); fps = mg.fps(); jointNames = Array.from(mg.joints());
-    buildFigure();
-    hook.fps = fps;
-    weights = new Array(styles.length).fill(0);
-    buildSliders();
-    mapPts = pca2(Array.from(mg.styleVectors(), (v) => Array.from(v)));
+    try {  // the models the build put here; without the list, just the default
+      const r = await fetch('models/index.json');
+      if (r.ok) { const ids = await r.json(); if (Array.isArray(ids) && ids.length && ids.every((x) => typeof x === 'string')) modelIds = ids; }
+    } catch { /* the default alone */ }
+    $('model').innerHTML = modelIds.map((m) => `<option>${m}</option>`).join('');
+    await loadModel(modelIds[0]);
     wire();
-    openLink();
-    $('status').textContent = `model ${MODEL_ID}: ${styles.length} styles, ${parents.length} joints, ${fps} fps`;
+    await openLink();
     hook.ready = true;
     requestAnimationFrame(loop);
   } catch (e) {
