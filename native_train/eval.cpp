@@ -260,7 +260,7 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
     for (TrainData::Entry& e : td.entries) all.push_back(std::move(e));
   }
   // (log speed, log cadence) and (log speed, log knee range) per take, per style.
-  std::vector<std::vector<std::pair<double, double>>> cad_logs(S), knee_logs(S);
+  std::vector<std::vector<std::pair<double, double>>> cad_logs(S), knee_logs(S), still_logs(S);
   for (const TrainData::Entry& e : all) {
     GaitMeasures g = gait_measure(d.skeleton, e.world.data(), e.frames, d.fps, lag);
     real[e.style].add(g);
@@ -268,13 +268,16 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
       real_pts[e.style].push_back({g.speed, g.cadence});
       cad_logs[e.style].push_back({std::log(g.speed), std::log(g.cadence)});
       knee_logs[e.style].push_back({std::log(g.speed), std::log(std::max(g.knee_range, 1.0))});
+      still_logs[e.style].push_back({std::log(g.speed), std::log(std::max(100 * g.toe_still, 1.0))});
     }
     if (e.frames > real_clip[e.style].frames) real_clip[e.style] = {e.style, e.frames, e.world, e.path};
   }
   const double beta = within_style_slope(cad_logs, 0.2, 1.0, 0.5);
   const double knee_beta = within_style_slope(knee_logs, 0.0, 1.0, 0.0);
+  const double still_beta = within_style_slope(still_logs, -1.0, 0.0, 0.0);  // faster walking, shorter stance
   auto real_cadence_at = [&](int s, double v) { return real[s].cadence.median() * std::pow(v / real[s].speed.median(), beta); };
   auto real_knee_at = [&](int s, double v) { return real[s].knee.median() * std::pow(v / real[s].speed.median(), knee_beta); };
+  auto real_still_at = [&](int s, double v) { return real[s].still.median() * std::pow(v / real[s].speed.median(), still_beta); };
 
   struct Row {
     int style;
@@ -329,7 +332,7 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
     int pass = 0, n = 0;
   };
   Bar bars[] = {{"no repetition at the time multiple (>= 2 cm)"}, {"cadence within 25 % of the real style's at that speed"},
-                {"knee flexion range >= 0.7 x the real style's at that speed"}, {"toes still >= 0.6 x real share"},
+                {"knee flexion range >= 0.7 x the real style's at that speed"}, {"toes still >= 0.6 x the real style's share at that speed"},
                 {"median contact toe speed <= 15 cm/s"},          {"no spike frame (> 100 m/s^2 at 30 fps)"},
                 {"30 fps acceleration p99 <= 1.3 x the 15 fps figure"},
                 {"strides differ like real ones: closest self-repetition >= 0.7 x real"},
@@ -341,7 +344,7 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
     const GaitMeasures &g = r.w.g15, &g30 = r.w.g30;
     const int s = r.style;
     const bool ok[] = {g.repetition >= 2, g30.steps >= 4 && std::fabs(g30.cadence / real_cadence_at(s, r.speed) - 1) <= 0.25,
-                       g30.knee_range >= 0.7 * real_knee_at(s, r.speed), 100 * g30.toe_still >= 0.6 * real[s].still.median(),
+                       g30.knee_range >= 0.7 * real_knee_at(s, r.speed), 100 * g30.toe_still >= 0.6 * real_still_at(s, r.speed),
                        g30.contact_speed <= 15, g30.spike_frames == 0, g30.accel_p99 <= 1.3 * g.accel_p99,
                        g.closest_repetition >= 0.7 * real[s].crep.median(), g30.penetration <= real[s].pen.max(),
                        g30.float_height <= real[s].flt.max(), g30.knee_range >= 0.7 * real[s].knee.median()};
@@ -363,8 +366,9 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
        "the acceleration p99 at 30 fps and at the generated 15 fps, floor penetration (the mean depth of the lower toe below the floor) and toe float (the median height of the lower toe), and self-repetition: the median over frames of the largest root-relative joint move between t and t + " +
        std::to_string(lag) + " generated frames (the network's time multiple), and the closest self-repetition: the same at the lag between " + fmt(kRepeatMinSeconds, 2) + " and " + fmt(kRepeatMaxSeconds, 1) + " s where it is smallest (strides that are copies of each other give near 0; real strides never repeat exactly). Real clips: every Bandai-Namco take (train and test), as captured (at the dataset's " + fmt(d.fps, 0) + " fps). "
        "The real style's cadence at another speed is its median cadence times (v / its median speed)^" + fmt(beta, 2) +
-       ", and its knee flexion range its median range times (v / its median speed)^" + fmt(knee_beta, 2) +
-       ", both exponents fitted within styles on the real takes (knee flexion grows with walking speed; Lelas et al., Gait & Posture 2003). "
+       ", its knee flexion range its median range times (v / its median speed)^" + fmt(knee_beta, 2) +
+       " and its toe-still share its median share times (v / its median speed)^" + fmt(still_beta, 2) +
+       ", the exponents fitted within styles on the real takes (knee flexion grows with walking speed, Lelas et al., Gait & Posture 2003; the stance share of the gait cycle falls). "
        "The last bar, in brackets, holds every speed to the style's own median range.\n\n";
   r += "| bar (from the issue) | walks that pass |\n|---|---|\n";
   for (const Bar& b : bars) r += std::string("| ") + b.what + " | " + std::to_string(b.pass) + " / " + std::to_string(b.n) + " |\n";
@@ -379,7 +383,7 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
         if (w.style != s || w.path != path || w.natural != natural || w.seed != 1) continue;
         const GaitMeasures &g = w.w.g30, &g15 = w.w.g15;
         t += "| " + d.styles[s] + " | " + fmt(w.speed, 2) + " | " + cell(g.cadence, real_cadence_at(s, w.speed), 2) + " | " + cell(g.knee_range, real_knee_at(s, w.speed), 0) +
-             " | " + cell(100 * g.toe_still, real[s].still.median(), 0) + " | " + cell(g.contact_speed, real[s].cspeed.median(), 1) + " | " +
+             " | " + cell(100 * g.toe_still, real_still_at(s, w.speed), 0) + " | " + cell(g.contact_speed, real[s].cspeed.median(), 1) + " | " +
              std::to_string(g.spike_frames) + " | " + fmt(g.accel_p99, 1) + " (" + fmt(g.accel_p99 / std::max(g15.accel_p99, 1e-9), 2) + ") | " +
              cell(g.penetration, real[s].pen.median(), 2) + " | " + cell(g.float_height, real[s].flt.median(), 2) + " | " + cell(g15.repetition, real[s].rep.median(), 1) + " | " + cell(g15.closest_repetition, real[s].crep.median(), 1) + " (" +
              fmt(g15.closest_lag, 2) + " s) | " + fmt(100 * w.w.trajectory_error, 1) + " |\n";
@@ -396,7 +400,7 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
         if (w.style != s || w.path != "line" || w.natural) continue;
         const GaitMeasures& g = w.w.g30;
         t += "| " + d.styles[s] + " | " + fmt(w.speed, 1) + " | " + cell(g.cadence, real_cadence_at(s, w.speed), 2) + " | " + cell(g.knee_range, real_knee_at(s, w.speed), 0) +
-             " | " + cell(100 * g.toe_still, real[s].still.median(), 0) + " | " + fmt(g.contact_speed, 1) + " | " + std::to_string(g.spike_frames) + " |\n";
+             " | " + cell(100 * g.toe_still, real_still_at(s, w.speed), 0) + " | " + fmt(g.contact_speed, 1) + " | " + std::to_string(g.spike_frames) + " |\n";
       }
     r += t + "\n";
   }
@@ -878,6 +882,35 @@ Status eval_run(const EvalOptions& o) {
     r += "| " + d.styles[s] + " | " + pct(real, s) + " | " + pct(gen, s) + " | " + pct(shuf, s) + " | " + (std::isfinite(fd) ? fmt(fd, 1) : "-") + " | " + near + " |\n";
   }
   r += "\nPer-style Frechet distances use few windows (one or two test clips per style) and are noisy.\n\n";
+  {  // Per source: does a style learned from one dataset look like that dataset's takes (the classifier learned them)?
+    std::vector<std::string> srcs;
+    std::vector<std::vector<int>> of;  // per source: its styles
+    std::vector<std::vector<int>> sources_of(S);
+    for (const Clip& c : d.clips) {
+      if (c.source.empty()) continue;
+      size_t k = std::find(srcs.begin(), srcs.end(), c.source) - srcs.begin();
+      if (k == srcs.size()) srcs.push_back(c.source), of.emplace_back();
+      if (std::find(of[k].begin(), of[k].end(), c.style) == of[k].end()) of[k].push_back(c.style);
+      if (std::find(sources_of[c.style].begin(), sources_of[c.style].end(), static_cast<int>(k)) == sources_of[c.style].end())
+        sources_of[c.style].push_back(static_cast<int>(k));
+    }
+    if (srcs.size() > 1) {
+      r += "## Per source\n\nEach source's styles (those only it contributes in bold) and the independent classifier's accuracy on the generated test-path walks of them (every style trains the classifier on all its sources' takes, so for a style only one source has, this is whether the walks look like that source's takes).\n\n"
+           "| source | styles | generated acc (%), all its styles | generated acc (%), its own styles |\n|---|---|---|---|\n";
+      for (size_t k = 0; k < srcs.size(); ++k) {
+        std::string names;
+        int c_all = 0, t_all = 0, c_own = 0, t_own = 0;
+        for (int s : of[k]) {
+          const bool own = sources_of[s].size() == 1;
+          names += (names.empty() ? "" : ", ") + (own ? "**" + d.styles[s] + "**" : d.styles[s]);
+          c_all += gen.correct[s], t_all += gen.total[s];
+          if (own) c_own += gen.correct[s], t_own += gen.total[s];
+        }
+        r += "| " + srcs[k] + " | " + names + " | " + (t_all ? fmt(100.0 * c_all / t_all, 1) : "-") + " | " + (t_own ? fmt(100.0 * c_own / t_own, 1) : "-") + " |\n";
+      }
+      r += "\n";
+    }
+  }
   r += "## Confusion matrix (generated clips)\n\n![confusion](confusion.png)\n\n";
   r += "## Style map: PCA of the mean w per style\n\n![pca](pca.png)\n\nThe first two components hold " + fmt(100 * var2, 0) + " % of the variance.\n\n";
   r += "## Interpolation: " + d.styles[ia] + " to " + d.styles[ib] + " (the pair farthest apart in w)\n\n| " + d.styles[ia] + " : " + d.styles[ib] +

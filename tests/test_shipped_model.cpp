@@ -1,6 +1,7 @@
-// Tests of the shipped default model (models/default.safetensors, F16).
+// Tests of the shipped models (models/default.safetensors and models/wide.safetensors, F16).
 #include <catch2/catch.hpp>
 #include <cmath>
+#include <map>
 
 #include "curve.h"
 #include "gait.h"
@@ -16,12 +17,13 @@ struct Shipped {
   std::string bytes;
   mg::Model model;
 };
-const Shipped& shipped() {
-  static Shipped s;
+const Shipped& shipped(const std::string& name = "default") {
+  static std::map<std::string, Shipped> all;
+  Shipped& s = all[name];
   if (s.bytes.empty()) {
-    s.bytes = read_src("models/default.safetensors");
+    s.bytes = read_src("models/" + name + ".safetensors");
     mg::Status st = mg::model_load(reinterpret_cast<const uint8_t*>(s.bytes.data()), s.bytes.size(), &s.model);
-    INFO(st.message());
+    INFO(name << ": " << st.message());
     REQUIRE(st.ok());
   }
   return s;
@@ -41,40 +43,55 @@ const Retarget& bandai() {
 }
 }  // namespace
 
-TEST_CASE("shipped model: metadata says what it is and its licence", "[shipped]") {
-  const mg::Model& m = shipped().model;
-  CHECK(m.config.name == "default");
-  CHECK(m.styles.size() == 16);
-  CHECK(m.f16);
-  CHECK(m.license.find("CC BY-NC 4.0") != std::string::npos);
-  CHECK(shipped().bytes.size() <= 2u * 1024 * 1024);
+TEST_CASE("shipped model: metadata says what it is, its licence and its styles' sources", "[shipped]") {
+  for (const auto& [name, styles] : {std::pair<std::string, size_t>{"default", 16}, {"wide", 24}}) {
+    INFO(name);
+    const mg::Model& m = shipped(name).model;
+    CHECK(m.config.name == name);
+    CHECK(m.styles.size() == styles);
+    CHECK(m.f16);
+    CHECK(m.license.find("CC BY-NC 4.0") != std::string::npos);
+    CHECK(m.license.find("non-commercial") != std::string::npos);
+    CHECK(shipped(name).bytes.size() <= 2u * 1024 * 1024);
+    REQUIRE(m.style_sources.size() == styles);
+    REQUIRE(m.gait.size() == styles);
+    for (size_t s = 0; s < styles; ++s) CHECK(m.style_sources[s].find("bandai-namco") + m.style_sources[s].find("xia") + m.style_sources[s].find("cmu") != 3 * std::string::npos);
+  }
+  // The wide model's label map: Xia's neutral is normal, CMU 142's happy joins Bandai's.
+  const mg::Model& w = shipped("wide").model;
+  CHECK(w.style_sources[w.style_index("normal")].find("xia (neutral)") != std::string::npos);
+  CHECK(w.style_sources[w.style_index("happy")].find("cmu142-stylelearning (happy)") != std::string::npos);
+  CHECK(w.license.find("mocap.cs.cmu.edu") != std::string::npos);
 }
 
 // F16 weights against the trainer's F32 outputs: the documented tolerance is
 // 1e-2 of the output range (F16 keeps 11 significant bits).
 TEST_CASE("shipped model: both backends match the golden vectors within the F16 tolerance", "[shipped][golden]") {
-  const mg::Model& m = shipped().model;
-  std::string gb = read_src("models/default.golden.safetensors");
-  mg::StFile g;
-  REQUIRE(mg::safetensors_parse(reinterpret_cast<const uint8_t*>(gb.data()), gb.size(), &g).ok());
-  auto get = [&](const std::string& n) {
-    std::vector<float> v;
-    REQUIRE(g.find(n));
-    REQUIRE(mg::safetensors_to_f32(g, *g.find(n), &v).ok());
-    return v;
-  };
-  for (mg::Backend b : {mg::Backend::Portable, mg::Backend::Xnnpack}) {
-    if (!mg::backend_available(b)) continue;
-    mg::Generator gen;
-    REQUIRE(gen.init(m, 256, b).ok());
-    for (const char* c : {"case0", "case1"}) {
-      std::vector<float> f = get(std::string(c) + ".features"), w = get(std::string(c) + ".w"), ref = get(std::string(c) + ".output");
-      REQUIRE(gen.forward(f.data(), static_cast<int>(f.size() / m.config.input_rows()), w.data()).ok());
-      double scale = 0, worst = 0;
-      for (float r : ref) scale = std::max(scale, static_cast<double>(std::fabs(r)));
-      for (size_t i = 0; i < ref.size(); ++i) worst = std::max(worst, std::fabs(gen.output()[i] - ref[i]) / scale);
-      INFO(mg::backend_name(b) << " " << c << " max error / range " << worst);
-      CHECK(worst <= 1e-2);
+  for (const std::string name : {"default", "wide"}) {
+    INFO(name);
+    const mg::Model& m = shipped(name).model;
+    std::string gb = read_src("models/" + name + ".golden.safetensors");
+    mg::StFile g;
+    REQUIRE(mg::safetensors_parse(reinterpret_cast<const uint8_t*>(gb.data()), gb.size(), &g).ok());
+    auto get = [&](const std::string& n) {
+      std::vector<float> v;
+      REQUIRE(g.find(n));
+      REQUIRE(mg::safetensors_to_f32(g, *g.find(n), &v).ok());
+      return v;
+    };
+    for (mg::Backend b : {mg::Backend::Portable, mg::Backend::Xnnpack}) {
+      if (!mg::backend_available(b)) continue;
+      mg::Generator gen;
+      REQUIRE(gen.init(m, 256, b).ok());
+      for (const char* c : {"case0", "case1"}) {
+        std::vector<float> f = get(std::string(c) + ".features"), w = get(std::string(c) + ".w"), ref = get(std::string(c) + ".output");
+        REQUIRE(gen.forward(f.data(), static_cast<int>(f.size() / m.config.input_rows()), w.data()).ok());
+        double scale = 0, worst = 0;
+        for (float r : ref) scale = std::max(scale, static_cast<double>(std::fabs(r)));
+        for (size_t i = 0; i < ref.size(); ++i) worst = std::max(worst, std::fabs(gen.output()[i] - ref[i]) / scale);
+        INFO(mg::backend_name(b) << " " << c << " max error / range " << worst);
+        CHECK(worst <= 1e-2);
+      }
     }
   }
 }

@@ -222,3 +222,58 @@ test('phone-sized layout and in-page benchmark', async () => {
   assert.deepEqual(errors, []);
   await page.close();
 });
+
+// Issue 13 (3): the model picker. The page offers every shipped model, the
+// link keeps the choice (m=), a link names a model the page has not: said,
+// and the walk made with the default.
+test('the model picker switches models, the link keeps it, an unknown model falls back', async () => {
+  const { page, errors } = await openPage(browser, srv.url);
+  const ids = await page.evaluate(() => Array.from(document.querySelectorAll('#model option'), (o) => o.value));
+  assert.deepEqual(ids, ['default', 'wide'], 'the page offers both shipped models');
+  const before = await page.evaluate(() => document.querySelectorAll('#sliders input').length);
+  await page.evaluate(() => { location.hash = window.__mgCore.urlEncode({ model: 'default', path: [0, 0, 6, 0], style: 'happy', speed: 0, seed: 1, strength: 1 }); });
+  await page.waitForFunction(() => window.__mg.generatedFor && window.__mg.generatedFor.includes('s=happy'), null, { timeout: 10000 });
+  await page.selectOption('#model', 'wide');
+  await page.waitForFunction(() => window.__mg.model === 'wide' && /m=wide/.test(location.hash) && window.__mg.generatedFor === location.hash, null, { timeout: 20000 });
+  const after = await page.evaluate(() => ({
+    sliders: document.querySelectorAll('#sliders input').length, style: window.__mg.state.style, status: document.getElementById('status').textContent,
+    licence: document.getElementById('licence').textContent, title: document.querySelector('#sliders label').title,
+  }));
+  assert.equal(before, 16);
+  assert.equal(after.sliders, 24, 'the wide model has 24 styles');
+  assert.equal(after.style, 'happy', 'a style both models have stays');
+  assert.match(after.status, /model wide: 24 styles/);
+  assert.match(after.licence, /non-commercial/);
+  assert.match(after.title, /bandai-namco-(1|2) \(/, 'a slider names where its style comes from');
+  assert.ok(await page.evaluate(() => window.__mg.frames) > 30);
+  await page.waitForTimeout(300);
+  await page.screenshot({ path: `${art}/page_model_picker.png` });
+  // A wide-only style, then the link in a fresh page opens the wide model with it.
+  await page.fill('#expr', 'catwalk');
+  await page.waitForFunction(() => /s=catwalk/.test(location.hash) && window.__mg.generatedFor === location.hash, null, { timeout: 10000 });
+  const link = await page.evaluate(() => location.href);
+  const fresh = await openPage(browser, link);
+  await fresh.page.waitForFunction(() => window.__mg.model === 'wide' && window.__mg.generatedFor === location.hash, null, { timeout: 20000 });
+  assert.equal(await fresh.page.evaluate(() => window.__mg.state.style), 'catwalk');
+  assert.equal(await fresh.page.evaluate(() => document.getElementById('model').value), 'wide');
+  // Back to the default: catwalk is not one of its styles, so it says so and walks normal.
+  await fresh.page.selectOption('#model', 'default');
+  await fresh.page.waitForFunction(() => window.__mg.model === 'default' && window.__mg.generatedFor === location.hash, null, { timeout: 20000 });
+  assert.equal(await fresh.page.evaluate(() => window.__mg.state.style), 'normal');
+  assert.match(await fresh.page.locator('#message').textContent(), /'catwalk' is not a style of model 'default'/);
+  await fresh.page.close();
+  // A link naming a model this page does not have.
+  const bad = link.replace('m=wide', 'm=huge');
+  const other = await openPage(browser, srv.url);
+  await other.page.evaluate((h) => { location.href = h; }, bad);
+  await other.page.waitForFunction(() => /this page does not have/.test(document.getElementById('message').textContent), null, { timeout: 20000 });
+  const msg = await other.page.locator('#message').textContent();
+  assert.match(msg, /model 'huge', which this page does not have \(it has default, wide\); using 'default'/);
+  assert.equal(await other.page.evaluate(() => window.__mg.model), 'default');
+  assert.match(await other.page.evaluate(() => location.hash), /m=default/);
+  assert.deepEqual(other.errors, []);
+  await other.page.close();
+  assert.deepEqual(errors, []);
+  assert.deepEqual(fresh.errors, []);
+  await page.close();
+});

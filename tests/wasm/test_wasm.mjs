@@ -158,9 +158,18 @@ test('bad arguments are errors returned as values, never throws', () => {
   assert.match(mg.bvh(30), /^HIERARCHY/);
 });
 
-test('the shipped model matches its golden vectors in WebAssembly (Winograd layers included)', () => {
+test('the shipped models match their golden vectors in WebAssembly (Winograd layers included)', () => {
   // F16 weights against the trainer's F32 outputs: the tolerance of the
   // native shipped-model test, 1e-2 of the output range.
-  assert.equal(mg.load(bytes('models/default.safetensors')), true, mg.lastError());
-  checkGolden('models/default.golden.safetensors', 1e-2);
+  for (const name of ['default', 'wide']) {
+    assert.equal(mg.load(bytes(`models/${name}.safetensors`)), true, mg.lastError());
+    checkGolden(`models/${name}.golden.safetensors`, 1e-2);
+    // What the page's model picker shows: the name, the licence, each style's sources.
+    const info = mg.modelInfo();
+    assert.equal(info.name, name);
+    assert.match(info.license, /non-commercial/);
+    assert.equal(info.sources.length, mg.styles().length);
+    assert.match(info.sources[Array.from(mg.styles()).indexOf('normal')], /bandai-namco-1 \(normal\)/);
+  }
+  assert.equal(mg.styles().length, 24);
 });
