@@ -184,10 +184,10 @@ struct Agg {
 };
 
 struct GaitAgg {
-  Agg speed, cadence, knee, still, cspeed, spikes, acc, rep, crep, swing, lean, pen, flt;
+  Agg speed, cadence, cadence_speed, knee, still, cspeed, spikes, acc, rep, crep, swing, lean, pen, flt;
   void add(const GaitMeasures& g) {
     speed.add(g.speed);
-    if (g.steps >= 4) cadence.add(g.cadence);
+    if (g.steps >= 4) cadence.add(g.cadence), cadence_speed.add(g.speed);  // cadence and the speed of the same takes
     knee.add(g.knee_range);
     still.add(100 * g.toe_still);
     cspeed.add(g.contact_speed);
@@ -275,7 +275,8 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
   const double beta = within_style_slope(cad_logs, 0.2, 1.0, 0.5);
   const double knee_beta = within_style_slope(knee_logs, 0.0, 1.0, 0.0);
   const double still_beta = within_style_slope(still_logs, -1.0, 0.0, 0.0);  // faster walking, shorter stance
-  auto real_cadence_at = [&](int s, double v) { return real[s].cadence.median() * std::pow(v / real[s].speed.median(), beta); };
+  // A style's cadence is scaled from the median speed of the takes it was measured on (a 2 s take has too few steps for one).
+  auto real_cadence_at = [&](int s, double v) { return real[s].cadence.median() * std::pow(v / real[s].cadence_speed.median(), beta); };
   auto real_knee_at = [&](int s, double v) { return real[s].knee.median() * std::pow(v / real[s].speed.median(), knee_beta); };
   auto real_still_at = [&](int s, double v) { return real[s].still.median() * std::pow(v / real[s].speed.median(), still_beta); };
 
