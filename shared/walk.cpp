@@ -56,8 +56,8 @@ void leg_move(const GaitJoints& gj, int side, Vec3* P, Vec3 d) {
 // m/s: a locked toe slower than the first is pulled onto the floor, one
 // faster than the second (lifting off) keeps its height.
 constexpr double kStillSpeed = 0.15, kLiftSpeed = 0.5;
-// A planted toe's height is bounded to this share of lock_residual (real
-// planted toes sit within 1-2 mm of the floor at the median).
+// A planted toe's height is bounded to this share of lock_residual (the
+// real takes' still toes: median height 0-5 mm).
 constexpr double kHeightResidual = 0.25;
 
 // Toes never below the floor after resampling: the rigid solve gives each
@@ -136,10 +136,10 @@ void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w) {
         // The toe keeps the network's own small motion about the anchor (a
         // foot rolls and pivots: real toes move 1-15 cm/s while down), softly
         // bounded to lock_residual: o' = o r / sqrt(r^2 + |o|^2). Its height
-        // above the floor the same way where it is still (real planted toes
-        // sit within 1 cm of the floor, the network's up to the contact
-        // height), fading out as it speeds up to lift off: pulling a lifting
-        // toe down straightens the knee that swings it.
+        // above the floor the same way, to kHeightResidual of it, where it
+        // is still (the network holds planted toes up to the contact height),
+        // fading out as it speeds up to lift off: pulling a lifting toe down
+        // straightens the knee that swings it.
         Vec3 o = P(k, toe) - anchor;
         o.y = 0;
         auto keep = [](double len, double r) { return r > 0 ? r / std::sqrt(r * r + len * len) : 0.0; };
