@@ -886,14 +886,12 @@ Status eval_run(const EvalOptions& o) {
   {  // Per source: does a style learned from one dataset look like that dataset's takes (the classifier learned them)?
     std::vector<std::string> srcs;
     std::vector<std::vector<int>> of;  // per source: its styles
-    std::vector<std::vector<int>> sources_of(S);
+    std::vector<int> n_sources(S, 0);  // per style: how many sources have it
     for (const Clip& c : d.clips) {
       if (c.source.empty()) continue;
       size_t k = std::find(srcs.begin(), srcs.end(), c.source) - srcs.begin();
       if (k == srcs.size()) srcs.push_back(c.source), of.emplace_back();
-      if (std::find(of[k].begin(), of[k].end(), c.style) == of[k].end()) of[k].push_back(c.style);
-      if (std::find(sources_of[c.style].begin(), sources_of[c.style].end(), static_cast<int>(k)) == sources_of[c.style].end())
-        sources_of[c.style].push_back(static_cast<int>(k));
+      if (std::find(of[k].begin(), of[k].end(), c.style) == of[k].end()) of[k].push_back(c.style), ++n_sources[c.style];
     }
     if (srcs.size() > 1) {
       r += "## Per source\n\nEach source's styles (those only it contributes in bold) and the independent classifier's accuracy on the generated test-path walks of them (every style trains the classifier on all its sources' takes, so for a style only one source has, this is whether the walks look like that source's takes).\n\n"
@@ -902,7 +900,7 @@ Status eval_run(const EvalOptions& o) {
         std::string names;
         int c_all = 0, t_all = 0, c_own = 0, t_own = 0;
         for (int s : of[k]) {
-          const bool own = sources_of[s].size() == 1;
+          const bool own = n_sources[s] == 1;
           names += (names.empty() ? "" : ", ") + (own ? "**" + d.styles[s] + "**" : d.styles[s]);
           c_all += gen.correct[s], t_all += gen.total[s];
           if (own) c_own += gen.correct[s], t_own += gen.total[s];
