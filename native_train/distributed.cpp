@@ -2,6 +2,7 @@
 #include "distributed.h"
 
 #include <arpa/inet.h>
+#include <csignal>
 #include <netdb.h>
 #include <sys/socket.h>
 #include <unistd.h>
@@ -131,6 +132,9 @@ Status Dist::init(const DistOptions& o) {
   world_ = o.world_size;
   rank_ = o.rank;
   if (o.world_size == 1) return Status();
+  // A write to the socket of a peer that died raises SIGPIPE, which would kill this rank (exit 141)
+  // instead of failing into the error below. (Python, where Gloo usually runs, ignores it at start.)
+  std::signal(SIGPIPE, SIG_IGN);
   const std::string where = o.master_addr + ":" + std::to_string(o.master_port);
   std::string local;
   if (o.ifname.empty()) MG_TRY(local_address_towards(o.master_addr, o.master_port, &local));

@@ -428,10 +428,18 @@ TEST_CASE("trainer: a rank that dies or never comes stops the others with an err
   CHECK(err.find("rank 0: iteration") != std::string::npos);
   CHECK(err.find("a peer stopped") != std::string::npos);
   // A peer that never arrives: rank 0 alone gives up after the timeout.
+  // While it waits, its SIGPIPE is ignored: a write to a dead peer's socket must fail into that
+  // error, not kill the rank (exit 141, which the kill above can race into).
   const auto t1 = std::chrono::steady_clock::now();
-  const int rc = std::system(("OPENBLAS_NUM_THREADS=1 timeout 60 '" + std::string(MG_BIN) + "' train --config '" + src_path("configs/tiny.json") + "' --data '" +
-                              tiny_dataset() + "' --iters 5 --world-size 2 --rank 0 --master-port " + std::to_string(test_port(6)) + " --dist-timeout 3 --out '" +
-                              run + "_alone' 2> '" + log + "'").c_str());
+  const std::string ign = run + ".sigign";
+  const int rc = std::system(("OPENBLAS_NUM_THREADS=1 '" + std::string(MG_BIN) + "' train --config '" + src_path("configs/tiny.json") + "' --data '" + tiny_dataset() +
+                              "' --iters 5 --world-size 2 --rank 0 --master-port " + std::to_string(test_port(6)) + " --dist-timeout 3 --out '" + run +
+                              "_alone' 2> '" + log + "' & p=$!; rm -f '" + ign + "'; for i in $(seq 1200); do st=$(cat /proc/$p/status 2>/dev/null) || break; " +
+                              "echo \"$st\" | grep -q '^State:.*zombie' && break; v=$(echo \"$st\" | sed -n 's/^SigIgn:\\s*//p'); if [ $((0x$v & 4096)) -ne 0 ]; then echo pipe > '" + ign + "'; fi; sleep 0.05; done; wait $p")
+                                 .c_str());
+  std::string ignored;
+  mg::file_read(ign, &ignored, 64);
+  CHECK(ignored == "pipe\n");
   mg::file_read(log, &err, 1 << 20);
   INFO(err);
   CHECK(WEXITSTATUS(rc) == 1);
