@@ -82,6 +82,37 @@ bool feet_above_floor(const GaitJoints& gj, Vec3* positions, int frames, int J) 
   return moved;
 }
 
+// Walking always has a foot down: where the network holds both toes above
+// the floor (fast walks of slow styles floated 1-2 cm), the whole body is
+// lowered by g <= the lower toe's height: that height eroded over
+// +-kGroundFrames, then averaged over as many (each average is of values no
+// larger than the height at its centre, so no toe goes below the floor, and
+// g is smooth). A rigid move: bone lengths stay.
+constexpr int kGroundFrames = 2;
+void ground_body(const GaitJoints& gj, Vec3* positions, int frames, int J) {
+  const int r = kGroundFrames;
+  std::vector<double> low(frames), eroded(frames);
+  for (int f = 0; f < frames; ++f) {
+    const Vec3* P = positions + static_cast<size_t>(f) * J;
+    low[f] = std::max(0.0, std::min(P[gj.toe[0]].y, P[gj.toe[1]].y));
+  }
+  for (int f = 0; f < frames; ++f) {
+    double m = low[f];
+    for (int k = std::max(0, f - r); k <= std::min(frames - 1, f + r); ++k) m = std::min(m, low[k]);
+    eroded[f] = m;
+  }
+  for (int f = 0; f < frames; ++f) {
+    double sum = 0, wsum = 0;
+    for (int k = std::max(0, f - r); k <= std::min(frames - 1, f + r); ++k) {
+      const double wk = r + 1 - std::abs(k - f);  // triangular
+      sum += wk * eroded[k];
+      wsum += wk;
+    }
+    Vec3* P = positions + static_cast<size_t>(f) * J;
+    for (int j = 0; j < J; ++j) P[j].y -= sum / wsum;
+  }
+}
+
 }  // namespace
 
 void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w) {
@@ -90,6 +121,7 @@ void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w) {
   GaitJoints gj = gait_joints(s);
   if (!gj.ok || T < 3) return;
   auto P = [&](int f, int j) -> Vec3& { return w->positions[static_cast<size_t>(f) * J + j]; };
+  if (opt.foot_cleanup) ground_body(gj, w->positions.data(), T, J);
   for (int side = 0; side < 2; ++side) {
     const int toe = gj.toe[side];
     // Planted: the toe near the floor and not swinging (a swinging toe that

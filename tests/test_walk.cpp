@@ -262,6 +262,7 @@ TEST_CASE("walk: foot cleanup puts a still toe on the floor, not a lifting one",
       w.positions[f * w.joints + knee] = {0.1 + x, 0.5, 0.15};
       w.positions[f * w.joints + ank] = {0.1 + x, 0.12, 0};
       w.positions[f * w.joints + toe] = {0.1 + x, 0.04, 0.12};
+      w.positions[f * w.joints + s.find("RightToe")] = {-0.1, 0, 0.12};  // the other foot down
     }
     mg::walk_foot_cleanup(s, mg::WalkOptions(), &w);
     return w;
@@ -279,6 +280,41 @@ TEST_CASE("walk: foot cleanup puts a still toe on the floor, not a lifting one",
     CHECK(mg::norm(still.positions[f * still.joints + ank] - still.positions[f * still.joints + knee]) == Approx(std::sqrt(0.38 * 0.38 + 0.0225)).epsilon(1e-9));
     CHECK(mg::norm(still.positions[f * still.joints + toe] - still.positions[f * still.joints + ank]) == Approx(std::sqrt(0.08 * 0.08 + 0.0144)).epsilon(1e-9));
   }
+}
+
+TEST_CASE("walk: foot cleanup lowers a body that floats with both toes up onto the lower toe, smoothly", "[walk]") {
+  mg::Skeleton s;
+  REQUIRE(mg::skeleton_parse(read_src("data/skeletons/canonical.tsv"), &s).ok());
+  const int lt = s.find("LeftToe"), rt = s.find("RightToe");
+  mg::Walk w;
+  w.frames = 30;
+  w.joints = s.size();
+  w.fps = 15;
+  w.positions.assign(static_cast<size_t>(w.frames) * w.joints, mg::Vec3{0, 1, 0});
+  // Both toes swing past each other 2 to 6 cm above the floor (1.5 m/s: never planted).
+  auto lift = [](int f) { return 0.04 + 0.02 * std::sin(f * 0.9); };
+  for (int f = 0; f < w.frames; ++f) {
+    w.positions[f * w.joints + lt] = {0.1 * f, lift(f), 0.1};
+    w.positions[f * w.joints + rt] = {0.1 * f, lift(f + 3), -0.1};
+  }
+  const mg::Walk before = w;
+  mg::walk_foot_cleanup(s, mg::WalkOptions(), &w);
+  std::vector<double> drop(w.frames), lows(w.frames), lows_before(w.frames);
+  for (int f = 0; f < w.frames; ++f) {
+    CAPTURE(f);
+    drop[f] = before.positions[f * w.joints].y - w.positions[f * w.joints].y;
+    for (int j = 0; j < w.joints; ++j) {  // a rigid move down
+      CHECK(w.positions[f * w.joints + j].x == before.positions[f * w.joints + j].x);
+      CHECK(before.positions[f * w.joints + j].y - w.positions[f * w.joints + j].y == Approx(drop[f]).margin(1e-12));
+    }
+    lows[f] = std::min(w.positions[f * w.joints + lt].y, w.positions[f * w.joints + rt].y);
+    lows_before[f] = std::min(lift(f), lift(f + 3));
+    CHECK(lows[f] >= -1e-12);  // never into the floor
+  }
+  std::sort(lows.begin(), lows.end());
+  std::sort(lows_before.begin(), lows_before.end());
+  CHECK(lows[w.frames / 2] < 0.25 * lows_before[w.frames / 2]);  // median float 2.5 cm before, 0.5 after
+  for (int f = 1; f + 1 < w.frames; ++f) CHECK(std::fabs(drop[f + 1] - 2 * drop[f] + drop[f - 1]) * w.fps * w.fps < 3);  // m/s^2
 }
 
 TEST_CASE("walk: Euler export round-trips rotations", "[walk][bvh]") {
