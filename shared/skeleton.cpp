@@ -9,6 +9,20 @@
 namespace mg {
 namespace {
 
+// The 5th percentile of the lowest joint over the clip: the floor's height.
+double floor_height(const Motion& m) {
+  if (m.num_frames == 0) return 0;
+  std::vector<double> lowest(m.num_frames);
+  for (int f = 0; f < m.num_frames; ++f) {
+    double lo = 1e300;
+    for (int j = 0; j < m.num_joints; ++j) lo = std::min(lo, m.at(f, j).y);
+    lowest[f] = lo;
+  }
+  std::nth_element(lowest.begin(), lowest.begin() + lowest.size() / 20, lowest.end());
+  return lowest[lowest.size() / 20];
+}
+
+
 // Splits TSV text into lines of fields; drops comments and blank lines.
 struct TsvLine {
   int number;
@@ -143,21 +157,10 @@ Status motion_from_bvh(const Bvh& bvh, const Skeleton& canon, const JointMap& ma
   m.num_joints = canon.size();
   m.fps = 1.0 / bvh.frame_time;
   m.positions.resize(static_cast<size_t>(m.num_frames) * m.num_joints);
-  std::vector<double> lowest(m.num_frames);
-  for (int f = 0; f < m.num_frames; ++f) {
-    double lo = 1e300;
-    for (int j = 0; j < m.num_joints; ++j) {
-      Vec3 p = world[static_cast<size_t>(f + first) * nj + src[j]] * map.scale;
-      m.at(f, j) = p;
-      lo = std::min(lo, p.y);
-    }
-    lowest[f] = lo;
-  }
+  for (int f = 0; f < m.num_frames; ++f)
+    for (int j = 0; j < m.num_joints; ++j) m.at(f, j) = world[static_cast<size_t>(f + first) * nj + src[j]] * map.scale;
   if (map.floor_auto) {
-    std::vector<double> s = lowest;
-    size_t k = s.size() / 20;
-    std::nth_element(s.begin(), s.begin() + k, s.end());
-    double floor = s[k];
+    const double floor = floor_height(m);
     for (Vec3& p : m.positions) p.y -= floor;
   }
   *out = std::move(m);
@@ -177,6 +180,38 @@ std::vector<double> motion_bone_lengths(const Motion& m, const Skeleton& canon) 
   return len;
 }
 
+namespace {
+
+// Puts each foot's planted toe at the floor: its median height over the
+// frames it is still (< 15 cm/s over the ground) is taken off by pitching the toe about the
+// ankle (toe' = ankle + L unit(toe - ankle - (0, h, 0)), L kept), in every
+// frame. A source's toe joint can sit centimetres above the floor on one foot
+// only (CMU 142: the right toe 3-4 cm above the left when planted), which a
+// style would otherwise learn as floating.
+void level_planted_toes(const Skeleton& canon, double floor, Motion* m) {
+  const double kStill = 0.15;  // m/s
+  for (const char* side : {"Left", "Right"}) {
+    const int ankle = canon.find(std::string(side) + "Foot"), toe = canon.find(std::string(side) + "Toe");
+    if (ankle < 0 || toe < 0 || canon.parents[toe] != ankle || m->num_frames < 3) continue;
+    std::vector<double> h;
+    for (int f = 0; f < m->num_frames; ++f) {
+      const int a = std::max(f - 1, 0), b = std::min(f + 1, m->num_frames - 1);
+      const Vec3 d = m->at(b, toe) - m->at(a, toe);
+      if (std::hypot(d.x, d.z) * m->fps / (b - a) < kStill) h.push_back(m->at(f, toe).y - floor);
+    }
+    if (h.size() < 5) continue;
+    std::nth_element(h.begin(), h.begin() + h.size() / 2, h.end());
+    const double lift = h[h.size() / 2];
+    for (int f = 0; f < m->num_frames; ++f) {
+      const Vec3 a = m->at(f, ankle), d = m->at(f, toe) - a, e = d - Vec3{0, lift, 0};
+      const double len = norm(d), el = norm(e);
+      if (el > 1e-9) m->at(f, toe) = a + e * (len / el);
+    }
+  }
+}
+
+}  // namespace
+
 double motion_retarget(const Skeleton& canon, const std::vector<double>& lengths, Motion* m) {
   const int J = canon.size();
   if (m->num_frames == 0 || m->num_joints != J || static_cast<int>(lengths.size()) != J) return 1.0;
@@ -190,10 +225,8 @@ double motion_retarget(const Skeleton& canon, const std::vector<double>& lengths
     for (int j = 1; j < J; ++j) leg_own += own[j], leg_new += lengths[j];
   const double k = leg_own > 1e-6 && leg_new > 1e-6 ? leg_new / leg_own : 1.0;
   std::vector<Vec3> src(J);
-  std::vector<double> lowest(m->num_frames);
   for (int f = 0; f < m->num_frames; ++f) {
     for (int j = 0; j < J; ++j) src[j] = m->at(f, j);
-    double lo = 1e300;
     for (int j = 0; j < J; ++j) {
       const int p = canon.parents[j];
       if (p < 0) {
@@ -203,12 +236,10 @@ double motion_retarget(const Skeleton& canon, const std::vector<double>& lengths
         const double len = norm(d);
         m->at(f, j) = m->at(f, p) + (len > 1e-9 ? d * (lengths[j] / len) : canon.rest_dir[j] * lengths[j]);
       }
-      lo = std::min(lo, m->at(f, j).y);
     }
-    lowest[f] = lo;
   }
-  std::nth_element(lowest.begin(), lowest.begin() + lowest.size() / 20, lowest.end());
-  const double floor = lowest[lowest.size() / 20];
+  const double floor = floor_height(*m);
+  for (int pass = 0; pass < 3; ++pass) level_planted_toes(canon, floor, m);  // the pitch takes off less than h where the foot is not level
   for (Vec3& p : m->positions) p.y -= floor;
   return k;
 }

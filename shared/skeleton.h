@@ -80,8 +80,10 @@ Motion motion_resample(const Motion& m, double src_fps, double dst_fps);
 // each joint moves along its own bone direction, parents first; the root's
 // translation scales by the ratio of the legs' lengths (hip to knee to
 // ankle, target over the motion's own median), so a longer-legged body takes
-// longer strides instead of sliding; then the floor is put back at y = 0
-// (the 5th percentile of the lowest joint). Returns that leg ratio.
+// longer strides instead of sliding; each foot's planted toe is levelled
+// onto the floor (its median height while still, taken off by pitching the
+// toe about the ankle); then the floor is put back at y = 0 (the 5th
+// percentile of the lowest joint). Returns that leg ratio.
 double motion_retarget(const Skeleton& canon, const std::vector<double>& lengths, Motion* m);
 
 }  // namespace mg

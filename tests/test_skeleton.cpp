@@ -195,6 +195,38 @@ TEST_CASE("skeleton: every BVH under data/ is sound", "[skeleton][data]") {
   CHECK(files == 114 + 1 + 5);
 }
 
+TEST_CASE("skeleton: retargeting puts both feet's planted toes on the floor", "[skeleton]") {
+  // CMU 142's right toe joint sits 3-4 cm above its left one when planted.
+  mg::Skeleton canon = canonical();
+  mg::Bvh b;
+  REQUIRE(mg::bvh_parse(read_src("data/cmu142-stylelearning/142_03.bvh"), &b).ok());
+  mg::Motion m;
+  REQUIRE(mg::motion_from_bvh(b, canon, joint_map(canon, "cmu_motionbuilder"), &m, 1).ok());
+  m = mg::motion_resample(m, m.fps, 15);
+  auto planted = [&](const mg::Motion& mo, const char* toe_name) {  // median height while the toe is still
+    const int toe = canon.find(toe_name);
+    std::vector<double> h;
+    for (int f = 1; f + 1 < mo.num_frames; ++f) {
+      const mg::Vec3 v = (mo.at(f + 1, toe) - mo.at(f - 1, toe)) * (mo.fps / 2);
+      if (std::hypot(v.x, v.z) < 0.15) h.push_back(mo.at(f, toe).y);
+    }
+    std::sort(h.begin(), h.end());
+    return h[h.size() / 2];
+  };
+  const double gap_before = planted(m, "RightToe") - planted(m, "LeftToe");
+  CHECK(gap_before > 0.02);  // the case is real
+  mg::Motion r = m;
+  mg::motion_retarget(canon, mg::motion_bone_lengths(m, canon), &r);
+  CAPTURE(gap_before, planted(r, "LeftToe"), planted(r, "RightToe"));
+  CHECK(std::fabs(planted(r, "RightToe") - planted(r, "LeftToe")) < 0.005);
+  for (const char* t : {"LeftToe", "RightToe"}) {
+    CHECK(planted(r, t) > -0.005);
+    CHECK(planted(r, t) < 0.01);
+  }
+  const std::vector<double> own = mg::motion_bone_lengths(m, canon), got = mg::motion_bone_lengths(r, canon);
+  for (int j = 0; j < canon.size(); ++j) CHECK(got[j] == Approx(own[j]).margin(1e-9));
+}
+
 TEST_CASE("skeleton: retargeting puts every bone at its target length and scales the stride with the legs", "[skeleton]") {
   mg::Skeleton canon = canonical();
   mg::JointMap map = joint_map(canon, "cmu_motionbuilder");
