@@ -493,12 +493,13 @@ function changed() {
   writeUrl();
   if (!pending) { pending = true; requestAnimationFrame(regenerate); }
 }
-function readUrl() {
+// s: the link's state as decoded once by openLink (null when it could not
+// be, decodeError saying why).
+function readUrl(s, decodeError) {
   const h = location.hash;
   if (!h || h === '#') return false;
   const note = (t) => { linkNote = t; showMessage(t); return false; };
-  const s = mg.urlDecode(h);
-  if (!s) return note(`This link could not be read (${mg.lastError()}); showing the default walk instead.`);
+  if (!s) return note(`This link could not be read (${decodeError}); showing the default walk instead.`);
   // A model this page does not have: said, and the walk made with the one it has.
   const missing = s.model !== modelId && !modelIds.includes(s.model) ? `This link names model '${s.model}', which this page does not have (it has ${modelIds.join(', ')}); using '${modelId}'. ` : '';
   if (!setWeightsFromText(s.style)) return note(`${missing}This link's style could not be used (${mg.lastError()}); showing the default walk instead.`);
@@ -519,10 +520,11 @@ async function openLink() {
   linkNote = '';
   // A link for another model this page has: that model first.
   const want = mg.urlDecode(location.hash || '#');
+  const decodeError = want ? '' : mg.lastError();
   if (want && want.model !== modelId && modelIds.includes(want.model)) {
     try { await loadModel(want.model); } catch (e) { linkNote = `Model '${want.model}' could not be loaded (${e.message || e}); using '${modelId}'.`; }
   }
-  let ok = readUrl();
+  let ok = readUrl(want, decodeError);
   if (ok) {
     syncSliders();
     writeUrl();

@@ -154,6 +154,8 @@ test('hostile URLs show a message and a working default page', async () => {
     const msg = await page.locator('#message').textContent();
     assert.ok(await page.locator('#message').isVisible(), `no message for ${h.slice(0, 40)}`);
     assert.match(msg, /could not|no path|link/i);
+    // An unreadable link says why (the decoder's reason, not an empty or stale one).
+    if (/could not be read/.test(msg)) assert.match(msg, /could not be read \([^)\s][^)]*\)/);
     assert.equal(await page.evaluate(() => window.__mg.ready), true);
     assert.ok(await page.evaluate(() => window.__mg.frames) > 30, 'the default walk is shown');
     assert.deepEqual(errors, []);
