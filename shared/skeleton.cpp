@@ -22,6 +22,34 @@ double floor_height(const Motion& m) {
   return lowest[lowest.size() / 20];
 }
 
+// Puts each foot's planted toe at the floor: its median height h over the
+// frames it moves slower than 15 cm/s over the ground is taken off by
+// pitching the toe about the ankle (toe' = ankle + L unit(toe - ankle -
+// (0, h, 0)), L kept), in every frame. A source's toe joint can sit
+// centimetres above the floor on one foot only (CMU 142: the right toe 3 cm
+// above the left when planted), which a style would otherwise learn as
+// floating.
+void level_planted_toes(const Skeleton& canon, double floor, Motion* m) {
+  const double kStill = 0.15;  // m/s
+  for (const char* side : {"Left", "Right"}) {
+    const int ankle = canon.find(std::string(side) + "Foot"), toe = canon.find(std::string(side) + "Toe");
+    if (ankle < 0 || toe < 0 || canon.parents[toe] != ankle || m->num_frames < 3) continue;
+    std::vector<double> h;
+    for (int f = 0; f < m->num_frames; ++f) {
+      const int a = std::max(f - 1, 0), b = std::min(f + 1, m->num_frames - 1);
+      const Vec3 d = m->at(b, toe) - m->at(a, toe);
+      if (std::hypot(d.x, d.z) * m->fps / (b - a) < kStill) h.push_back(m->at(f, toe).y - floor);
+    }
+    if (h.size() < 5) continue;
+    std::nth_element(h.begin(), h.begin() + h.size() / 2, h.end());
+    const double lift = h[h.size() / 2];
+    for (int f = 0; f < m->num_frames; ++f) {
+      const Vec3 a = m->at(f, ankle), d = m->at(f, toe) - a, e = d - Vec3{0, lift, 0};
+      const double len = norm(d), el = norm(e);
+      if (el > 1e-9) m->at(f, toe) = a + e * (len / el);
+    }
+  }
+}
 
 // Splits TSV text into lines of fields; drops comments and blank lines.
 struct TsvLine {
@@ -180,37 +208,6 @@ std::vector<double> motion_bone_lengths(const Motion& m, const Skeleton& canon) 
   return len;
 }
 
-namespace {
-
-// Puts each foot's planted toe at the floor: its median height over the
-// frames it is still (< 15 cm/s over the ground) is taken off by pitching the toe about the
-// ankle (toe' = ankle + L unit(toe - ankle - (0, h, 0)), L kept), in every
-// frame. A source's toe joint can sit centimetres above the floor on one foot
-// only (CMU 142: the right toe 3-4 cm above the left when planted), which a
-// style would otherwise learn as floating.
-void level_planted_toes(const Skeleton& canon, double floor, Motion* m) {
-  const double kStill = 0.15;  // m/s
-  for (const char* side : {"Left", "Right"}) {
-    const int ankle = canon.find(std::string(side) + "Foot"), toe = canon.find(std::string(side) + "Toe");
-    if (ankle < 0 || toe < 0 || canon.parents[toe] != ankle || m->num_frames < 3) continue;
-    std::vector<double> h;
-    for (int f = 0; f < m->num_frames; ++f) {
-      const int a = std::max(f - 1, 0), b = std::min(f + 1, m->num_frames - 1);
-      const Vec3 d = m->at(b, toe) - m->at(a, toe);
-      if (std::hypot(d.x, d.z) * m->fps / (b - a) < kStill) h.push_back(m->at(f, toe).y - floor);
-    }
-    if (h.size() < 5) continue;
-    std::nth_element(h.begin(), h.begin() + h.size() / 2, h.end());
-    const double lift = h[h.size() / 2];
-    for (int f = 0; f < m->num_frames; ++f) {
-      const Vec3 a = m->at(f, ankle), d = m->at(f, toe) - a, e = d - Vec3{0, lift, 0};
-      const double len = norm(d), el = norm(e);
-      if (el > 1e-9) m->at(f, toe) = a + e * (len / el);
-    }
-  }
-}
-
-}  // namespace
 
 double motion_retarget(const Skeleton& canon, const std::vector<double>& lengths, Motion* m) {
   const int J = canon.size();
