@@ -23,11 +23,19 @@ export async function launch() {
   });
 }
 
+// Waits until fn(arg) is true in the page, checked every 100 ms by a timer:
+// Playwright's default checks once per drawn frame, and the software-rendered
+// 3-D view draws a few frames a second here, far fewer on a loaded machine
+// (in CI a condition already true went unseen for 10 s).
+export function until(page, fn, arg = null, timeout = 30000) {
+  return page.waitForFunction(fn, arg, { timeout, polling: 100 });
+}
+
 export async function openPage(browser, url, viewport = { width: 1280, height: 860 }) {
   const page = await browser.newPage({ viewport, acceptDownloads: true });
   const errors = [];
   page.on('pageerror', (e) => errors.push(String(e)));
   await page.goto(url);
-  await page.waitForFunction(() => window.__mg && (window.__mg.ready || window.__mg.error), null, { timeout: 30000 });
+  await until(page, () => window.__mg && (window.__mg.ready || window.__mg.error), null, 30000);
   return { page, errors };
 }

@@ -3,7 +3,7 @@
 import test from 'node:test';
 import assert from 'node:assert/strict';
 import { mkdirSync, writeFileSync, readFileSync } from 'node:fs';
-import { startServer, launch, openPage } from './browser.mjs';
+import { startServer, launch, openPage, until } from './browser.mjs';
 
 const web = process.env.MG_WEB, src = process.env.MG_SRC, art = process.env.MG_ARTIFACTS || '/tmp';
 mkdirSync(art, { recursive: true });
@@ -52,14 +52,16 @@ test('a path drawn with the mouse is followed by the skeleton', async () => {
   for (const p of poly.slice(1)) await page.mouse.move(...toPx(...p), { steps: 2 });
   await page.mouse.up();
   const upAt = await page.evaluate(() => performance.now());
-  await page.waitForFunction(() => window.__mg.frames > 40 && !window.__mg.error, null, { timeout: 10000 });
+  await until(page, () => window.__mg.frames > 40 && !window.__mg.error, null, 10000);
   const { positions, frames, joints } = await page.evaluate(() => ({ positions: Array.from(window.__mg.positions), frames: window.__mg.frames, joints: 21 }));
   const d = meanDistance(positions, frames, joints, poly);
   assert.ok(d < 0.25, `mean root distance to the drawn path ${d.toFixed(3)} m`);
   // Issue 12: a new stroke's walk starts at its beginning, not at the old frame.
   // (The frame of a render after the mouse went up: the one before it may still show the old frame.)
-  await page.waitForFunction((t) => window.__mg.frameClock > t, upAt, { timeout: 5000 });
-  const fr = await page.evaluate(() => window.__mg.frame);
+  // The frame is read in the same check that sees the render (a later read
+  // would see the walk played on).
+  const seen = await until(page, (t) => window.__mg.frameClock > t && { frame: window.__mg.frame }, upAt, 5000);
+  const fr = (await seen.jsonValue()).frame;
   assert.ok(fr < 20, `the walk restarts at the new stroke (frame ${fr.toFixed(1)} after it)`);
   await page.close();
 });
@@ -76,7 +78,7 @@ test('the path canvas shows the ground as the 3-D view does: a stroke to the upp
   await page.mouse.down();
   for (let i = 1; i <= 10; i++) await page.mouse.move(...at(0.5 + 0.03 * i, 0.5 - 0.03 * i), { steps: 2 });
   await page.mouse.up();
-  await page.waitForFunction(() => window.__mg.frames > 5 && !window.__mg.error, null, { timeout: 10000 });
+  await until(page, () => window.__mg.frames > 5 && !window.__mg.error, null, 10000);
   const p = await page.evaluate(() => { const pos = window.__mg.positions, J = 21, f = window.__mg.frames - 1; return [pos[f * J * 3], pos[f * J * 3 + 2]]; });
   assert.ok(p[0] > 1 && p[1] < -1, `the walk ends at x ${p[0].toFixed(2)}, z ${p[1].toFixed(2)}; wanted x > 1, z < -1`);
   // Seen from above in three.js (camera over the origin, screen-up = -z), that point is up and to the right.
@@ -119,14 +121,14 @@ test('the mix lives in the URL and a new page restores the same motion', async (
   await page.locator('#sliders input').nth(2).dispatchEvent('input');
   await page.fill('#seed', '42');
   await page.locator('#seed').dispatchEvent('change');
-  await page.waitForFunction((b) => location.href !== b && window.__mg.frames > 0, before);
-  await page.waitForFunction(() => window.__mg.generatedFor === location.hash, null, { timeout: 30000 });  // the last change has run
+  await until(page, (b) => location.href !== b && window.__mg.frames > 0, before);
+  await until(page, () => window.__mg.generatedFor === location.hash, null, 30000);  // the last change has run
   const url = page.url();
   assert.notEqual(url, before);
   assert.match(url, /seed=42/);
   const a = await page.evaluate(() => ({ hash: location.hash, pos: Array.from(window.__mg.positions) }));
   const { page: p2, errors } = await openPage(browser, url);
-  await p2.waitForFunction(() => window.__mg.generatedFor === location.hash, null, { timeout: 30000 });
+  await until(p2, () => window.__mg.generatedFor === location.hash, null, 30000);
   const b = await p2.evaluate(() => ({ hash: location.hash, pos: Array.from(window.__mg.positions) }));
   assert.equal(b.hash, a.hash);
   assert.equal(b.pos.length, a.pos.length);
@@ -177,15 +179,15 @@ test('a link whose walk cannot be made, and a bad link by hashchange, show the d
   assert.equal(await page.evaluate(() => location.hash), def.hash);
   // Now a good, different walk, then a bad link by hashchange.
   await page.selectOption('#preset', 'zigzag');
-  await page.waitForFunction(() => window.__mg.generatedFor === location.hash, null, { timeout: 30000 });
+  await until(page, () => window.__mg.generatedFor === location.hash, null, 30000);
   assert.notDeepEqual(await page.evaluate(() => Array.from(window.__mg.positions)), def.pos);
   for (const bad of ['#v=9&p=AA', '#v=1&sp=5&p=AADAzyQA']) {
     await page.evaluate((h) => { location.hash = h; }, bad);
-    await page.waitForFunction((d) => window.__mg.generatedFor === d, def.hash, { timeout: 30000 });
+    await until(page, (d) => window.__mg.generatedFor === d, def.hash, 30000);
     assert.match(await page.locator('#message').textContent(), /default walk instead/);
     assert.deepEqual(await page.evaluate(() => Array.from(window.__mg.positions)), def.pos, `after ${bad} the default walk plays`);
     await page.selectOption('#preset', 'zigzag');  // a change by the user clears the note
-    await page.waitForFunction(() => window.__mg.generatedFor === location.hash, null, { timeout: 30000 });
+    await until(page, () => window.__mg.generatedFor === location.hash, null, 30000);
     assert.equal(await page.locator('#message').isVisible(), false);
   }
   assert.deepEqual(errors, []);
@@ -234,9 +236,9 @@ test('the model picker switches models, the link keeps it, an unknown model fall
   assert.deepEqual(ids, ['default', 'wide'], 'the page offers both shipped models');
   const before = await page.evaluate(() => document.querySelectorAll('#sliders input').length);
   await page.evaluate(() => { location.hash = window.__mgCore.urlEncode({ model: 'default', path: [0, 0, 6, 0], style: 'happy', speed: 0, seed: 1, strength: 1 }); });
-  await page.waitForFunction(() => window.__mg.generatedFor && window.__mg.generatedFor.includes('s=happy'), null, { timeout: 10000 });
+  await until(page, () => window.__mg.generatedFor && window.__mg.generatedFor.includes('s=happy'), null, 10000);
   await page.selectOption('#model', 'wide');
-  await page.waitForFunction(() => window.__mg.model === 'wide' && /m=wide/.test(location.hash) && window.__mg.generatedFor === location.hash, null, { timeout: 20000 });
+  await until(page, () => window.__mg.model === 'wide' && /m=wide/.test(location.hash) && window.__mg.generatedFor === location.hash, null, 20000);
   const after = await page.evaluate(() => ({
     sliders: document.querySelectorAll('#sliders input').length, style: window.__mg.state.style, status: document.getElementById('status').textContent,
     licence: document.getElementById('licence').textContent, title: document.querySelector('#sliders label').title,
@@ -252,15 +254,15 @@ test('the model picker switches models, the link keeps it, an unknown model fall
   await page.screenshot({ path: `${art}/page_model_picker.png` });
   // A wide-only style, then the link in a fresh page opens the wide model with it.
   await page.fill('#expr', 'catwalk');
-  await page.waitForFunction(() => /s=catwalk/.test(location.hash) && window.__mg.generatedFor === location.hash, null, { timeout: 10000 });
+  await until(page, () => /s=catwalk/.test(location.hash) && window.__mg.generatedFor === location.hash, null, 10000);
   const link = await page.evaluate(() => location.href);
   const fresh = await openPage(browser, link);
-  await fresh.page.waitForFunction(() => window.__mg.model === 'wide' && window.__mg.generatedFor === location.hash, null, { timeout: 20000 });
+  await until(fresh.page, () => window.__mg.model === 'wide' && window.__mg.generatedFor === location.hash, null, 20000);
   assert.equal(await fresh.page.evaluate(() => window.__mg.state.style), 'catwalk');
   assert.equal(await fresh.page.evaluate(() => document.getElementById('model').value), 'wide');
   // Back to the default: catwalk is not one of its styles, so it says so and walks normal.
   await fresh.page.selectOption('#model', 'default');
-  await fresh.page.waitForFunction(() => window.__mg.model === 'default' && window.__mg.generatedFor === location.hash, null, { timeout: 20000 });
+  await until(fresh.page, () => window.__mg.model === 'default' && window.__mg.generatedFor === location.hash, null, 20000);
   assert.equal(await fresh.page.evaluate(() => window.__mg.state.style), 'normal');
   assert.match(await fresh.page.locator('#message').textContent(), /'catwalk' is not a style of model 'default'/);
   await fresh.page.close();
@@ -268,7 +270,7 @@ test('the model picker switches models, the link keeps it, an unknown model fall
   const bad = link.replace('m=wide', 'm=huge');
   const other = await openPage(browser, srv.url);
   await other.page.evaluate((h) => { location.href = h; }, bad);
-  await other.page.waitForFunction(() => /this page does not have/.test(document.getElementById('message').textContent), null, { timeout: 20000 });
+  await until(other.page, () => /this page does not have/.test(document.getElementById('message').textContent), null, 20000);
   const msg = await other.page.locator('#message').textContent();
   assert.match(msg, /model 'huge', which this page does not have \(it has default, wide\); using 'default'/);
   assert.equal(await other.page.evaluate(() => window.__mg.model), 'default');

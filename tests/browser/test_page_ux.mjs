@@ -5,7 +5,7 @@ import test from 'node:test';
 import assert from 'node:assert/strict';
 import { mkdirSync } from 'node:fs';
 import { request } from 'node:http';
-import { startServer, launch, openPage } from './browser.mjs';
+import { startServer, launch, openPage, until } from './browser.mjs';
 
 const web = process.env.MG_WEB, src = process.env.MG_SRC, art = process.env.MG_ARTIFACTS || '/tmp';
 mkdirSync(art, { recursive: true });
@@ -23,7 +23,7 @@ async function openWith(path, viewport) {
   const { page, errors } = await openPage(browser, srv.url, viewport);
   const hash = await page.evaluate((p) => '#' + window.__mgCore.urlEncode({ model: 'default', path: p, style: 'normal', speed: 0, seed: 1, strength: 1 }), path);
   await page.evaluate((h) => { location.hash = h; }, hash);
-  await page.waitForFunction((h) => window.__mg.generatedFor === h, hash, { timeout: 10000 });
+  await until(page, (h) => window.__mg.generatedFor === h, hash, 10000);
   return { page, errors };
 }
 
@@ -58,7 +58,7 @@ for (const [w, h] of [[1440, 900], [1280, 720]]) {
 test('canvases are drawn at the screen resolution (device pixel ratio 2)', async () => {
   const page = await browser.newPage({ viewport: { width: 1280, height: 800 }, deviceScaleFactor: 2 });
   await page.goto(srv.url);
-  await page.waitForFunction(() => window.__mg && window.__mg.ready, null, { timeout: 30000 });
+  await until(page, () => window.__mg && window.__mg.ready, null, 30000);
   await page.waitForTimeout(300);
   for (const id of ['path', 'map', 'scene']) {
     const [w, cw] = await page.evaluate((i) => { const c = document.getElementById(i); return [c.width, c.clientWidth]; }, id);
@@ -86,7 +86,7 @@ test('style map labels stay inside and do not overlap', async () => {
 test('a typed style expression drives the walk, the sliders and the link; a bad one says why inline', async () => {
   const { page } = await openPage(browser, srv.url);
   await page.fill('#expr', 'old - normal + proud');
-  await page.waitForFunction(() => window.__mg.generatedFor === location.hash && /old/.test(window.__mg.state.style), null, { timeout: 10000 });
+  await until(page, () => window.__mg.generatedFor === location.hash && /old/.test(window.__mg.state.style), null, 10000);
   const slider = (name) => page.evaluate((n) => +document.querySelector(`#sliders input[aria-label="${n}"]`).value, name);
   assert.equal(await slider('old'), 1);
   assert.equal(await slider('normal'), -1);
@@ -117,7 +117,7 @@ test('the layer control gives the fine layers another style, keeps it in the lin
   const walk = () => page.evaluate(() => Array.from(window.__mgCore.positions()));
   const plain = await walk();
   await page.selectOption('#fine', 'happy:1');
-  await page.waitForFunction(() => window.__mg.generatedFor === location.hash && /fine=/.test(location.hash), null, { timeout: 10000 });
+  await until(page, () => window.__mg.generatedFor === location.hash && /fine=/.test(location.hash), null, 10000);
   const hash = await page.evaluate(() => location.hash);
   assert.match(hash, /s=coarse=normal:1;fine=happy:1;split=2/);
   assert.equal(await page.inputValue('#expr'), 'coarse=normal:1;fine=happy:1;split=2');
@@ -125,22 +125,23 @@ test('the layer control gives the fine layers another style, keeps it in the lin
   assert.equal(mixed.length, plain.length, 'the coarse style keeps its cadence and speed: the same number of frames');
   assert.ok(mixed.some((v, i) => Math.abs(v - plain[i]) > 0.01), 'the fine layers change the walk');
   await page.locator('#split').fill('1');
-  await page.waitForFunction(() => window.__mg.generatedFor === location.hash && /split=1/.test(location.hash), null, { timeout: 10000 });
+  await until(page, () => window.__mg.generatedFor === location.hash && /split=1/.test(location.hash), null, 10000);
   assert.equal(await page.textContent('#splitv'), '1');
   await page.locator('#stylepanel').screenshot({ path: `${art}/page_layer_mix.png` });
   // The link opens with the layer mix in the controls.
   const link = await page.evaluate(() => location.hash);
+  await page.close();  // one page drawing at a time
   const { page: p2, errors: e2 } = await openPage(browser, srv.url + link);
-  await p2.waitForFunction((h) => window.__mg.generatedFor === h, link, { timeout: 10000 });
+  await until(p2, (h) => window.__mg.generatedFor === h, link, 10000);
   assert.equal(await p2.inputValue('#fine'), 'happy:1');
   assert.equal(await p2.inputValue('#split'), '1');
   assert.equal(await p2.isDisabled('#split'), false);
   // A typed layer mix with a blend on the fine side shows it in the select; back to one style for all layers.
   await p2.fill('#expr', 'coarse=old;fine=happy:0.5,sad:0.5;split=3');
-  await p2.waitForFunction(() => window.__mg.generatedFor === location.hash && /split=3/.test(location.hash), null, { timeout: 10000 });
+  await until(p2, () => window.__mg.generatedFor === location.hash && /split=3/.test(location.hash), null, 10000);
   assert.equal(await p2.inputValue('#fine'), 'happy:0.5,sad:0.5');
   await p2.selectOption('#fine', '');
-  await p2.waitForFunction(() => window.__mg.generatedFor === location.hash && !/fine=/.test(location.hash), null, { timeout: 10000 });
+  await until(p2, () => window.__mg.generatedFor === location.hash && !/fine=/.test(location.hash), null, 10000);
   assert.equal(await p2.isDisabled('#split'), true);
   // A layer mix the model cannot read says why, inline.
   await p2.fill('#expr', 'coarse=old;fine=grumpy');
@@ -148,28 +149,27 @@ test('the layer control gives the fine layers another style, keeps it in the lin
   assert.match(await p2.textContent('#exprerr'), /fine: unknown style 'grumpy'/);
   assert.deepEqual(errors, []);
   assert.deepEqual(e2, []);
-  await page.close();
   await p2.close();
 });
 
 test('clear and a single click leave no walk to play, download or share, and say so; undo and redo by keyboard', async () => {
   const { page } = await openPage(browser, srv.url);
   await page.click('#clear');
-  await page.waitForFunction(() => window.__mg.frames === 0, null, { timeout: 5000 });
+  await until(page, () => window.__mg.frames === 0, null, 5000);
   assert.equal(await page.isDisabled('#download'), true);
   assert.equal(await page.isDisabled('#share'), true);
   assert.equal(await page.isVisible('#empty'), true);
   await page.keyboard.press('Control+z');
-  await page.waitForFunction(() => window.__mg.frames > 30, null, { timeout: 10000 });
+  await until(page, () => window.__mg.frames > 30, null, 10000);
   assert.equal(await page.isDisabled('#download'), false);
   assert.equal(await page.isVisible('#empty'), false);
   await page.keyboard.press('Control+Shift+z');
-  await page.waitForFunction(() => window.__mg.frames === 0, null, { timeout: 10000 });
+  await until(page, () => window.__mg.frames === 0, null, 10000);
   await page.keyboard.press('Control+z');
-  await page.waitForFunction(() => window.__mg.frames > 30, null, { timeout: 10000 });
+  await until(page, () => window.__mg.frames > 30, null, 10000);
   // A single click is one point: no path.
   await page.mouse.click(...(await pathPx(page, 4, 4)));
-  await page.waitForFunction(() => window.__mg.frames === 0, null, { timeout: 5000 });
+  await until(page, () => window.__mg.frames === 0, null, 5000);
   assert.equal(await page.isVisible('#empty'), true);
   await page.close();
 });
@@ -191,14 +191,14 @@ test('the path can be edited from the keyboard', async () => {
   await page.focus('#path');
   for (let i = 0; i < 3; i++) await page.keyboard.press('Enter');
   await page.keyboard.press('ArrowDown');
-  await page.waitForFunction(() => window.__mg.frames > 10, null, { timeout: 10000 });
+  await until(page, () => window.__mg.frames > 10, null, 10000);
   const p = await page.evaluate(() => window.__mg.state.path);
   assert.equal(p.length, 8);
   assert.ok(Math.abs(p[7] - 0.5) < 1e-6, `last point ${p.slice(6)}`);
   await page.focus('#map');
   await page.keyboard.press('ArrowRight');
   await page.keyboard.press('Enter');
-  await page.waitForFunction(() => !/^normal$/.test(window.__mg.state.style), null, { timeout: 5000 });
+  await until(page, () => !/^normal$/.test(window.__mg.state.style), null, 5000);
   await page.close();
 });
 
@@ -206,9 +206,9 @@ test('"link copied" shows next to the button', async () => {
   const ctx = await browser.newContext({ viewport: { width: 1280, height: 800 }, permissions: ['clipboard-read', 'clipboard-write'] });
   const page = await ctx.newPage();
   await page.goto(srv.url);
-  await page.waitForFunction(() => window.__mg && window.__mg.ready, null, { timeout: 30000 });
+  await until(page, () => window.__mg && window.__mg.ready, null, 30000);
   await page.click('#share');
-  await page.waitForFunction(() => document.getElementById('copied').textContent !== '', null, { timeout: 5000 });
+  await until(page, () => document.getElementById('copied').textContent !== '', null, 5000);
   const b = await box(page, '#share'), c = await box(page, '#copied');
   assert.ok(Math.abs(c.y - b.y) < 20 && c.x - (b.x + b.width) < 40, `notice at ${JSON.stringify(c)}, button at ${JSON.stringify(b)}`);
   await ctx.close();
@@ -295,7 +295,7 @@ test('the page loads one minified script bundle, not three.js whole', async (t) 
   const urls = [];
   page.on('request', (r) => urls.push(new URL(r.url()).pathname));
   await page.goto(srv.url);
-  await page.waitForFunction(() => window.__mg && window.__mg.ready, null, { timeout: 30000 });
+  await until(page, () => window.__mg && window.__mg.ready, null, 30000);
   assert.ok(!urls.some((u) => u.includes('/vendor/')), `requested ${urls.join(', ')}`);
   const js = urls.filter((u) => /\.m?js$/.test(u));
   assert.deepEqual(js.sort(), ['/app.js', '/mg_wasm.mjs']);
