@@ -413,18 +413,22 @@ TEST_CASE("trainer: a rank that dies or never comes stops the others with an err
   const std::string run = tmp_dir("dist_dead"), port = std::to_string(test_port(5));
   const std::string cmd = "'" + std::string(MG_BIN) + "' train --config '" + src_path("configs/tiny.json") + "' --data '" +
                           tiny_dataset() + "' --iters 100000000 --batch 8 --world-size 2 --master-port " + port + " --dist-timeout 20 --out '";
-  const std::string log = run + ".log";
-  // Rank 1 is killed 3 s in (mid-run: the tiny config runs about 50 it/s).
-  const auto t0 = std::chrono::steady_clock::now();
-  // (mg execs mg-torch in the same process, so $p is the training process.)
-  auto [r1, r0] = run_pair("{ OPENBLAS_NUM_THREADS=1 " + cmd + run + "_1' --rank 1 & p=$!; sleep 3; kill -9 $p; wait $p; }",
+  const std::string log = run + ".log", killed_at = run + ".killed";
+  // Rank 1 is killed mid-run: once rank 0's progress shows iterations (at
+  // most 60 s; a fixed 3 s was before the ranks met on a loaded machine),
+  // noting the time of the kill. (mg execs mg-torch in the same process, so
+  // $p is the training process.)
+  std::remove(log.c_str());
+  auto [r1, r0] = run_pair("{ OPENBLAS_NUM_THREADS=1 " + cmd + run + "_1' --rank 1 & p=$!; for i in $(seq 600); do grep -q 'it/s' '" + log +
+                               "' 2>/dev/null && break; sleep 0.1; done; date +%s.%N > '" + killed_at + "'; kill -9 $p; wait $p; }",
                            "OPENBLAS_NUM_THREADS=1 timeout 100 " + cmd + run + "' --rank 0 2> '" + log + "'");
-  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  std::string err;
+  const double ended = std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+  std::string err, kill_text;
   mg::file_read(log, &err, 1 << 20);
+  mg::file_read(killed_at, &kill_text, 64);
   INFO(err);
   CHECK(r0 == 1);  // an error, not the 124 of timeout
-  CHECK(secs < 30);
+  CHECK(ended - std::atof(kill_text.c_str()) < 25);  // within the 20 s timeout of the peer's death
   CHECK(err.find("rank 0: iteration") != std::string::npos);
   CHECK(err.find("a peer stopped") != std::string::npos);
   // A peer that never arrives: rank 0 alone gives up after the timeout.
