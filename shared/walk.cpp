@@ -58,7 +58,7 @@ void leg_move(const GaitJoints& gj, int side, Vec3* P, Vec3 d) {
 constexpr double kStillSpeed = 0.15, kLiftSpeed = 0.5;
 // A planted toe's height is bounded to this share of lock_residual (the
 // real takes' still toes: median height 0-5 mm).
-constexpr double kHeightResidual = 0.25;
+constexpr double kHeightResidual = 0.1;
 
 // Toes never below the floor after resampling: the rigid solve gives each
 // bone back the length a spline through fast-turning bones cut, and so

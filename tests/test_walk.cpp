@@ -243,7 +243,8 @@ TEST_CASE("walk: foot cleanup plants a sliding foot", "[walk]") {
   }
 }
 
-// A still toe the network holds 4 cm up is planted on the floor; one that
+// A still toe the network holds 4 cm up is planted on the floor (to half a
+// millimetre: at 1.25 mm, 19 slow walks floated over their real takes); one that
 // moves like a lifting toe (0.6 m/s, still under the contact speed) keeps
 // its height, so the knee that swings it is not straightened.
 TEST_CASE("walk: foot cleanup puts a still toe on the floor, not a lifting one", "[walk]") {
@@ -272,7 +273,7 @@ TEST_CASE("walk: foot cleanup puts a still toe on the floor, not a lifting one",
     CAPTURE(f);
     CHECK(still.contact[2 * f] == 1);
     CHECK(lifting.contact[2 * f] == 1);
-    CHECK(still.positions[f * still.joints + toe].y < 0.01);
+    CHECK(still.positions[f * still.joints + toe].y < 0.0006);  // within 0.6 mm (real still toes: 0-5 mm; slow styles' float 0.1 mm)
     CHECK(still.positions[f * still.joints + toe].y >= 0.0);
     CHECK(lifting.positions[f * lifting.joints + toe].y == Approx(0.04).margin(0.002));
     // bone lengths kept
