@@ -64,9 +64,14 @@ constexpr double kHeightResidual = 0.1;
 // bone back the length a spline through fast-turning bones cut, and so
 // lowers the toes (millimetres in stance, up to 2-3 cm in a fast swing).
 // Each toe below the floor is raised onto it by pitching its foot about the
-// ankle (toe bone length kept); lifting the ankle instead bends a straight
-// knee by sqrt(2 L dy), centimetres for millimetres (25 knees past 100 m/s^2
-// in the 448 walks of mg eval). Returns whether it moved any.
+// ankle (toe bone length kept), or by lifting the leg where that moves the
+// knee and ankle less than half as far as the pitch would move the toe. A
+// straight knee (stance) moves sqrt(2 L dy) when lifted, centimetres for
+// millimetres (lifting always: 25 knees past 100 m/s^2 in the 448 walks of
+// mg eval); a toe pointing down (a fast swing) moves as much when pitched
+// (pitching always: 4 walks with a toe past 100 m/s^2; lifting whenever it
+// moves less: 2 others, and 3 more in the wide model's 672). Returns whether
+// it moved any.
 bool feet_above_floor(const GaitJoints& gj, Vec3* positions, int frames, int J) {
   bool moved = false;
   for (int f = 0; f < frames; ++f)
@@ -76,7 +81,18 @@ bool feet_above_floor(const GaitJoints& gj, Vec3* positions, int frames, int J) 
       const double len = norm(o), h = std::hypot(o.x, o.z);
       if (a.y + o.y >= 0 || h < 1e-12) continue;
       const double oy = std::min(-a.y, len), k = std::sqrt(std::max(0.0, len * len - oy * oy)) / h;
-      P[gj.toe[side]] = a + Vec3{o.x * k, oy, o.z * k};
+      const Vec3 pitched = a + Vec3{o.x * k, oy, o.z * k};
+      const double dy = -(a.y + o.y);
+      Vec3 knee = P[gj.knee[side]], ankle = a;
+      two_bone_ik(P[gj.hip[side]], &knee, &ankle, a + Vec3{0, dy, 0});
+      const double lift_move = std::max(norm(knee - P[gj.knee[side]]), norm(ankle - a));
+      if (lift_move < 0.5 * norm(pitched - P[gj.toe[side]]) && ankle.y + o.y >= -1e-9) {
+        P[gj.knee[side]] = knee;
+        P[gj.ankle[side]] = ankle;
+        P[gj.toe[side]] = P[gj.toe[side]] + (ankle - a);
+      } else {
+        P[gj.toe[side]] = pitched;
+      }
       moved = true;
     }
   return moved;

@@ -1,10 +1,13 @@
 // Tests of the shipped models (models/default.safetensors and models/wide.safetensors, F16).
 #include <catch2/catch.hpp>
+#include <algorithm>
 #include <cmath>
 #include <map>
+#include <tuple>
 
 #include "curve.h"
 #include "gait.h"
+#include "gait_eval.h"
 #include "skeleton.h"
 #include "generator.h"
 #include "safetensors.h"
@@ -266,5 +269,24 @@ TEST_CASE("shipped model: strides and seeds vary like real steps and takes", "[s
     CHECK(sd(lean_g) >= (std::string(style) == "old" ? 0.35 : 0.5) * sd(lean_r));
     CHECK(sd(arm_g) >= 0.5 * sd(arm_r));
     CHECK(mean(rep_g) >= 0.9 * mean(rep_r));  // strides differ as real ones do: no metronome (one w per walk: old 0.74)
+  }
+}
+// Walks of mg eval's drawn paths where a fast-swinging toe under a low
+// ankle was pitched out of the floor frame by frame, jerking past 100 m/s^2
+// (1 frame each): a bent knee now lifts the leg instead.
+TEST_CASE("shipped model: a fast swing skimming the floor is lifted without a spike", "[shipped][walk]") {
+  const mg::Model& m = shipped().model;
+  mg::Walker walker;
+  REQUIRE(walker.init(m).ok());
+  const std::vector<mg::DrawnPath> paths = mg::drawn_paths();
+  auto path = [&](const char* name) { return *std::find_if(paths.begin(), paths.end(), [&](const mg::DrawnPath& p) { return p.name == name; }); };
+  for (const auto& [p, speed, seed] : {std::tuple<const char*, double, uint32_t>{"circle", 1.8, 1}, {"corners", 0, 1}}) {
+    std::vector<float> mix;
+    REQUIRE(mg::style_parse(m, "active", &mix).ok());
+    mg::DrawnWalk d;
+    REQUIRE(mg::drawn_walk(m, walker, path(p), mg::StyleSpec{mix}, speed, seed, &d).ok());
+    INFO(p << " at " << d.speed << " m/s, seed " << seed);
+    CHECK(d.g30.spike_frames == 0);
+    CHECK(d.g30.penetration < 0.005);  // cm: never into the floor either
   }
 }
