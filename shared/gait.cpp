@@ -162,7 +162,7 @@ GaitMeasures gait_measure(const Skeleton& sk, const Vec3* p, int T, double fps, 
       if (gj.hand[k] >= 0) fore[t] = dot(P(t, gj.hand[k]) - P(t, gj.root), forward_of(heading[t]));
       const int a0 = std::max(t - 1, 0), a1 = std::min(t + 1, T - 1);
       Vec3 v = (P(a1, gj.toe[k]) - P(a0, gj.toe[k])) * (fps / (a1 - a0));
-      if (norm(v) < 0.15) ++still_n;
+      if (norm(v) < kToeStillSpeed) ++still_n;
       if (P(t, gj.toe[k]).y < 0.03) {
         cs.push_back(std::hypot(v.x, v.z) * 100);
         ++contact_frames;

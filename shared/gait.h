@@ -31,6 +31,10 @@ struct GaitJoints {
 };
 GaitJoints gait_joints(const Skeleton& s);
 
+// m/s: a toe slower than this is still (gait_measure's toe_still; the foot
+// cleanup's and the retargeting's planted toe).
+constexpr double kToeStillSpeed = 0.15;
+
 // lead[t] = (left ankle - right ankle) . forward, metres, in the frame of the
 // path (heading[t] as in path_headings).
 void gait_lead(const GaitJoints& gj, const Vec3* positions, int joints, const double* heading, int frames, std::vector<double>* lead);

@@ -4,7 +4,8 @@
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
-#include <cmath>
+
+#include "gait.h"
 
 namespace mg {
 namespace {
@@ -30,7 +31,6 @@ double floor_height(const Motion& m) {
 // above the left when planted), which a style would otherwise learn as
 // floating.
 void level_planted_toes(const Skeleton& canon, double floor, Motion* m) {
-  const double kStill = 0.15;  // m/s
   for (const char* side : {"Left", "Right"}) {
     const int ankle = canon.find(std::string(side) + "Foot"), toe = canon.find(std::string(side) + "Toe");
     if (ankle < 0 || toe < 0 || canon.parents[toe] != ankle || m->num_frames < 3) continue;
@@ -38,7 +38,7 @@ void level_planted_toes(const Skeleton& canon, double floor, Motion* m) {
     for (int f = 0; f < m->num_frames; ++f) {
       const int a = std::max(f - 1, 0), b = std::min(f + 1, m->num_frames - 1);
       const Vec3 d = m->at(b, toe) - m->at(a, toe);
-      if (std::hypot(d.x, d.z) * m->fps / (b - a) < kStill) h.push_back(m->at(f, toe).y - floor);
+      if (std::hypot(d.x, d.z) * m->fps / (b - a) < kToeStillSpeed) h.push_back(m->at(f, toe).y - floor);
     }
     if (h.size() < 5) continue;
     std::nth_element(h.begin(), h.begin() + h.size() / 2, h.end());

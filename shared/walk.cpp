@@ -53,9 +53,9 @@ void leg_move(const GaitJoints& gj, int side, Vec3* P, Vec3 d) {
   P[gj.toe[side]] = P[gj.toe[side]] + (P[gj.ankle[side]] - old_ankle);
 }
 
-// m/s: a locked toe slower than the first is pulled onto the floor, one
-// faster than the second (lifting off) keeps its height.
-constexpr double kStillSpeed = 0.15, kLiftSpeed = 0.5;
+// m/s: a locked toe slower than kToeStillSpeed is pulled onto the floor,
+// one faster than this (lifting off) keeps its height.
+constexpr double kLiftSpeed = 0.5;
 // A planted toe's height is bounded to this share of lock_residual (the
 // real takes' still toes: median height 0-5 mm).
 constexpr double kHeightResidual = 0.1;
@@ -193,7 +193,7 @@ void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w) {
         auto keep = [](double len, double r) { return r > 0 ? r / std::sqrt(r * r + len * len) : 0.0; };
         shift[k] = o * (keep(norm(o), opt.lock_residual) - 1);
         const double h = std::max(0.0, P(k, toe).y);
-        const double still = 1.0 - std::clamp((speed[k] - kStillSpeed) / (kLiftSpeed - kStillSpeed), 0.0, 1.0);
+        const double still = 1.0 - std::clamp((speed[k] - kToeStillSpeed) / (kLiftSpeed - kToeStillSpeed), 0.0, 1.0);
         shift[k].y = h * (keep(h, kHeightResidual * opt.lock_residual) - 1) * still * still * (3 - 2 * still);
       }
     }
