@@ -86,13 +86,8 @@ bool feet_above_floor(const GaitJoints& gj, Vec3* positions, int frames, int J) 
       Vec3 knee = P[gj.knee[side]], ankle = a;
       two_bone_ik(P[gj.hip[side]], &knee, &ankle, a + Vec3{0, dy, 0});
       const double lift_move = std::max(norm(knee - P[gj.knee[side]]), norm(ankle - a));
-      if (lift_move < 0.5 * norm(pitched - P[gj.toe[side]]) && ankle.y + o.y >= -1e-9) {
-        P[gj.knee[side]] = knee;
-        P[gj.ankle[side]] = ankle;
-        P[gj.toe[side]] = P[gj.toe[side]] + (ankle - a);
-      } else {
-        P[gj.toe[side]] = pitched;
-      }
+      if (lift_move < 0.5 * norm(pitched - P[gj.toe[side]]) && ankle.y + o.y >= -1e-9) leg_move(gj, side, P, Vec3{0, dy, 0});
+      else P[gj.toe[side]] = pitched;
       moved = true;
     }
   return moved;

@@ -271,6 +271,7 @@ TEST_CASE("shipped model: strides and seeds vary like real steps and takes", "[s
     CHECK(mean(rep_g) >= 0.9 * mean(rep_r));  // strides differ as real ones do: no metronome (one w per walk: old 0.74)
   }
 }
+
 // Walks of mg eval's drawn paths where a fast-swinging toe under a low
 // ankle was pitched out of the floor frame by frame, jerking past 100 m/s^2
 // (1 frame each): a bent knee now lifts the leg instead.
