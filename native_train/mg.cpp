@@ -280,7 +280,7 @@ int cmd_generate(const GenerateArgs& a) {
               (walk.frames - 1) / model.config.fps, curve.length, mg::style_spec_format(model, style).c_str(), a.seed,
               mg::backend_name(walker.generator().backend()));
   std::printf("speed %.2f m/s (%s)", co.speed, a.speed > 0 ? "--speed" : natural ? "the mix's natural speed" : "default; the model stores no natural speed");
-  if (model.config.phase) std::printf(", cadence %.2f steps/s", mg::gait_cadence(wo.gait.gait, wo.gait.exponent, co.speed));
+  if (model.config.phase) std::printf(", cadence %.2f steps/s", mg::gait_plan_cadence(wo.gait, co.speed));
   std::printf("\n");
   if (a.timings) {
     std::printf("timings:");

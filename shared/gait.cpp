@@ -104,10 +104,18 @@ double gait_cadence(const GaitStyle& g, double exponent, double v) {
   return g.cadence * std::pow(std::clamp(v, 0.05, 5.0) / ref, exponent);
 }
 
-void gait_plan_phase(const GaitStyle& g, double exponent, const double* speed, int T, double fps, double phase0, std::vector<double>* phase,
-                     double step_sd, uint32_t step_seed) {
+double gait_plan_cadence(const GaitPlan& p, double v) {
+  const double c = gait_cadence(p.gait, p.exponent, v);
+  return p.max_step > 0 ? std::max(c, std::clamp(v, 0.05, 5.0) / p.max_step) : c;
+}
+
+namespace {
+
+template <class Cadence>
+void plan_phase(Cadence cadence, const double* speed, int T, double fps, double phase0, std::vector<double>* phase, double step_sd,
+                uint32_t step_seed) {
   phase->assign(static_cast<size_t>(std::max(T, 0)), phase0);
-  for (int t = 1; t < T; ++t) (*phase)[t] = (*phase)[t - 1] + gait_cadence(g, exponent, speed[t - 1]) / 2 / fps;
+  for (int t = 1; t < T; ++t) (*phase)[t] = (*phase)[t - 1] + cadence(speed[t - 1]) / 2 / fps;
   if (!(step_sd > 0) || T < 2) return;
   // Steps of the plain plan, with room for the faster ones (n is clamped to +-3).
   const double sd = std::min(step_sd, 0.2);
@@ -119,9 +127,20 @@ void gait_plan_phase(const GaitStyle& g, double exponent, const double* speed, i
     const double s = ((*phase)[t - 1] - phase0) * 2;  // steps so far
     const int k = std::clamp(static_cast<int>(s), 0, steps - 2);
     const double f = std::clamp(s - k, 0.0, 1.0), e = f * f * (3 - 2 * f);
-    const double rate = gait_cadence(g, exponent, speed[t - 1]) / 2 / fps * std::exp(sd * (n[k] + (n[k + 1] - n[k]) * e));
+    const double rate = cadence(speed[t - 1]) / 2 / fps * std::exp(sd * (n[k] + (n[k + 1] - n[k]) * e));
     (*phase)[t] = (*phase)[t - 1] + rate;
   }
+}
+
+}  // namespace
+
+void gait_plan_phase(const GaitStyle& g, double exponent, const double* speed, int T, double fps, double phase0, std::vector<double>* phase,
+                     double step_sd, uint32_t step_seed) {
+  plan_phase([&](double v) { return gait_cadence(g, exponent, v); }, speed, T, fps, phase0, phase, step_sd, step_seed);
+}
+
+void gait_plan_phase(const GaitPlan& p, const double* speed, int T, double fps, std::vector<double>* phase) {
+  plan_phase([&](double v) { return gait_plan_cadence(p, v); }, speed, T, fps, p.phase0, phase, p.step_sd, p.step_seed);
 }
 
 GaitMeasures gait_measure(const Skeleton& sk, const Vec3* p, int T, double fps, int lag) {

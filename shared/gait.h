@@ -61,14 +61,18 @@ struct GaitStyle {
 double gait_cadence(const GaitStyle& g, double exponent, double v);
 
 // How a walk's phase is driven: a gait, the exponent, the starting phase,
-// and how much one step's duration differs from the next.
+// how much one step's duration differs from the next, and the longest step.
 struct GaitPlan {
   GaitStyle gait;
   double exponent = 0.5;
   double phase0 = 0;      // cycles
   double step_sd = 0;     // standard deviation of log step rate, step to step
   uint32_t step_seed = 0; // its noise
+  double max_step = 0;    // m per step: the cadence at speed v is at least v / max_step (0: unbounded)
 };
+// The plan's cadence at speed v: gait_cadence, raised where the step would
+// be longer than max_step.
+double gait_plan_cadence(const GaitPlan& p, double v);
 // Step-to-step variation of a walk's rate: real stride times vary by a
 // coefficient of variation of about 1-3 % in healthy adults and more in
 // older ones (Hausdorff, "Gait variability: methods, modeling and meaning",
@@ -82,6 +86,8 @@ constexpr double kGaitStepSd = 0.03;
 // and eased (smoothstep) from one step's value to the next.
 void gait_plan_phase(const GaitStyle& g, double exponent, const double* speed, int frames, double fps, double phase0,
                      std::vector<double>* phase, double step_sd = 0, uint32_t step_seed = 0);
+// The same for a plan: its phase0, step variation and step bound.
+void gait_plan_phase(const GaitPlan& p, const double* speed, int frames, double fps, std::vector<double>* phase);
 
 // What a user sees, from world positions (frames x J, metres, y up, floor at
 // y = 0). Heading comes from the root's ground path smoothed over 0.4 s, so

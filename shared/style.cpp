@@ -265,6 +265,7 @@ bool style_gait(const Model& m, const std::vector<float>& a, uint32_t seed, floa
   r.gait.cadence = std::clamp(std::exp(g[1]), 0.8, 3.0);
   r.gait.spread = std::clamp(std::exp(g[2]), 0.0, 0.2);
   r.exponent = m.gait_exponent;
+  for (const GaitStyle& g : m.gait) r.max_step = std::max(r.max_step, kMaxStepMargin * g.speed / std::max(g.cadence, 1e-3));
   if (seed) {
     float n[2];
     style_noise(seed ^ 0x6A09E667u, 2, n);  // a stream apart from the seed's z

@@ -79,14 +79,25 @@ constexpr float kStyleDrift = 0.7f;
 void style_track(const Generator& g, const Model& m, const std::vector<float>& weights, uint32_t seed, float strength, int frames,
                  std::vector<float>* out, float drift = kStyleDrift, float variation = kTakeVariation);
 
+// A plan's longest step (GaitPlan::max_step): kMaxStepMargin times the
+// longest mean step (speed / cadence) of the model's styles (the default
+// model's: angry, 0.75 m). The cadence model alone, extrapolated to a slow
+// style walked fast, asked for steps no take makes (sad at 1.8 m/s: 1.0 m);
+// the network slid the stance foot (0.3-0.9 m/s) and held both toes up
+// (median lower toe 0.94 cm, real sad takes 0.01). mg eval, default model,
+// no bound -> margin 1.1: toe float bar 426 -> 431 of 448, toes still 443
+// -> 445, contact speed 447 -> 448, spike-free 447 -> 445, strides 364 ->
+// 362 (margin 1.0: float 436 but spike-free 444, cadence and knee 446).
+constexpr double kMaxStepMargin = 1.1;
+
 // The gait a mix walks with (models that store one: Model::gait): its natural
 // speed and cadence are weighted geometric means of its styles', mixed and
 // strengthened as w is (missing weight goes to the mean over styles), then
 // clamped to 0.3-2.2 m/s and 0.8-3 steps/s. A seed also picks how this take
 // differs: its cadence times exp(spread * n), its starting phase and its
 // step-to-step variation (kGaitStepSd; seed 0: the mean take, phase 0, every
-// step alike). Returns false, leaving out as it is, when the
-// model stores no gait.
+// step alike); max_step as above, whatever the seed. Returns false,
+// leaving out as it is, when the model stores no gait.
 bool style_gait(const Model& m, const std::vector<float>& weights, uint32_t seed, float strength, GaitPlan* out);
 // A spec's gait: its coarse mix's, so a layer mix keeps the coarse style's
 // cadence and natural speed (the gait plan drives the phase input, which no

@@ -234,7 +234,7 @@ Status Walker::generate(const CurveSamples& curve, const float* w, const WalkOpt
   if (c.phase) {  // the gait phase over the extended path, at the cadence of each frame's speed
     std::vector<double> speed(TE), phase;
     for (int t = 0; t < TE; ++t) speed[t] = path_feat[static_cast<size_t>(std::clamp(t - kLead, 0, T - 1)) * kPathFeatures] / 10 * c.fps;
-    gait_plan_phase(opt.gait.gait, opt.gait.exponent, speed.data(), TE, c.fps, opt.gait.phase0, &phase, opt.gait.step_sd, opt.gait.step_seed);
+    gait_plan_phase(opt.gait, speed.data(), TE, c.fps, &phase);
     std::vector<float> pf(static_cast<size_t>(TE) * kPhaseFeatures);
     gait_phase_features(phase.data(), TE, pf.data());
     for (int t = 0; t < TE; ++t) std::copy_n(&pf[static_cast<size_t>(t) * kPhaseFeatures], kPhaseFeatures, &feat[static_cast<size_t>(t) * R + kPathFeatures]);

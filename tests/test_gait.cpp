@@ -90,6 +90,21 @@ TEST_CASE("gait: the planned phase follows the cadence model", "[gait]") {
   CHECK(f[2] == Approx(10.0f / 15));
 }
 
+TEST_CASE("gait: a plan's cadence is raised where the step would be longer than its bound", "[gait]") {
+  mg::GaitPlan p;
+  p.gait = mg::GaitStyle{0.6, 1.2, 0.05};  // 0.5 m steps at 0.6 m/s
+  p.exponent = 0.5;
+  CHECK(mg::gait_plan_cadence(p, 1.8) == Approx(mg::gait_cadence(p.gait, 0.5, 1.8)));  // unbounded: 2.08 steps/s, 0.87 m
+  p.max_step = 0.75;
+  CHECK(mg::gait_plan_cadence(p, 0.6) == Approx(1.2));  // shorter steps keep the style's cadence
+  CHECK(mg::gait_plan_cadence(p, 1.8) == Approx(1.8 / 0.75));
+  std::vector<double> speed(151, 1.8), phase;
+  p.phase0 = 0.1;
+  mg::gait_plan_phase(p, speed.data(), 151, 15, &phase);
+  CHECK(phase[0] == 0.1);
+  CHECK(phase[150] - phase[0] == Approx(10 * 1.8 / 0.75 / 2));  // 10 s at 2.4 steps/s
+}
+
 TEST_CASE("gait: steps vary in duration from step to step, by the seed", "[gait]") {
   mg::GaitStyle g{1.0, 2.0, 0.05};
   const int T = 15 * 120;  // 2 min: 240 steps
