@@ -279,6 +279,11 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
   auto real_cadence_at = [&](int s, double v) { return real[s].cadence.median() * std::pow(v / real[s].cadence_speed.median(), beta); };
   auto real_knee_at = [&](int s, double v) { return real[s].knee.median() * std::pow(v / real[s].speed.median(), knee_beta); };
   auto real_still_at = [&](int s, double v) { return real[s].still.median() * std::pow(v / real[s].speed.median(), still_beta); };
+  // Seeds walk at one speed; takes differ in speed too, and cadence follows
+  // it: each take's cadence scaled to the style's median speed.
+  std::vector<Agg> real_cadence_one(S);
+  for (int s = 0; s < S; ++s)
+    for (const auto& [v, c] : real_pts[s]) real_cadence_one[s].add(c * std::pow(real[s].cadence_speed.median() / v, beta));
 
   struct Row {
     int style;
@@ -407,11 +412,24 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
   }
   {
     std::string t = "### Seeds that differ like takes\n\nStandard deviation over " + std::to_string(seeds) +
-                    " seeds (the line, natural speed) against the standard deviation over the real takes of the style.\n\n"
-                    "| style | cadence sd gen / real | lean sd (degrees) | arm swing sd (cm) | real takes |\n|---|---|---|---|---|\n";
-    for (int s = 0; s < S; ++s)
-      t += "| " + d.styles[s] + " | " + cell(seed_var[s].cadence.sd(), real[s].cadence.sd(), 3) + " | " + cell(seed_var[s].lean.sd(), real[s].lean.sd(), 2) + " | " +
-           cell(seed_var[s].swing.sd(), real[s].swing.sd(), 2) + " | " + std::to_string(real[s].cadence.v.size()) + " |\n";
+                    " seeds (the line, natural speed) against the standard deviation over the real takes of the style. The seeds walk at one "
+                    "speed, the takes at their own: the real cadence's spread is given at one speed (each take's cadence times (median speed / its "
+                    "speed)^" + fmt(beta, 2) + ") and, in brackets, as taken. A style passes a feature where the seeds' spread is at least half the "
+                    "takes' (the issue's bar); with two takes the real spread is one difference.\n\n"
+                    "| style | cadence sd gen / real at one speed (as taken) | lean sd (degrees) | arm swing sd (cm) | real takes |\n|---|---|---|---|---|\n";
+    int pass_c = 0, pass_l = 0, pass_s = 0, pass_all = 0, n = 0;
+    for (int s = 0; s < S; ++s) {
+      t += "| " + d.styles[s] + " | " + cell(seed_var[s].cadence.sd(), real_cadence_one[s].sd(), 3) + " (" + fmt(real[s].cadence.sd(), 3) + ") | " +
+           cell(seed_var[s].lean.sd(), real[s].lean.sd(), 2) + " | " + cell(seed_var[s].swing.sd(), real[s].swing.sd(), 2) + " | " +
+           std::to_string(real[s].cadence.v.size()) + " |\n";
+      if (!(real_cadence_one[s].sd() >= 0) || !(real[s].lean.sd() >= 0)) continue;  // fewer than two takes
+      const bool c = seed_var[s].cadence.sd() >= 0.5 * real_cadence_one[s].sd(), l = seed_var[s].lean.sd() >= 0.5 * real[s].lean.sd(),
+                 w = seed_var[s].swing.sd() >= 0.5 * real[s].swing.sd();
+      ++n;
+      pass_c += c, pass_l += l, pass_s += w, pass_all += c && l && w;
+    }
+    t += "\nSeeds spread at least half as much as takes: cadence (at one speed) in " + std::to_string(pass_c) + " of " + std::to_string(n) +
+         " styles, lean in " + std::to_string(pass_l) + ", arm swing in " + std::to_string(pass_s) + ", all three in " + std::to_string(pass_all) + ".\n";
     r += t + "\n";
   }
   {
