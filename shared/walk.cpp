@@ -124,6 +124,66 @@ void ground_body(const GaitJoints& gj, Vec3* positions, int frames, int J) {
   }
 }
 
+// A swing between two contacts whose toe accelerates past kSwingAccel
+// (m/s^2 at the generated rate; real takes' 15 fps p99 over all joints:
+// 14-51) is re-timed: the foot keeps its path but moves along it by a
+// quintic in the swing's time share u that keeps the network's speed at
+// both ends, with no acceleration there (the minimum-jerk profile 10 u^3 -
+// 15 u^4 + 6 u^5 of Flash and Hogan, J. Neurosci. 5:1688, 1985, plus the
+// quintic Hermite terms of the end speeds). The network's fast swings
+// snapped forward at their end (normal at 1.8 m/s: the toe 8 cm up slowing
+// from 6.4 to 3.0 m/s in a 30 fps frame, 102-109 m/s^2). The knee follows
+// by two-bone IK with the re-timed pose's knee as its pole; a swing whose
+// leg (knee, ankle or toe) would accelerate no less than before is left as
+// it was. mg eval, default model: spike-free walks 445 -> 447 of 448, the
+// other bars unchanged (at 40 m/s^2 style accuracy fell 96.9 -> 95.9 %);
+// wide model: 650 -> 649 (old at 1.8 m/s mended; marching at 1.8 m/s, far
+// past its own 0.98, spikes at its high knee lift).
+constexpr double kSwingAccel = 60;
+
+// The largest acceleration (m/s^2) of the leg's knee, ankle and toe inside frames a..b.
+double leg_peak_accel(const GaitJoints& gj, int side, const Vec3* positions, int J, double fps, int a, int b) {
+  auto P = [&](int f, int j) { return positions[static_cast<size_t>(f) * J + j]; };
+  double peak = 0;
+  for (int f = a + 1; f < b; ++f)
+    for (int j : {gj.knee[side], gj.ankle[side], gj.toe[side]}) peak = std::max(peak, norm(P(f + 1, j) - P(f, j) * 2 + P(f - 1, j)) * fps * fps);
+  return peak;
+}
+// The swing of `side` from its last contact frame a to its next first b.
+void retime_swing(const GaitJoints& gj, int side, Vec3* positions, int J, double fps, int a, int b) {
+  auto P = [&](int f, int j) -> Vec3& { return positions[static_cast<size_t>(f) * J + j]; };
+  const int n = b - a, knee = gj.knee[side], ankle = gj.ankle[side], toe = gj.toe[side];
+  if (n < 3) return;
+  double toe_peak = 0;
+  for (int f = a + 1; f < b; ++f) toe_peak = std::max(toe_peak, norm(P(f + 1, toe) - P(f, toe) * 2 + P(f - 1, toe)) * fps * fps);
+  if (toe_peak <= kSwingAccel) return;
+  std::vector<double> len(n + 1, 0);
+  std::vector<Vec3> kn(n + 1), an(n + 1), to(n + 1);
+  for (int k = 0; k <= n; ++k) kn[k] = P(a + k, knee), an[k] = P(a + k, ankle), to[k] = P(a + k, toe);
+  for (int k = 1; k <= n; ++k) len[k] = len[k - 1] + norm(an[k] - an[k - 1]);
+  if (len[n] < 1e-6) return;
+  const double before = leg_peak_accel(gj, side, positions, J, fps, a, b);
+  const double bone = norm(to[0] - an[0]);
+  const double v0 = (len[1] - len[0]) / len[n] * n, v1 = (len[n] - len[n - 1]) / len[n] * n;  // progress per unit u at the ends
+  double prev = 0;
+  for (int k = 1; k < n; ++k) {
+    const double u = double(k) / n, u3 = u * u * u, u4 = u3 * u, u5 = u4 * u;
+    const double q = std::clamp(10 * u3 - 15 * u4 + 6 * u5 + v0 * (u - 6 * u3 + 8 * u4 - 3 * u5) + v1 * (-4 * u3 + 7 * u4 - 3 * u5), prev, 1.0);
+    prev = q;
+    // The network's pose where its ankle had covered q of the path.
+    int i = 0;
+    while (i + 1 < n && len[i + 1] < q * len[n]) ++i;
+    const double seg = len[i + 1] - len[i], x = seg > 1e-12 ? std::clamp((q * len[n] - len[i]) / seg, 0.0, 1.0) : 0.0;
+    const Vec3 na = an[i] + (an[i + 1] - an[i]) * x, off = (to[i] + (to[i + 1] - to[i]) * x) - na;
+    Vec3* Pf = &P(a + k, 0);
+    Pf[knee] = kn[i] + (kn[i + 1] - kn[i]) * x;
+    two_bone_ik(Pf[gj.hip[side]], &Pf[knee], &Pf[ankle], na);
+    Pf[toe] = Pf[ankle] + off * (bone / std::max(norm(off), 1e-9));
+  }
+  if (leg_peak_accel(gj, side, positions, J, fps, a, b) < before) return;
+  for (int k = 1; k < n; ++k) P(a + k, knee) = kn[k], P(a + k, ankle) = an[k], P(a + k, toe) = to[k];
+}
+
 }  // namespace
 
 void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w) {
@@ -160,6 +220,7 @@ void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w) {
     for (const auto& sg : seg)
       for (int k = sg.first; k < sg.second; ++k) w->contact[static_cast<size_t>(k) * 2 + side] = 1;
     if (!opt.foot_cleanup) continue;
+    for (size_t i = 0; i + 1 < seg.size(); ++i) retime_swing(gj, side, w->positions.data(), J, w->fps, seg[i].second - 1, seg[i + 1].first);
     // Each contact locks the toe (on the floor) at its mean ground position,
     // blended in and out with a smoothstep over at most blend_frames, and
     // never past half the gap to the next contact, so locks never overlap

@@ -275,18 +275,21 @@ TEST_CASE("shipped model: strides and seeds vary like real steps and takes", "[s
 // Walks of mg eval's drawn paths where a fast-swinging toe under a low
 // ankle was pitched out of the floor frame by frame, jerking past 100 m/s^2
 // (1 frame each): a bent knee now lifts the leg instead.
-TEST_CASE("shipped model: a fast swing skimming the floor is lifted without a spike", "[shipped][walk]") {
+TEST_CASE("shipped model: fast swings without a spike (skimming the floor or ending in a snap)", "[shipped][walk]") {
   const mg::Model& m = shipped().model;
   mg::Walker walker;
   REQUIRE(walker.init(m).ok());
   const std::vector<mg::DrawnPath> paths = mg::drawn_paths();
   auto path = [&](const char* name) { return *std::find_if(paths.begin(), paths.end(), [&](const mg::DrawnPath& p) { return p.name == name; }); };
-  for (const auto& [p, speed, seed] : {std::tuple<const char*, double, uint32_t>{"circle", 1.8, 1}, {"corners", 0, 1}}) {
+  // The last: a fast swing that snapped forward at its end (re-timed).
+  for (const auto& [style, p, speed, seed] : {std::tuple<const char*, const char*, double, uint32_t>{"active", "circle", 1.8, 1},
+                                              {"active", "corners", 0, 1},
+                                              {"normal", "line", 1.8, 1}}) {
     std::vector<float> mix;
-    REQUIRE(mg::style_parse(m, "active", &mix).ok());
+    REQUIRE(mg::style_parse(m, style, &mix).ok());
     mg::DrawnWalk d;
     REQUIRE(mg::drawn_walk(m, walker, path(p), mg::StyleSpec{mix}, speed, seed, &d).ok());
-    INFO(p << " at " << d.speed << " m/s, seed " << seed);
+    INFO(style << ", " << p << " at " << d.speed << " m/s, seed " << seed);
     CHECK(d.g30.spike_frames == 0);
     CHECK(d.g30.penetration < 0.005);  // cm: never into the floor either
   }
