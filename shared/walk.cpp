@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <initializer_list>
 
 #include "number_text.h"
 
@@ -141,12 +142,12 @@ void ground_body(const GaitJoints& gj, Vec3* positions, int frames, int J) {
 // past its own 0.98, spikes at its high knee lift).
 constexpr double kSwingAccel = 60;
 
-// The largest acceleration (m/s^2) of the leg's knee, ankle and toe inside frames a..b.
-double leg_peak_accel(const GaitJoints& gj, int side, const Vec3* positions, int J, double fps, int a, int b) {
+// The largest acceleration (m/s^2) of `joints` inside frames a..b.
+double peak_accel(const Vec3* positions, int J, double fps, int a, int b, std::initializer_list<int> joints) {
   auto P = [&](int f, int j) { return positions[static_cast<size_t>(f) * J + j]; };
   double peak = 0;
   for (int f = a + 1; f < b; ++f)
-    for (int j : {gj.knee[side], gj.ankle[side], gj.toe[side]}) peak = std::max(peak, norm(P(f + 1, j) - P(f, j) * 2 + P(f - 1, j)) * fps * fps);
+    for (int j : joints) peak = std::max(peak, norm(P(f + 1, j) - P(f, j) * 2 + P(f - 1, j)) * fps * fps);
   return peak;
 }
 // The swing of `side` from its last contact frame a to its next first b.
@@ -154,16 +155,13 @@ void retime_swing(const GaitJoints& gj, int side, Vec3* positions, int J, double
   auto P = [&](int f, int j) -> Vec3& { return positions[static_cast<size_t>(f) * J + j]; };
   const int n = b - a, knee = gj.knee[side], ankle = gj.ankle[side], toe = gj.toe[side];
   if (n < 3) return;
-  double toe_peak = 0;
-  for (int f = a + 1; f < b; ++f) toe_peak = std::max(toe_peak, norm(P(f + 1, toe) - P(f, toe) * 2 + P(f - 1, toe)) * fps * fps);
-  if (toe_peak <= kSwingAccel) return;
+  if (peak_accel(positions, J, fps, a, b, {toe}) <= kSwingAccel) return;
   std::vector<double> len(n + 1, 0);
   std::vector<Vec3> kn(n + 1), an(n + 1), to(n + 1);
   for (int k = 0; k <= n; ++k) kn[k] = P(a + k, knee), an[k] = P(a + k, ankle), to[k] = P(a + k, toe);
   for (int k = 1; k <= n; ++k) len[k] = len[k - 1] + norm(an[k] - an[k - 1]);
   if (len[n] < 1e-6) return;
-  const double before = leg_peak_accel(gj, side, positions, J, fps, a, b);
-  const double bone = norm(to[0] - an[0]);
+  const double before = peak_accel(positions, J, fps, a, b, {knee, ankle, toe}), bone = norm(to[0] - an[0]);
   const double v0 = (len[1] - len[0]) / len[n] * n, v1 = (len[n] - len[n - 1]) / len[n] * n;  // progress per unit u at the ends
   double prev = 0;
   for (int k = 1; k < n; ++k) {
@@ -180,7 +178,7 @@ void retime_swing(const GaitJoints& gj, int side, Vec3* positions, int J, double
     two_bone_ik(Pf[gj.hip[side]], &Pf[knee], &Pf[ankle], na);
     Pf[toe] = Pf[ankle] + off * (bone / std::max(norm(off), 1e-9));
   }
-  if (leg_peak_accel(gj, side, positions, J, fps, a, b) < before) return;
+  if (peak_accel(positions, J, fps, a, b, {knee, ankle, toe}) < before) return;
   for (int k = 1; k < n; ++k) P(a + k, knee) = kn[k], P(a + k, ankle) = an[k], P(a + k, toe) = to[k];
 }
 

@@ -86,7 +86,9 @@ class Walker {
   std::vector<LayerStyle> layers_;
 };
 
-// Foot cleanup alone, on a walk's positions (used by generate; public for tests).
+// Foot cleanup alone, on a walk's positions (used by generate; public for
+// tests): the body lowered onto its lower toe, fast swings that snap
+// re-timed, planted toes locked.
 void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w);
 
 // The walk at out_fps: at the generated rate as it is; at any other, every
