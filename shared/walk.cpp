@@ -31,15 +31,16 @@ Vec3 unitv(Vec3 v) {
 }
 
 // Moves the ankle to `target` keeping hip fixed and bone lengths; the knee
-// stays in the plane of hip, target and its old position.
-void two_bone_ik(Vec3 hip, Vec3* knee, Vec3* ankle, Vec3 target) {
+// stays in the plane of hip, target and its old position (or `pole`).
+void two_bone_ik(Vec3 hip, Vec3* knee, Vec3* ankle, Vec3 target, const Vec3* pole_at = nullptr) {
   double l1 = norm(*knee - hip), l2 = norm(*ankle - *knee);
   Vec3 d = target - hip;
   double dist = std::clamp(norm(d), std::fabs(l1 - l2) + 1e-6, l1 + l2 - 1e-6);
   Vec3 u = unitv(d);
   double a = (l1 * l1 - l2 * l2 + dist * dist) / (2 * dist);
   double r = std::sqrt(std::max(l1 * l1 - a * a, 0.0));
-  Vec3 pole = (*knee - hip) - u * dot(*knee - hip, u);
+  const Vec3 k = pole_at ? *pole_at : *knee;
+  Vec3 pole = (k - hip) - u * dot(k - hip, u);
   if (norm(pole) < 1e-9) pole = Vec3{0, 0, 1} - u * u.z;
   pole = unitv(pole);
   *knee = hip + u * a + pole * r;
@@ -133,13 +134,16 @@ void ground_body(const GaitJoints& gj, Vec3* positions, int frames, int J) {
 // 15 u^4 + 6 u^5 of Flash and Hogan, J. Neurosci. 5:1688, 1985, plus the
 // quintic Hermite terms of the end speeds). The network's fast swings
 // snapped forward at their end (normal at 1.8 m/s: the toe 8 cm up slowing
-// from 6.4 to 3.0 m/s in a 30 fps frame, 102-109 m/s^2). The knee follows
-// by two-bone IK with the re-timed pose's knee as its pole; a swing whose
-// leg (knee, ankle or toe) would accelerate no less than before is left as
-// it was. mg eval, default model: spike-free walks 445 -> 447 of 448, the
-// other bars unchanged (at 40 m/s^2 style accuracy fell 96.9 -> 95.9 %);
-// wide model: 650 -> 649 (old at 1.8 m/s mended; marching at 1.8 m/s, far
-// past its own 0.98, spikes at its high knee lift).
+// from 6.4 to 3.0 m/s in a 30 fps frame, 102-109 m/s^2), and the locks'
+// blends, pulling a short swing's first frames back to the last anchor and
+// its last ones on to the next, sharpened others (angry on the corners:
+// peak toe speed 6.2 -> 8.5 m/s). So this runs after the locks. The knee
+// follows by two-bone IK with the re-timed pose's knee as its pole; a
+// swing whose leg (knee, ankle or toe) would accelerate no less than
+// before is left as it was. mg eval, spike-free walks: default 445 -> 448
+// of 448 (re-timed before the locks: 447), wide 650 -> 659 of 672; strides
+// 362 -> 364, the other bars unchanged but the wide model's contact speed,
+// 633 -> 632. At 45 m/s^2 strides 370 but style accuracy 96.9 -> 96.2 %.
 constexpr double kSwingAccel = 60;
 
 // The largest acceleration (m/s^2) of `joints` inside frames a..b.
@@ -174,8 +178,8 @@ void retime_swing(const GaitJoints& gj, int side, Vec3* positions, int J, double
     const double seg = len[i + 1] - len[i], x = seg > 1e-12 ? std::clamp((q * len[n] - len[i]) / seg, 0.0, 1.0) : 0.0;
     const Vec3 na = an[i] + (an[i + 1] - an[i]) * x, off = (to[i] + (to[i + 1] - to[i]) * x) - na;
     Vec3* Pf = &P(a + k, 0);
-    Pf[knee] = kn[i] + (kn[i + 1] - kn[i]) * x;
-    two_bone_ik(Pf[gj.hip[side]], &Pf[knee], &Pf[ankle], na);
+    const Vec3 pole = kn[i] + (kn[i + 1] - kn[i]) * x;
+    two_bone_ik(Pf[gj.hip[side]], &Pf[knee], &Pf[ankle], na, &pole);
     Pf[toe] = Pf[ankle] + off * (bone / std::max(norm(off), 1e-9));
   }
   if (peak_accel(positions, J, fps, a, b, {knee, ankle, toe}) < before) return;
@@ -218,7 +222,6 @@ void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w) {
     for (const auto& sg : seg)
       for (int k = sg.first; k < sg.second; ++k) w->contact[static_cast<size_t>(k) * 2 + side] = 1;
     if (!opt.foot_cleanup) continue;
-    for (size_t i = 0; i + 1 < seg.size(); ++i) retime_swing(gj, side, w->positions.data(), J, w->fps, seg[i].second - 1, seg[i + 1].first);
     // Each contact locks the toe (on the floor) at its mean ground position,
     // blended in and out with a smoothstep over at most blend_frames, and
     // never past half the gap to the next contact, so locks never overlap
@@ -257,6 +260,7 @@ void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w) {
       d.y = std::max(y + d.y, 0.0) - y;  // and never below the floor
       if (norm(d) >= 1e-9) leg_move(gj, side, &P(f, 0), d);
     }
+    for (size_t i = 0; i + 1 < seg.size(); ++i) retime_swing(gj, side, w->positions.data(), J, w->fps, seg[i].second - 1, seg[i + 1].first);
   }
 }
 

@@ -87,8 +87,8 @@ class Walker {
 };
 
 // Foot cleanup alone, on a walk's positions (used by generate; public for
-// tests): the body lowered onto its lower toe, fast swings that snap
-// re-timed, planted toes locked.
+// tests): the body lowered onto its lower toe, planted toes locked, fast
+// swings that snap re-timed.
 void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w);
 
 // The walk at out_fps: at the generated rate as it is; at any other, every

@@ -281,10 +281,12 @@ TEST_CASE("shipped model: fast swings without a spike (skimming the floor or end
   REQUIRE(walker.init(m).ok());
   const std::vector<mg::DrawnPath> paths = mg::drawn_paths();
   auto path = [&](const char* name) { return *std::find_if(paths.begin(), paths.end(), [&](const mg::DrawnPath& p) { return p.name == name; }); };
-  // The last: a fast swing that snapped forward at its end (re-timed).
+  // The last two: a fast swing that snapped forward at its end, and a short
+  // one the toe locks' blends sharpened (re-timed).
   for (const auto& [style, p, speed, seed] : {std::tuple<const char*, const char*, double, uint32_t>{"active", "circle", 1.8, 1},
                                               {"active", "corners", 0, 1},
-                                              {"normal", "line", 1.8, 1}}) {
+                                              {"normal", "line", 1.8, 1},
+                                              {"angry", "corners", 0, 1}}) {
     std::vector<float> mix;
     REQUIRE(mg::style_parse(m, style, &mix).ok());
     mg::DrawnWalk d;
