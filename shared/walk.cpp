@@ -142,8 +142,9 @@ void ground_body(const GaitJoints& gj, Vec3* positions, int frames, int J) {
 // swing whose leg (knee, ankle or toe) would accelerate no less than
 // before is left as it was. mg eval, spike-free walks: default 445 -> 448
 // of 448 (re-timed before the locks: 447), wide 650 -> 659 of 672; strides
-// 362 -> 364, the other bars unchanged but the wide model's contact speed,
-// 633 -> 632. At 45 m/s^2 strides 370 but style accuracy 96.9 -> 96.2 %.
+// 362 -> 364; wide: knee at any speed 643 -> 644, contact speed 633 ->
+// 632; the rest unchanged. At 45 m/s^2 strides 370 but style accuracy
+// 96.9 -> 96.2 %.
 constexpr double kSwingAccel = 60;
 
 // The largest acceleration (m/s^2) of `joints` inside frames a..b.
