@@ -24,6 +24,7 @@
 #include "io.h"
 #include "plot.h"
 #include "progress.h"
+#include "style.h"
 
 namespace mg {
 
@@ -444,7 +445,8 @@ std::string rng_to_string(const std::mt19937_64& rng) {
 
 // The generator's phase rows for a batch of curves and target styles, as
 // inference makes them: the style's cadence at the curve's speed, times a
-// take-to-take factor exp(spread * n), from a random starting phase.
+// take-to-take factor exp(spread * n), from a random starting phase, with
+// steps no longer than style_max_step.
 void train_fake_phase(const RunState& st, const torch::Tensor& style, torch::Tensor* feat, std::mt19937_64& rng) {
   const int64_t B = feat->size(0), T = feat->size(2);
   std::normal_distribution<double> nd;
@@ -452,11 +454,15 @@ void train_fake_phase(const RunState& st, const torch::Tensor& style, torch::Ten
   auto acc = feat->accessor<float, 3>();
   std::vector<double> speed(T), phase;
   std::vector<float> pf(static_cast<size_t>(T) * kPhaseFeatures);
+  GaitPlan plan;
+  plan.exponent = st.gait_exponent;
+  plan.max_step = style_max_step(st.gait);
   for (int64_t b = 0; b < B; ++b) {
-    GaitStyle g = st.gait[style[b].item<int64_t>()];
-    g.cadence *= std::exp(g.spread * std::clamp(nd(rng), -2.0, 2.0));
+    plan.gait = st.gait[style[b].item<int64_t>()];
+    plan.gait.cadence *= std::exp(plan.gait.spread * std::clamp(nd(rng), -2.0, 2.0));
     for (int64_t t = 0; t < T; ++t) speed[t] = acc[b][0][t] / 10 * st.fps;
-    gait_plan_phase(g, st.gait_exponent, speed.data(), static_cast<int>(T), st.fps, ud(rng), &phase);
+    plan.phase0 = ud(rng);
+    gait_plan_phase(plan, speed.data(), static_cast<int>(T), st.fps, &phase);
     gait_phase_features(phase.data(), static_cast<int>(T), pf.data());
     for (int64_t t = 0; t < T; ++t)
       for (int q = 0; q < kPhaseFeatures; ++q) acc[b][kPathFeatures + q][t] = pf[static_cast<size_t>(t) * kPhaseFeatures + q];

@@ -240,6 +240,12 @@ void style_track(const Generator& g, const Model& m, const std::vector<float>& a
   }
 }
 
+double style_max_step(const std::vector<GaitStyle>& gait) {
+  double longest = 0;
+  for (const GaitStyle& g : gait) longest = std::max(longest, g.speed / std::max(g.cadence, 1e-3));
+  return kMaxStepMargin * longest;
+}
+
 bool style_gait(const Model& m, const std::vector<float>& a, uint32_t seed, float strength, GaitPlan* out) {
   GaitPlan r;
   const int S = static_cast<int>(m.gait.size());
@@ -265,7 +271,7 @@ bool style_gait(const Model& m, const std::vector<float>& a, uint32_t seed, floa
   r.gait.cadence = std::clamp(std::exp(g[1]), 0.8, 3.0);
   r.gait.spread = std::clamp(std::exp(g[2]), 0.0, 0.2);
   r.exponent = m.gait_exponent;
-  for (const GaitStyle& g : m.gait) r.max_step = std::max(r.max_step, kMaxStepMargin * g.speed / std::max(g.cadence, 1e-3));
+  r.max_step = style_max_step(m.gait);
   if (seed) {
     float n[2];
     style_noise(seed ^ 0x6A09E667u, 2, n);  // a stream apart from the seed's z

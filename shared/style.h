@@ -89,6 +89,7 @@ void style_track(const Generator& g, const Model& m, const std::vector<float>& w
 // -> 445, contact speed 447 -> 448, spike-free 447 -> 445, strides 364 ->
 // 362 (margin 1.0: float 436 but spike-free 444, cadence and knee 446).
 constexpr double kMaxStepMargin = 1.1;
+double style_max_step(const std::vector<GaitStyle>& gait);
 
 // The gait a mix walks with (models that store one: Model::gait): its natural
 // speed and cadence are weighted geometric means of its styles', mixed and
