@@ -109,38 +109,34 @@ double gait_plan_cadence(const GaitPlan& p, double v) {
   return p.max_step > 0 ? std::max(c, std::clamp(v, 0.05, 5.0) / p.max_step) : c;
 }
 
-namespace {
-
-template <class Cadence>
-void plan_phase(Cadence cadence, const double* speed, int T, double fps, double phase0, std::vector<double>* phase, double step_sd,
-                uint32_t step_seed) {
-  phase->assign(static_cast<size_t>(std::max(T, 0)), phase0);
-  for (int t = 1; t < T; ++t) (*phase)[t] = (*phase)[t - 1] + cadence(speed[t - 1]) / 2 / fps;
-  if (!(step_sd > 0) || T < 2) return;
+void gait_plan_phase(const GaitPlan& p, const double* speed, int T, double fps, std::vector<double>* phase) {
+  phase->assign(static_cast<size_t>(std::max(T, 0)), p.phase0);
+  for (int t = 1; t < T; ++t) (*phase)[t] = (*phase)[t - 1] + gait_plan_cadence(p, speed[t - 1]) / 2 / fps;
+  if (!(p.step_sd > 0) || T < 2) return;
   // Steps of the plain plan, with room for the faster ones (n is clamped to +-3).
-  const double sd = std::min(step_sd, 0.2);
-  const int steps = static_cast<int>(std::ceil(((*phase)[T - 1] - phase0) * 2 * std::exp(3 * sd))) + 3;
+  const double sd = std::min(p.step_sd, 0.2);
+  const int steps = static_cast<int>(std::ceil(((*phase)[T - 1] - p.phase0) * 2 * std::exp(3 * sd))) + 3;
   std::vector<float> n(static_cast<size_t>(steps));
-  normal_noise(step_seed, steps, n.data());
+  normal_noise(p.step_seed, steps, n.data());
   for (float& x : n) x = std::clamp(x, -3.f, 3.f);
   for (int t = 1; t < T; ++t) {
-    const double s = ((*phase)[t - 1] - phase0) * 2;  // steps so far
+    const double s = ((*phase)[t - 1] - p.phase0) * 2;  // steps so far
     const int k = std::clamp(static_cast<int>(s), 0, steps - 2);
     const double f = std::clamp(s - k, 0.0, 1.0), e = f * f * (3 - 2 * f);
-    const double rate = cadence(speed[t - 1]) / 2 / fps * std::exp(sd * (n[k] + (n[k + 1] - n[k]) * e));
+    const double rate = gait_plan_cadence(p, speed[t - 1]) / 2 / fps * std::exp(sd * (n[k] + (n[k + 1] - n[k]) * e));
     (*phase)[t] = (*phase)[t - 1] + rate;
   }
 }
 
-}  // namespace
-
 void gait_plan_phase(const GaitStyle& g, double exponent, const double* speed, int T, double fps, double phase0, std::vector<double>* phase,
                      double step_sd, uint32_t step_seed) {
-  plan_phase([&](double v) { return gait_cadence(g, exponent, v); }, speed, T, fps, phase0, phase, step_sd, step_seed);
-}
-
-void gait_plan_phase(const GaitPlan& p, const double* speed, int T, double fps, std::vector<double>* phase) {
-  plan_phase([&](double v) { return gait_plan_cadence(p, v); }, speed, T, fps, p.phase0, phase, p.step_sd, p.step_seed);
+  GaitPlan p;
+  p.gait = g;
+  p.exponent = exponent;
+  p.phase0 = phase0;
+  p.step_sd = step_sd;
+  p.step_seed = step_seed;
+  gait_plan_phase(p, speed, T, fps, phase);
 }
 
 GaitMeasures gait_measure(const Skeleton& sk, const Vec3* p, int T, double fps, int lag) {
