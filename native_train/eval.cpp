@@ -74,18 +74,6 @@ torch::Tensor windows(const Clipish& c, int J, int W, const std::vector<float>& 
 // The old, speed-gated skate (secondary): horizontal toe speed over frames
 // where a toe is below 5 cm and already slower than 0.45 m/s, cm/s. It cannot
 // see a sliding foot by its definition; gait_measure's contact speed can.
-// The least-squares slope of y over x pooled within groups (each group
-// about its own means), clamped to [lo, hi]; `fallback` when x hardly varies.
-double within_style_slope(const std::vector<std::vector<std::pair<double, double>>>& groups, double lo, double hi, double fallback) {
-  double sxy = 0, sxx = 0;
-  for (const auto& g : groups) {
-    double mx = 0, my = 0;
-    for (const auto& p : g) mx += p.first / g.size(), my += p.second / g.size();
-    for (const auto& p : g) sxy += (p.first - mx) * (p.second - my), sxx += (p.first - mx) * (p.first - mx);
-  }
-  return sxx > 1e-3 ? std::clamp(sxy / sxx, lo, hi) : fallback;
-}
-
 double foot_skate(const Clipish& c, const Skeleton& sk, double fps) {
   double sum = 0;
   long n = 0;
@@ -260,10 +248,14 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
     for (TrainData::Entry& e : td.entries) all.push_back(std::move(e));
   }
   // (log speed, log cadence) and (log speed, log knee range) per take, per style.
-  std::vector<std::vector<std::pair<double, double>>> cad_logs(S), knee_logs(S), still_logs(S);
+  StyleGroups cad_logs(S), knee_logs(S), still_logs(S), lean_pts(S), swing_logs(S);
   for (const TrainData::Entry& e : all) {
     GaitMeasures g = gait_measure(d.skeleton, e.world.data(), e.frames, d.fps, lag);
     real[e.style].add(g);
+    if (g.speed > 0.3) {
+      lean_pts[e.style].push_back({std::log(g.speed), g.lean});
+      swing_logs[e.style].push_back({std::log(g.speed), std::log(std::max(g.arm_swing, 1.0))});
+    }
     if (g.steps >= 4 && g.speed > 0.3) {
       real_pts[e.style].push_back({g.speed, g.cadence});
       cad_logs[e.style].push_back({std::log(g.speed), std::log(g.cadence)});
@@ -284,6 +276,14 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
   std::vector<Agg> real_cadence_one(S);
   for (int s = 0; s < S; ++s)
     for (const auto& [v, c] : real_pts[s]) real_cadence_one[s].add(c * std::pow(real[s].cadence_speed.median() / v, beta));
+  // Lean and arm swing the same way (lean linear, arm swing a power of speed).
+  const double lean_beta = within_style_slope(lean_pts, -30, 30, 0), swing_beta = within_style_slope(swing_logs, 0, 2, 0);
+  std::vector<Agg> real_lean_one(S), real_swing_one(S);
+  for (int s = 0; s < S; ++s) {
+    const double lm = std::log(std::max(real[s].speed.median(), 0.3));
+    for (const auto& [lv, l] : lean_pts[s]) real_lean_one[s].add(l + lean_beta * (lm - lv));
+    for (const auto& [lv, lw] : swing_logs[s]) real_swing_one[s].add(std::exp(lw + swing_beta * (lm - lv)));
+  }
 
   struct Row {
     int style;
@@ -414,17 +414,18 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
     std::string t = "### Seeds that differ like takes\n\nStandard deviation over " + std::to_string(seeds) +
                     " seeds (the line, natural speed) against the standard deviation over the real takes of the style. The seeds walk at one "
                     "speed, the takes at their own: the real cadence's spread is given at one speed (each take's cadence times (median speed / its "
-                    "speed)^" + fmt(beta, 2) + ") and, in brackets, as taken. A style passes a feature where the seeds' spread is at least half the "
-                    "takes' (the issue's bar); with two takes the real spread is one difference.\n\n"
-                    "| style | cadence sd gen / real at one speed (as taken) | lean sd (degrees) | arm swing sd (cm) | real takes |\n|---|---|---|---|---|\n";
+                    "speed)^" + fmt(beta, 2) + ") and, in brackets, as taken; lean and arm swing likewise (lean + " + fmt(lean_beta, 1) +
+                    " degrees per unit of log speed, arm swing times speed^" + fmt(swing_beta, 2) + ", fitted within styles). A style passes a feature where the seeds' spread is at least half the "
+                    "takes' at one speed (the issue's bar); with two takes the real spread is one difference. The model's take spreads (style_take) come from these takes.\n\n"
+                    "| style | cadence sd gen / real at one speed (as taken) | lean sd, degrees (as taken) | arm swing sd, cm (as taken) | real takes |\n|---|---|---|---|---|\n";
     int pass_c = 0, pass_l = 0, pass_s = 0, pass_all = 0, n = 0;
     for (int s = 0; s < S; ++s) {
       t += "| " + d.styles[s] + " | " + cell(seed_var[s].cadence.sd(), real_cadence_one[s].sd(), 3) + " (" + fmt(real[s].cadence.sd(), 3) + ") | " +
-           cell(seed_var[s].lean.sd(), real[s].lean.sd(), 2) + " | " + cell(seed_var[s].swing.sd(), real[s].swing.sd(), 2) + " | " +
-           std::to_string(real[s].cadence.v.size()) + " |\n";
-      if (!(real_cadence_one[s].sd() >= 0) || !(real[s].lean.sd() >= 0)) continue;  // fewer than two takes
-      const bool c = seed_var[s].cadence.sd() >= 0.5 * real_cadence_one[s].sd(), l = seed_var[s].lean.sd() >= 0.5 * real[s].lean.sd(),
-                 w = seed_var[s].swing.sd() >= 0.5 * real[s].swing.sd();
+           cell(seed_var[s].lean.sd(), real_lean_one[s].sd(), 2) + " (" + fmt(real[s].lean.sd(), 2) + ") | " + cell(seed_var[s].swing.sd(), real_swing_one[s].sd(), 2) +
+           " (" + fmt(real[s].swing.sd(), 2) + ") | " + std::to_string(real[s].cadence.v.size()) + " |\n";
+      if (!(real_cadence_one[s].sd() >= 0) || !(real_lean_one[s].sd() >= 0) || !(real_swing_one[s].sd() >= 0)) continue;  // fewer than two takes
+      const bool c = seed_var[s].cadence.sd() >= 0.5 * real_cadence_one[s].sd(), l = seed_var[s].lean.sd() >= 0.5 * real_lean_one[s].sd(),
+                 w = seed_var[s].swing.sd() >= 0.5 * real_swing_one[s].sd();
       ++n;
       pass_c += c, pass_l += l, pass_s += w, pass_all += c && l && w;
     }

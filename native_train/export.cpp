@@ -6,6 +6,7 @@
 #include "curve.h"
 #include "gait.h"
 #include "io.h"
+#include "model_file.h"
 #include "safetensors.h"
 
 namespace mg {
@@ -89,11 +90,7 @@ Status model_export_bytes(RunState& st, bool f16, int samples, std::string* weig
   w.metadata["pos_std"] = json(to_vec(st.pos_std)).dump();
   w.metadata["license"] = st.cfg.train.license;
   w.metadata["iterations"] = std::to_string(st.iter);
-  if (!st.gait.empty()) {
-    json sp = json::array(), ca = json::array(), sd = json::array();
-    for (const GaitStyle& gs : st.gait) sp.push_back(gs.speed), ca.push_back(gs.cadence), sd.push_back(gs.spread);
-    w.metadata["gait"] = json{{"exponent", st.gait_exponent}, {"speed", sp}, {"cadence", ca}, {"spread", sd}}.dump();
-  }
+  if (!st.gait.empty()) w.metadata["gait"] = model_gait_format(st.gait, st.gait_exponent);
   if (!st.style_sources.empty()) w.metadata["style_sources"] = json(st.style_sources).dump();
   w.metadata["producer"] = "motiongan-cpp mg export";
   *weights = w.serialize();
@@ -149,6 +146,56 @@ Status model_export(const ExportOptions& o) {
   MG_TRY(file_write_atomic(gpath, golden));
   std::fprintf(stderr, "export: %s (%s, %.2f MB, %lld iterations) and %s\n", o.out.c_str(), o.f16 ? "F16" : "F32", weights.size() / 1e6,
                st.iter, gpath.c_str());
+  return Status();
+}
+
+Status model_gait_restamp(const GaitRestampOptions& o) {
+  std::string bytes, text;
+  MG_TRY(file_read_safetensors(o.data_path, &bytes, kMaxDatasetBytes));
+  Dataset data;
+  Status ds = dataset_parse(bytes, &data);
+  if (!ds) return Status::error(o.data_path + ": " + ds.message());
+  RunConfig rc;
+  if (!o.config_path.empty()) {
+    MG_TRY(file_read(o.config_path, &text, kMaxConfigBytes));
+    MG_TRY(run_config_parse(text, &rc));
+  }
+  TrainConfig captured = rc.train;  // every take at its captured rate, as train does
+  captured.speed_factors = {1.0};
+  const int window = 2 * rc.model.time_multiple();
+  std::vector<GaitStyle> gait;
+  double exponent = 0.5;
+  Model m;
+  std::string mb;
+  if (!o.model_in.empty()) {
+    MG_TRY(file_read_safetensors(o.model_in, &mb, kMaxModelBytes));
+    MG_TRY(model_load(reinterpret_cast<const uint8_t*>(mb.data()), mb.size(), &m));
+    if (m.styles != data.styles)
+      return errorf("%s's styles are not the dataset's (%zu and %zu styles, or another order)", o.model_in.c_str(), m.styles.size(), data.styles.size());
+  }
+  // A trained model keeps the speeds and cadences its phase input was trained with.
+  if (!m.gait.empty()) {
+    gait = m.gait;
+    exponent = m.gait_exponent;
+  } else {
+    train_gait_stats(train_data_build(data, captured, window, false), static_cast<int>(data.styles.size()), data.fps, &gait, &exponent);
+  }
+  train_take_spreads(train_takes_all(data, captured, window), data.skeleton, data.fps, &gait);
+  std::printf("gait of %s%s%s: cadence ~ speed^%.2f\n", o.data_path.c_str(), m.gait.empty() ? "" : " (speed, cadence as in ",
+              m.gait.empty() ? "" : (o.model_in + ")").c_str(), exponent);
+  std::printf("%-16s %8s %9s %8s %9s %9s\n", "style", "speed", "cadence", "cad sd", "lean sd", "swing sd");
+  for (size_t s = 0; s < gait.size(); ++s)
+    std::printf("%-16s %8.2f %9.2f %8.3f %9.2f %9.3f\n", data.styles[s].c_str(), gait[s].speed, gait[s].cadence, gait[s].spread, gait[s].lean_sd,
+                gait[s].swing_sd);
+  if (o.model_in.empty()) return Status();
+  StFile f;
+  MG_TRY(safetensors_parse(reinterpret_cast<const uint8_t*>(mb.data()), mb.size(), &f));
+  StWriter w;
+  w.metadata = f.metadata;
+  w.metadata["gait"] = model_gait_format(gait, exponent);
+  for (const StTensor& t : f.tensors) w.add(t.name, t.dtype, t.shape, f.data + t.begin, t.end - t.begin);
+  MG_TRY(file_write_atomic(o.out, w.serialize()));
+  std::fprintf(stderr, "data gait: %s with the gait of %s -> %s\n", o.model_in.c_str(), o.data_path.c_str(), o.out.c_str());
   return Status();
 }
 

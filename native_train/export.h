@@ -29,4 +29,13 @@ Status model_export(const ExportOptions& o);
 // The bytes of a weight file for a loaded run (used by export and tests).
 Status model_export_bytes(RunState& st, bool f16, int mean_w_samples, std::string* weights, std::string* golden);
 
+// `mg data gait`: the gait metadata (natural speed, cadence, how takes
+// differ) of a dataset, as train computes it with config_path's settings
+// (none: the defaults), printed; with model_in, a copy of that weight file
+// with its 'gait' metadata replaced, written to out (tensors byte for byte).
+struct GaitRestampOptions {
+  std::string data_path, config_path, model_in, out;
+};
+Status model_gait_restamp(const GaitRestampOptions& o);
+
 }  // namespace mg

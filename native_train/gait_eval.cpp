@@ -1,5 +1,6 @@
 #include "gait_eval.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "curve.h"
@@ -56,6 +57,34 @@ Status drawn_walk(const Model& m, Walker& walker, const DrawnPath& p, const Styl
   d.trajectory_error = trajectory_error(wk.positions.data(), wk.joints, wk.path.data(), wk.frames, wk.fps);
   *out = std::move(d);
   return Status();
+}
+
+double within_style_slope(const StyleGroups& groups, double lo, double hi, double fallback) {
+  double sxy = 0, sxx = 0;
+  for (const auto& g : groups) {
+    double mx = 0, my = 0;
+    for (const auto& p : g) mx += p.first / g.size(), my += p.second / g.size();
+    for (const auto& p : g) sxy += (p.first - mx) * (p.second - my), sxx += (p.first - mx) * (p.first - mx);
+  }
+  return sxx > 1e-3 ? std::clamp(sxy / sxx, lo, hi) : fallback;
+}
+
+std::vector<double> within_style_sd(const StyleGroups& groups, double slope) {
+  std::vector<double> out;
+  for (const auto& g : groups) {
+    if (g.size() < 2) {
+      out.push_back(NAN);
+      continue;
+    }
+    double mx = 0, my = 0, ss = 0;
+    for (const auto& p : g) mx += p.first / g.size(), my += p.second / g.size();
+    for (const auto& p : g) {
+      const double r = (p.second - my) - slope * (p.first - mx);
+      ss += r * r;
+    }
+    out.push_back(std::sqrt(ss / (g.size() - 1)));
+  }
+  return out;
 }
 
 }  // namespace mg

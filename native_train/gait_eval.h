@@ -43,4 +43,13 @@ Status drawn_walk(const Model& m, Walker& walker, const DrawnPath& p, const Styl
 // within +-1 s (frames x J positions, path per frame).
 double trajectory_error(const Vec3* positions, int joints, const Vec3* path, int frames, double fps);
 
+// Per-style points (x, y), e.g. (log speed, a gait feature) of each take.
+using StyleGroups = std::vector<std::vector<std::pair<double, double>>>;
+// The least-squares slope of y over x pooled within groups (each group
+// about its own means), clamped to [lo, hi]; `fallback` when x hardly varies.
+double within_style_slope(const StyleGroups& groups, double lo, double hi, double fallback);
+// Each group's standard deviation of y about its own line of that slope
+// (y at one x: how takes differ at one speed); NAN for fewer than two points.
+std::vector<double> within_style_sd(const StyleGroups& groups, double slope);
+
 }  // namespace mg

@@ -322,6 +322,16 @@ int main(int argc, char** argv) {
   std::string info_path;
   CLI::App* info = data->add_subcommand("info", "print a dataset's summary table");
   info->add_option("dataset", info_path, "dataset file")->required();
+#ifdef MG_HAVE_TORCH
+  mg::GaitRestampOptions gro;
+#else
+  struct { std::string data_path, config_path, model_in, out; } gro;
+#endif
+  CLI::App* gait_cmd = data->add_subcommand("gait", "print a dataset's gait per style (speed, cadence, how takes differ); with --model, write it into a copy of a weight file");
+  gait_cmd->add_option("--data", gro.data_path, "dataset file from `mg data build`")->required();
+  gait_cmd->add_option("--config", gro.config_path, "the training config whose path settings to use (default: the trainer's defaults)");
+  CLI::Option* gait_model = gait_cmd->add_option("--model", gro.model_in, "weight file whose 'gait' metadata to replace (its styles must be the dataset's)");
+  gait_cmd->add_option("--out", gro.out, "the weight file to write")->needs(gait_model);
 
 #ifdef MG_HAVE_TORCH
   mg::TrainOptions topt;
@@ -465,6 +475,15 @@ int main(int argc, char** argv) {
     return st ? 0 : fail(st);
 #else
     return run_in_torch_tool(argc, argv, "mg train");
+#endif
+  }
+  if (gait_cmd->parsed()) {
+#ifdef MG_HAVE_TORCH
+    if (!gro.model_in.empty() && gro.out.empty()) return fail(mg::Status::error("--model needs --out (the weight file to write)"));
+    mg::Status st = mg::model_gait_restamp(gro);
+    return st ? 0 : fail(st);
+#else
+    return run_in_torch_tool(argc, argv, "mg data gait");
 #endif
   }
   if (build->parsed()) return cmd_data_build(manifest, out, skel_dir, fps, retarget);

@@ -21,6 +21,7 @@
 
 #include "curve.h"
 #include "distributed.h"
+#include "gait_eval.h"
 #include "io.h"
 #include "plot.h"
 #include "progress.h"
@@ -200,26 +201,36 @@ void clip_to_path_frame(const Dataset& d, const Clip& c, double factor, double s
   gait_phase_features(smooth.data(), T, e->phase.data());
 }
 
+namespace {
+
+// A take's speed and cadence over the frames where it walks (path faster
+// than 0.3 m/s), so standing at the start or end counts for neither; false
+// for other entries than captured takes and takes without a gait.
+bool take_gait(const TrainData::Entry& e, double fps, double* speed, double* cadence) {
+  if (e.factor != 1.0 || e.steps < 3 || e.frames < 2) return false;  // 3 steps: a 2 s take (Xia) has 3-4
+  double vs = 0, rate = 0;
+  int n = 0;
+  for (int f = 0; f < e.frames; ++f) {
+    const double v = e.feat[static_cast<size_t>(f) * kPathFeatures] / 10 * fps;
+    if (v < 0.3) continue;
+    vs += v;
+    rate += e.phase[static_cast<size_t>(f) * kPhaseFeatures + 2] / 10;  // cycles per frame
+    ++n;
+  }
+  if (n < fps) return false;
+  *speed = vs / n;
+  *cadence = rate / n * fps * 2;
+  return *speed >= 0.2 && *cadence >= 0.3;  // in-place cycles and takes without a gait
+}
+
+}  // namespace
+
 void train_gait_stats(const TrainData& td, int S, double fps, std::vector<GaitStyle>* out, double* exponent) {
   struct Take { int style; double lv, lc; };
   std::vector<Take> takes;
   for (const TrainData::Entry& e : td.entries) {
-    if (e.factor != 1.0 || e.steps < 3 || e.frames < 2) continue;  // 3 steps: a 2 s take (Xia) has 3-4
-    // Over the frames where the take walks (path faster than 0.3 m/s), so
-    // standing at the start or end counts for neither speed nor cadence.
-    double vs = 0, rate = 0;
-    int n = 0;
-    for (int f = 0; f < e.frames; ++f) {
-      const double v = e.feat[static_cast<size_t>(f) * kPathFeatures] / 10 * fps;
-      if (v < 0.3) continue;
-      vs += v;
-      rate += e.phase[static_cast<size_t>(f) * kPhaseFeatures + 2] / 10;  // cycles per frame
-      ++n;
-    }
-    if (n < fps) continue;
-    const double v = vs / n, cad = rate / n * fps * 2;
-    if (v < 0.2 || cad < 0.3) continue;  // in-place cycles and takes without a gait
-    takes.push_back({e.style, std::log(v), std::log(cad)});
+    double v = 0, cad = 0;
+    if (take_gait(e, fps, &v, &cad)) takes.push_back({e.style, std::log(v), std::log(cad)});
   }
   std::vector<double> mv(S, 0), mc(S, 0);
   std::vector<int> n(S, 0);
@@ -255,6 +266,31 @@ void train_gait_stats(const TrainData& td, int S, double fps, std::vector<GaitSt
     (*out)[s].cadence = std::exp(mc[s]);
     (*out)[s].spread = n[s] >= 2 ? std::clamp(std::sqrt(ss[s] / (n[s] - 1)), 0.02, 0.15) : 0.05;
   }
+}
+
+void train_take_spreads(const TrainData& td, const Skeleton& sk, double fps, std::vector<GaitStyle>* gait) {
+  const int S = static_cast<int>(gait->size());
+  StyleGroups lean(S), swing(S);  // (log speed, lean in degrees), (log speed, log arm swing)
+  for (const TrainData::Entry& e : td.entries) {
+    double v = 0, cad = 0;
+    if (e.style >= S || !take_gait(e, fps, &v, &cad)) continue;
+    const GaitMeasures g = gait_measure(sk, e.world.data(), e.frames, fps, 0);
+    lean[e.style].push_back({std::log(v), g.lean});
+    swing[e.style].push_back({std::log(v), std::log(std::max(g.arm_swing, 1.0))});
+  }
+  const std::vector<double> lean_sd = within_style_sd(lean, within_style_slope(lean, -30, 30, 0)),
+                            swing_sd = within_style_sd(swing, within_style_slope(swing, 0, 2, 0));
+  for (int s = 0; s < S; ++s) {
+    (*gait)[s].lean_sd = std::isfinite(lean_sd[s]) ? std::min(lean_sd[s], 20.0) : 0;
+    (*gait)[s].swing_sd = std::isfinite(swing_sd[s]) ? std::min(swing_sd[s], 3.0) : 0;
+  }
+}
+
+TrainData train_takes_all(const Dataset& d, const TrainConfig& tc, int window) {
+  TrainData all = train_data_build(d, tc, window, false);
+  TrainData test = train_data_build(d, tc, window, true);
+  for (TrainData::Entry& e : test.entries) all.entries.push_back(std::move(e));
+  return all;
 }
 
 void train_pose_stats(const TrainData& td, std::vector<float>* mean, std::vector<float>* stdv) {
@@ -600,11 +636,7 @@ Status meta_write(const std::string& run_dir, const Dataset& d, const RunState& 
   for (const Vec3& v : d.skeleton.rest_dir) dirs.push_back({v.x, v.y, v.z});
   json m = {{"joints", d.skeleton.names}, {"parents", d.skeleton.parents}, {"bone_lengths", d.skeleton.bone_length},
             {"rest_dirs", dirs},          {"styles", d.styles},           {"fps", d.fps}};
-  if (!st.gait.empty()) {
-    json sp = json::array(), ca = json::array(), sd = json::array();
-    for (const GaitStyle& g : st.gait) sp.push_back(g.speed), ca.push_back(g.cadence), sd.push_back(g.spread);
-    m["gait"] = {{"exponent", st.gait_exponent}, {"speed", sp}, {"cadence", ca}, {"spread", sd}};
-  }
+  if (!st.gait.empty()) m["gait"] = json::parse(model_gait_format(st.gait, st.gait_exponent));
   if (!st.style_sources.empty()) m["style_sources"] = st.style_sources;
   return file_write_atomic(run_dir + "/meta.json", m.dump(1) + "\n");
 }
@@ -624,11 +656,8 @@ Status meta_read(const std::string& run_dir, RunState* s) {
     s->fps = m.at("fps").get<double>();
     s->gait.clear();
     if (m.contains("gait")) {
-      const json& g = m.at("gait");
-      s->gait_exponent = g.at("exponent").get<double>();
-      auto sp = g.at("speed").get<std::vector<double>>(), ca = g.at("cadence").get<std::vector<double>>(), sd = g.at("spread").get<std::vector<double>>();
-      if (sp.size() != s->styles.size() || ca.size() != sp.size() || sd.size() != sp.size()) return errorf("%s/meta.json: 'gait' lists do not match the styles", run_dir.c_str());
-      for (size_t k = 0; k < sp.size(); ++k) s->gait.push_back({sp[k], ca[k], sd[k]});
+      Status st = model_gait_parse(m.at("gait").dump(), static_cast<int>(s->styles.size()), &s->gait, &s->gait_exponent);
+      if (!st) return errorf("%s/meta.json: %s", run_dir.c_str(), st.message().c_str());
     }
     s->style_sources.clear();
     if (m.contains("style_sources")) {
@@ -839,6 +868,7 @@ Status train_run_impl(const TrainOptions& o) {
     captured.speed_factors = {1.0};
     const TrainData takes = train_data_build(data, captured, 2 * mc.time_multiple(), false);
     train_gait_stats(takes, static_cast<int>(data.styles.size()), data.fps, &t.st.gait, &t.st.gait_exponent);
+    train_take_spreads(train_takes_all(data, captured, 2 * mc.time_multiple()), data.skeleton, data.fps, &t.st.gait);
   }
   t.st.style_sources = dataset_style_sources(data);
   if (!o.quiet && writer && mc.phase) {

@@ -130,9 +130,16 @@ struct TrainData {
   int num_joints = 0;
 };
 TrainData train_data_build(const Dataset& d, const TrainConfig& tc, int window, bool test_split);
-// Each style's speed and cadence over its entries of speed factor 1, and the
-// pooled within-style exponent of cadence over speed.
+// Each style's speed and cadence over its entries of speed factor 1, the
+// pooled within-style exponent of cadence over speed, and the spread of
+// cadence over takes.
 void train_gait_stats(const TrainData& td, int num_styles, double fps, std::vector<GaitStyle>* styles, double* exponent);
+// How a style's takes differ in lean and arm swing at one speed (GaitStyle's
+// lean_sd, swing_sd; 0 for a style with one take), over td's captured takes.
+void train_take_spreads(const TrainData& td, const Skeleton& skeleton, double fps, std::vector<GaitStyle>* gait);
+// The train and the test split's entries together (the take spreads come
+// from every take: a style with two takes has one in each split).
+TrainData train_takes_all(const Dataset& d, const TrainConfig& tc, int window);
 // Per-channel mean and standard deviation (floored at 1e-3) of the entries' poses.
 void train_pose_stats(const TrainData& td, std::vector<float>* mean, std::vector<float>* std);
 // Poses of a dataset clip range in the path frame (shared with eval).

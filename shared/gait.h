@@ -57,6 +57,9 @@ struct GaitStyle {
   double speed = 1.2;    // m/s, the style's mean real walking speed
   double cadence = 1.8;  // steps/s at that speed
   double spread = 0.05;  // standard deviation of log cadence over takes
+  // How the style's takes differ at one speed (0: not known, no variation):
+  double lean_sd = 0;    // degrees of forward lean
+  double swing_sd = 0;   // log arm swing
 };
 double gait_cadence(const GaitStyle& g, double exponent, double v);
 

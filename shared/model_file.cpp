@@ -36,6 +36,47 @@ Status float_list(const json& j, size_t n, const char* what, std::vector<float>*
 
 }  // namespace
 
+Status model_gait_parse(const std::string& text, int styles, std::vector<GaitStyle>* gait, double* exponent) {
+  json g = json::parse(text, nullptr, false);
+  if (!g.is_object() || !g.contains("exponent") || !g["exponent"].is_number()) return Status::error("metadata 'gait' must be an object with an 'exponent'");
+  const double e = g["exponent"].get<double>();
+  if (!(e >= 0 && e <= 2)) return Status::error("metadata gait 'exponent' must be in [0, 2]");
+  std::vector<float> sp, ca, sd;
+  MG_TRY(float_list(g.value("speed", json()), styles, "gait speed", &sp));
+  MG_TRY(float_list(g.value("cadence", json()), styles, "gait cadence", &ca));
+  MG_TRY(float_list(g.value("spread", json()), styles, "gait spread", &sd));
+  std::vector<GaitStyle> out;
+  for (int s = 0; s < styles; ++s) {
+    if (!(sp[s] >= 0.1f && sp[s] <= 5) || !(ca[s] >= 0.2f && ca[s] <= 5) || !(sd[s] >= 0 && sd[s] <= 1))
+      return errorf("metadata gait of style %d is out of range (speed %g m/s, cadence %g steps/s, spread %g)", s, sp[s], ca[s], sd[s]);
+    out.push_back({sp[s], ca[s], sd[s]});
+  }
+  // Optional (models exported before them vary no take's lean or arm swing).
+  if (g.contains("lean_sd") || g.contains("swing_sd")) {
+    std::vector<float> lsd, wsd;
+    MG_TRY(float_list(g.value("lean_sd", json()), styles, "gait lean_sd", &lsd));
+    MG_TRY(float_list(g.value("swing_sd", json()), styles, "gait swing_sd", &wsd));
+    for (int s = 0; s < styles; ++s) {
+      if (!(lsd[s] >= 0 && lsd[s] <= 20) || !(wsd[s] >= 0 && wsd[s] <= 3))
+        return errorf("metadata gait of style %d is out of range (lean_sd %g degrees, swing_sd %g)", s, lsd[s], wsd[s]);
+      out[s].lean_sd = lsd[s];
+      out[s].swing_sd = wsd[s];
+    }
+  }
+  *gait = std::move(out);
+  *exponent = e;
+  return Status();
+}
+
+std::string model_gait_format(const std::vector<GaitStyle>& gait, double exponent) {
+  json sp = json::array(), ca = json::array(), sd = json::array(), lsd = json::array(), wsd = json::array();
+  for (const GaitStyle& g : gait) {
+    sp.push_back(g.speed), ca.push_back(g.cadence), sd.push_back(g.spread);
+    lsd.push_back(g.lean_sd), wsd.push_back(g.swing_sd);
+  }
+  return json{{"exponent", exponent}, {"speed", sp}, {"cadence", ca}, {"spread", sd}, {"lean_sd", lsd}, {"swing_sd", wsd}}.dump();
+}
+
 Status model_load(const uint8_t* bytes, size_t size, Model* out) {
   StFile f;
   MG_TRY(safetensors_parse(bytes, size, &f));
@@ -114,21 +155,7 @@ Status model_load(const uint8_t* bytes, size_t size, Model* out) {
   it = f.metadata.find("iterations");
   if (it != f.metadata.end()) m.iterations = std::atoll(it->second.c_str());
   it = f.metadata.find("gait");
-  if (it != f.metadata.end()) {
-    json g = json::parse(it->second, nullptr, false);
-    if (!g.is_object() || !g.contains("exponent") || !g["exponent"].is_number()) return Status::error("metadata 'gait' must be an object with an 'exponent'");
-    m.gait_exponent = g["exponent"].get<double>();
-    if (!(m.gait_exponent >= 0 && m.gait_exponent <= 2)) return Status::error("metadata gait 'exponent' must be in [0, 2]");
-    std::vector<float> sp, ca, sd;
-    MG_TRY(float_list(g.value("speed", json()), c.num_styles, "gait speed", &sp));
-    MG_TRY(float_list(g.value("cadence", json()), c.num_styles, "gait cadence", &ca));
-    MG_TRY(float_list(g.value("spread", json()), c.num_styles, "gait spread", &sd));
-    for (int s = 0; s < c.num_styles; ++s) {
-      if (!(sp[s] >= 0.1f && sp[s] <= 5) || !(ca[s] >= 0.2f && ca[s] <= 5) || !(sd[s] >= 0 && sd[s] <= 1))
-        return errorf("metadata gait of style %d is out of range (speed %g m/s, cadence %g steps/s, spread %g)", s, sp[s], ca[s], sd[s]);
-      m.gait.push_back({sp[s], ca[s], sd[s]});
-    }
-  }
+  if (it != f.metadata.end()) MG_TRY(model_gait_parse(it->second, c.num_styles, &m.gait, &m.gait_exponent));
   it = f.metadata.find("style_sources");
   if (it != f.metadata.end()) {
     json so = json::parse(it->second, nullptr, false);

@@ -288,9 +288,32 @@ bool style_gait(const Model& m, const StyleSpec& s, uint32_t seed, float strengt
   return style_gait(m, s.coarse, seed, strength, out);
 }
 
+TakeVariation style_take(const Model& m, const std::vector<float>& a, uint32_t seed) {
+  TakeVariation t;
+  const int S = static_cast<int>(m.gait.size());
+  if (!seed || S == 0) return t;
+  double lean = 0, swing = 0, sum = 0, lean_bar = 0, swing_bar = 0;
+  for (int s = 0; s < S; ++s) {
+    lean_bar += m.gait[s].lean_sd / S, swing_bar += m.gait[s].swing_sd / S;
+    if (s < static_cast<int>(a.size()) && std::isfinite(a[s]) && a[s] > 0) {
+      lean += a[s] * m.gait[s].lean_sd, swing += a[s] * m.gait[s].swing_sd;
+      sum += a[s];
+    }
+  }
+  const double rest = std::max(0.0, 1 - sum);
+  lean = (lean + rest * lean_bar) / std::max(sum + rest, 1e-9);
+  swing = (swing + rest * swing_bar) / std::max(sum + rest, 1e-9);
+  float n[2];
+  style_noise(seed ^ 0x3C6EF372u, 2, n);  // apart from the seed's z and its gait
+  t.lean = kTakeSpread * lean * std::clamp(static_cast<double>(n[0]), -kTakeClamp, kTakeClamp);
+  t.swing_gain = std::clamp(std::exp(kTakeSpread * swing * std::clamp(static_cast<double>(n[1]), -kTakeClamp, kTakeClamp)), kMinSwingGain, kMaxSwingGain);
+  return t;
+}
+
 void style_walk(const Generator& g, const Model& m, const StyleSpec& s, uint32_t seed, float strength, int frames, std::vector<float>* w,
                 WalkOptions* wo) {
   const size_t D = static_cast<size_t>(m.config.style_dim);
+  wo->take = style_take(m, s.coarse, seed);
   w->assign(D, 0.f);
   style_w(g, m, s.coarse, seed, strength, w->data());
   style_track(g, m, s.coarse, seed, strength, frames, &wo->w_track);

@@ -104,9 +104,25 @@ bool style_gait(const Model& m, const std::vector<float>& weights, uint32_t seed
 // cadence and natural speed (the gait plan drives the phase input, which no
 // layer group owns; what each group moves: docs/results/README.md, Layer mixing).
 bool style_gait(const Model& m, const StyleSpec& s, uint32_t seed, float strength, GaitPlan* out);
+// How a seed's take of a mix differs (WalkOptions::take): lean =
+// kTakeSpread lean_sd n1 degrees and arm swing gain exp(kTakeSpread
+// swing_sd n2), n1, n2 standard normals of the seed clamped to
+// +-kTakeClamp, the spreads the weighted means of the styles' (GaitStyle:
+// the real takes' spreads at one speed; missing weight goes to the mean
+// over styles), the gain kept to [kMinSwingGain, kMaxSwingGain]. The
+// network alone varied lean and arm swing over seeds 2-10x less than takes
+// differ. mg eval, default model, styles whose seeds spread at least half
+// as much as their takes in cadence, lean and arm swing: 4 of 16 without;
+// kTakeSpread 0.7 / 0.85 / 1: 10 / 12 / 12, drawn-path style accuracy
+// 90.9 / 89.1 / 86.6 % (96.9 without: a classifier trained on one or two
+// takes per style reads lean and arm swing as style); kTakeSpread 1 with
+// the gain in 0.1-2 and n to +-2: 12 and 85.3 %. Seed 0, or a model
+// without take spreads: no variation.
+constexpr double kMinSwingGain = 0.3, kMaxSwingGain = 1.5, kTakeClamp = 1.5, kTakeSpread = 0.85;
+TakeVariation style_take(const Model& m, const std::vector<float>& weights, uint32_t seed);
 // The style of a walk of `frames` frames: w and wo->w_track (style_w and
-// style_track of the coarse mix), and for a layer mix wo's fine_* from the
-// fine mix with the same seed.
+// style_track of the coarse mix), wo->take (style_take of the coarse mix),
+// and for a layer mix wo's fine_* from the fine mix with the same seed.
 void style_walk(const Generator& g, const Model& m, const StyleSpec& s, uint32_t seed, float strength, int frames, std::vector<float>* w,
                 WalkOptions* wo);
 // The speed a walk goes at: `requested` when positive, else the plan's

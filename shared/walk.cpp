@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <initializer_list>
+#include <string>
 
 #include "number_text.h"
 
@@ -189,6 +190,58 @@ void retime_swing(const GaitJoints& gj, int side, Vec3* positions, int J, double
 
 }  // namespace
 
+void walk_take_variation(const Skeleton& s, const TakeVariation& take, double fps, int T, Vec3* L) {
+  const int J = s.size();
+  // Turns v in the up-forward plane, +y toward +z by a radians.
+  auto tilt = [](Vec3 v, double a) {
+    const double c = std::cos(a), sn = std::sin(a);
+    return Vec3{v.x, v.y * c - v.z * sn, v.y * sn + v.z * c};
+  };
+  auto subtree = [&](int top) {  // parents precede children
+    std::vector<uint8_t> in(J, 0);
+    in[top] = 1;
+    for (int j = top + 1; j < J; ++j) in[j] = s.parents[j] >= 0 && in[s.parents[j]];
+    return in;
+  };
+  const int spine = s.find("Spine");
+
+  if (take.lean != 0 && spine > 0) {
+    const std::vector<uint8_t> in = subtree(spine);
+    const double a = take.lean * kPi / 180;
+    for (int f = 0; f < T; ++f) {
+      Vec3* P = L + static_cast<size_t>(f) * J;
+      const Vec3 pivot = P[0];
+      for (int j = 0; j < J; ++j)
+        if (in[j]) P[j] = pivot + tilt(P[j] - pivot, a);
+    }
+  }
+  if (take.swing_gain == 1 || T < 2) return;
+  const int half = std::max(1, static_cast<int>(std::lround(kTakeSwingSeconds * fps / 2)));
+  for (const char* side : {"Left", "Right"}) {
+    const std::string p = side;
+    const int arm = s.find(p + "Arm"), fore = s.find(p + "ForeArm"), hand = s.find(p + "Hand");
+    if (arm < 0 || fore < 0 || hand < 0) continue;
+    // The arm's forward angle from straight down, unwrapped (an arm held up
+    // crosses +-pi), and its running mean.
+    std::vector<double> phi(T), sum(T + 1, 0.0);
+    for (int f = 0; f < T; ++f) {
+      const Vec3 d = L[static_cast<size_t>(f) * J + hand] - L[static_cast<size_t>(f) * J + arm];
+      phi[f] = std::atan2(d.z, -d.y);
+      if (f > 0) phi[f] = phi[f - 1] + std::remainder(phi[f] - phi[f - 1], 2 * kPi);
+      sum[f + 1] = sum[f] + phi[f];
+    }
+    const std::vector<uint8_t> in = subtree(fore);
+    for (int f = 0; f < T; ++f) {
+      const int a = std::max(0, f - half), b = std::min(T, f + half + 1);
+      const double delta = (take.swing_gain - 1) * (phi[f] - (sum[b] - sum[a]) / (b - a));
+      Vec3* P = L + static_cast<size_t>(f) * J;
+      const Vec3 pivot = P[arm];
+      for (int j = 0; j < J; ++j)
+        if (in[j]) P[j] = pivot + tilt(P[j] - pivot, -delta);  // tilting a hanging arm by a moves it back by a
+    }
+  }
+}
+
 void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w) {
   const int T = w->frames, J = w->joints;
   w->contact.assign(static_cast<size_t>(T) * 2, 0);
@@ -363,7 +416,13 @@ Status Walker::generate(const CurveSamples& curve, const float* w, const WalkOpt
       // A finite weight file can still overflow (weights of 1e38): say so, not write nan.
       if (!std::isfinite(l.x) || !std::isfinite(l.y) || !std::isfinite(l.z) || norm(l) > 1e3)
         return errorf("the network's output is not a pose (joint %d %g m from the root at frame %d): a damaged weight file?", j, norm(l), f);
-      wk.raw[static_cast<size_t>(f) * J + j] = path_to_world(l, curve.position[f], heading[f]);
+      wk.raw[static_cast<size_t>(f) * J + j] = l;
+    }
+  walk_take_variation(m.skeleton, opt.take, c.fps, T, wk.raw.data());
+  for (int f = 0; f < T; ++f)
+    for (int j = 0; j < J; ++j) {
+      Vec3& p = wk.raw[static_cast<size_t>(f) * J + j];
+      p = path_to_world(p, curve.position[f], heading[f]);
     }
   // Rigid skeleton: rest pose = the model's mean pose.
   std::vector<Vec3> mean_pose(J);

@@ -8,8 +8,8 @@
 //   mg::Bvh b;  mg::walk_to_bvh(walk, model.skeleton, 30, &b);  std::string bvh = mg::bvh_write(b);
 //
 // Steps: path features -> generator (in overlapping windows when the path is
-// longer than one window, blended linearly) -> path-frame poses back to the
-// world -> rotations solved on the model's rigid skeleton (exact bone
+// longer than one window, blended linearly) -> the take's lean and arm swing
+// (TakeVariation) -> path-frame poses back to the world -> rotations solved on the model's rigid skeleton (exact bone
 // lengths) -> foot-contact cleanup (planted feet locked with two-bone IK,
 // blended in and out) -> final positions and rotations.
 #pragma once
@@ -27,6 +27,15 @@
 
 namespace mg {
 
+// How one take differs from another of its style in what the network
+// hardly varies over seeds: the trunk's forward lean (degrees, added about
+// the hips) and the arm swing (its fore-aft swing about the walk's mean arm
+// angle, scaled). style_take draws them from the model's take spreads.
+struct TakeVariation {
+  double lean = 0;        // degrees forward (negative: back)
+  double swing_gain = 1;  // arm swing times this
+};
+
 struct WalkOptions {
   bool foot_cleanup = true;
   double contact_height = 0.05;  // m: a toe lower than this ...
@@ -36,6 +45,7 @@ struct WalkOptions {
   // Models with a phase input (ModelConfig::phase): the gait phase advances
   // at this plan's cadence over the path's speed (style_gait gives a mix's).
   GaitPlan gait;
+  TakeVariation take;
   // A w per path frame ([frames][style_dim], style_track): the take drifts
   // along the walk. Empty: generate's w throughout.
   std::vector<float> w_track;
@@ -51,7 +61,7 @@ struct Walk {
   int frames = 0;
   int joints = 0;
   double fps = 15;
-  std::vector<Vec3> raw;        // frames x J: the network's positions in the world
+  std::vector<Vec3> raw;        // frames x J: the network's positions in the world (the take's lean and arm swing applied)
   std::vector<Vec3> positions;  // frames x J: rigid skeleton, after cleanup
   std::vector<Quat> globals;    // frames x J: world rotations of the rigid skeleton
   std::vector<Vec3> path;       // frames: the path point of each frame
@@ -85,6 +95,15 @@ class Walker {
   std::vector<float> feat_, win_, win_fine_;
   std::vector<LayerStyle> layers_;
 };
+
+// A take's lean and arm swing on path-frame poses (frames x J, root-relative,
+// forward +z, up +y): joints above the hips turn about the hips by
+// take.lean; each forearm and hand turn about their shoulder joint so the
+// arm's forward angle moves gain times as far from its mean over
+// kTakeSwingSeconds as before. Rigid turns of whole sub-chains: the
+// distances along every bone stay.
+constexpr double kTakeSwingSeconds = 2.0;
+void walk_take_variation(const Skeleton& s, const TakeVariation& take, double fps, int frames, Vec3* local);
 
 // Foot cleanup alone, on a walk's positions (used by generate; public for
 // tests): the body lowered onto its lower toe, planted toes locked, fast

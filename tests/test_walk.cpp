@@ -6,6 +6,7 @@
 
 #include "bvh.h"
 #include "curve.h"
+#include "gait.h"
 #include "style.h"
 #include "test_util.h"
 #include "walk.h"
@@ -366,4 +367,90 @@ TEST_CASE("walk: JSON positions are printf's %.4f byte for byte", "[walk]") {
   }
   ref += "]";
   CHECK(mg::walk_to_json(walk, l.model.skeleton).find(ref) != std::string::npos);
+}
+
+// A synthetic walk in the path frame: the trunk upright, both arms swinging
+// +-20 degrees about hanging, the left one (in a second run) held up
+// overhead and swinging across straight up, where its forward angle crosses
+// +-pi.
+namespace {
+std::vector<mg::Vec3> arms_pose(const mg::Skeleton& s, int T, bool raised) {
+  const int J = s.size();
+  std::vector<mg::Vec3> L(static_cast<size_t>(T) * J);
+  for (int f = 0; f < T; ++f) {
+    mg::Vec3* P = &L[static_cast<size_t>(f) * J];
+    for (int j = 0; j < J; ++j) P[j] = j == 0 ? mg::Vec3{0, 1, 0} : P[s.parents[j]] + s.rest_dir[j] * 0.15;  // (canonical.tsv has directions only)
+    const double a = 20 * mg::kPi / 180 * std::sin(2 * mg::kPi * f / 15.0);
+    for (int k = 0; k < 2; ++k) {
+      const std::string side = k ? "Right" : "Left";
+      const int arm = s.find(side + "Arm"), fore = s.find(side + "ForeArm"), hand = s.find(side + "Hand");
+      const double up = raised && k == 0 ? mg::kPi : 0, b = (k ? -a : a) + up;  // forward angle from straight down
+      const mg::Vec3 dir{0, -std::cos(b), std::sin(b)};
+      P[fore] = P[arm] + dir * 0.28;
+      P[hand] = P[fore] + dir * 0.25;
+    }
+  }
+  return L;
+}
+}  // namespace
+
+TEST_CASE("walk: a take's lean and arm swing turn whole sub-chains, bones kept", "[walk][take]") {
+  mg::Skeleton s;
+  REQUIRE(mg::skeleton_parse(read_src("data/skeletons/canonical.tsv"), &s).ok());
+  const int J = s.size(), T = 60;
+  const std::vector<mg::Vec3> L0 = arms_pose(s, T, false);
+  mg::GaitJoints gj = mg::gait_joints(s);
+  auto measure = [&](const std::vector<mg::Vec3>& L) {
+    std::vector<mg::Vec3> world(L);  // walking along +z at 1.2 m/s: the path frame turned into the world by a shift
+    for (size_t i = 0; i < world.size(); ++i) world[i].z += 0.08 * static_cast<double>(i / J);
+    return mg::gait_measure(s, world.data(), T, 15, 0);
+  };
+  auto bones_kept = [&](const std::vector<mg::Vec3>& L) {
+    double worst = 0;
+    for (int f = 0; f < T; ++f)
+      for (int j = 1; j < J; ++j) {
+        const double a = mg::norm(L[f * J + j] - L[f * J + s.parents[j]]), b = mg::norm(L0[f * J + j] - L0[f * J + s.parents[j]]);
+        worst = std::max(worst, std::fabs(a - b));
+      }
+    return worst;
+  };
+  mg::TakeVariation none;
+  std::vector<mg::Vec3> L = L0;
+  mg::walk_take_variation(s, none, 15, T, L.data());
+  CHECK(bones_kept(L) == 0);
+  CHECK(mg::norm(L[5 * J + gj.hand[0]] - L0[5 * J + gj.hand[0]]) == 0);
+
+  mg::TakeVariation lean;
+  lean.lean = 6;
+  L = L0;
+  mg::walk_take_variation(s, lean, 15, T, L.data());
+  CHECK(bones_kept(L) < 1e-9);
+  CHECK(measure(L).lean - measure(L0).lean == Approx(6).margin(1e-6));
+  for (int leg : {gj.hip[0], gj.knee[0], gj.toe[1]}) CHECK(mg::norm(L[7 * J + leg] - L0[7 * J + leg]) < 1e-12);  // legs untouched
+
+  for (double gain : {0.3, 1.5}) {
+    mg::TakeVariation sw;
+    sw.swing_gain = gain;
+    L = L0;
+    mg::walk_take_variation(s, sw, 15, T, L.data());
+    CHECK(bones_kept(L) < 1e-9);
+    // The hands swing about the shoulder: the fore-aft range scales about as the angle does (sin 20 deg x gain vs sin 20 deg).
+    const double want = std::sin(20 * gain * mg::kPi / 180) / std::sin(20 * mg::kPi / 180);
+    CHECK(measure(L).arm_swing / measure(L0).arm_swing == Approx(want).epsilon(0.1));
+  }
+
+  // An arm held overhead: its angle crosses +-pi every half swing; the turn
+  // must follow the swing, not jump by 2 pi x (gain - 1).
+  const std::vector<mg::Vec3> R0 = arms_pose(s, T, true);
+  mg::TakeVariation sw;
+  sw.swing_gain = 1.5;
+  std::vector<mg::Vec3> R = R0;
+  mg::walk_take_variation(s, sw, 15, T, R.data());
+  double step = 0;
+  for (int f = 1; f < T; ++f) {
+    const mg::Vec3 h = R[f * J + gj.hand[0]], h0 = R[(f - 1) * J + gj.hand[0]];
+    CHECK(std::isfinite(h.x + h.y + h.z));
+    step = std::max(step, mg::norm(h - h0));
+  }
+  CHECK(step < 0.15);  // the raw hand moves at most 0.11 m per frame; x 1.5
 }
