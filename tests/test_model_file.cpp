@@ -102,6 +102,26 @@ TEST_CASE("model file: gait metadata is checked, and a phase model needs it", "[
     CHECK_FALSE(st.ok());
     CHECK(st.message().find("gait") != std::string::npos);
   }
+  CHECK(m.gait[3].lean_sd == 0);  // no take spreads: none
+  // Take spreads: both lists or neither, in range; format and parse round-trip.
+  const std::string leans = nlohmann::json(std::vector<double>(16, 2.5)).dump(), swings = nlohmann::json(std::vector<double>(16, 0.3)).dump();
+  std::string spread_ok = with_gait(good.substr(0, good.size() - 1) + ",\"lean_sd\":" + leans + ",\"swing_sd\":" + swings + "}");
+  REQUIRE(mg::model_load(reinterpret_cast<const uint8_t*>(spread_ok.data()), spread_ok.size(), &m).ok());
+  CHECK(m.gait[5].lean_sd == Approx(2.5));
+  CHECK(m.gait[5].swing_sd == Approx(0.3));
+  std::vector<mg::GaitStyle> back;
+  double e = 0;
+  REQUIRE(mg::model_gait_parse(mg::model_gait_format(m.gait, m.gait_exponent), 16, &back, &e).ok());
+  CHECK(back[5].lean_sd == Approx(2.5));
+  CHECK(back[7].cadence == Approx(1.8));
+  CHECK(e == Approx(0.3));
+  for (const std::string& tail : {",\"lean_sd\":" + leans + "}", ",\"lean_sd\":" + leans + ",\"swing_sd\":" + nlohmann::json(std::vector<double>(16, 9)).dump() + "}",
+                                  ",\"lean_sd\":" + nlohmann::json(std::vector<double>(16, -1)).dump() + ",\"swing_sd\":" + swings + "}"}) {
+    mg::Status st = load(with_gait(good.substr(0, good.size() - 1) + tail));
+    INFO(tail << " -> " << st.message());
+    CHECK_FALSE(st.ok());
+    CHECK(st.message().find("gait") != std::string::npos);
+  }
   // A config with the phase input but no gait to drive it is refused (its
   // enc0 then also has the wrong shape; the gait check comes first).
   std::string phase = edit_header(b, [&](nlohmann::json& h) {

@@ -217,7 +217,7 @@ TEST_CASE("shipped model: strides and seeds vary like real steps and takes", "[s
   mg::Walker walker;
   REQUIRE(walker.init(m).ok());
   const std::string manifest = read_src("data/manifest.tsv");
-  for (const char* style : {"normal", "old"}) {
+  for (const char* style : {"normal", "old", "tired", "masculine"}) {
     // The real straight takes of the style (Bandai-Namco "walk" clips).
     std::vector<double> lean_r, arm_r, rep_r;
     size_t pos = 0;
@@ -242,10 +242,9 @@ TEST_CASE("shipped model: strides and seeds vary like real steps and takes", "[s
     }
     REQUIRE(lean_r.size() >= 5);
     std::vector<double> lean_g, arm_g, rep_g;
-    std::vector<float> mix, w(m.config.style_dim);
+    std::vector<float> mix;
     REQUIRE(mg::style_parse(m, style, &mix).ok());
     for (uint32_t seed = 1; seed <= 10; ++seed) {
-      mg::style_w(walker.generator(), m, mix, seed, 1.0f, w.data());
       mg::WalkOptions wo;
       REQUIRE(mg::style_gait(m, mix, seed, 1.0f, &wo.gait));
       std::vector<double> xz = {0, 0, 0, 12};
@@ -254,7 +253,8 @@ TEST_CASE("shipped model: strides and seeds vary like real steps and takes", "[s
       co.fps = m.config.fps;
       mg::CurveSamples c;
       REQUIRE(mg::curve_resample(xz.data(), 2, co, &c).ok());
-      mg::style_track(walker.generator(), m, mix, seed, 1.0f, c.num_frames(), &wo.w_track);  // as mg generate and the page do
+      std::vector<float> w;
+      mg::style_walk(walker.generator(), m, mg::StyleSpec{mix}, seed, 1.0f, c.num_frames(), &w, &wo);  // as mg generate and the page do
       mg::Walk walk;
       REQUIRE(walker.generate(c, w.data(), wo, &walk).ok());
       const mg::GaitMeasures g = mg::gait_measure(m.skeleton, walk.positions.data(), walk.frames, walk.fps, 8);
@@ -264,11 +264,14 @@ TEST_CASE("shipped model: strides and seeds vary like real steps and takes", "[s
     }
     INFO(style << ": lean sd " << sd(lean_g) << " over seeds, " << sd(lean_r) << " over " << lean_r.size() << " real takes; arm swing sd "
                << sd(arm_g) << " / " << sd(arm_r) << " cm; closest self-repetition " << mean(rep_g) << " / " << mean(rep_r) << " cm");
-    // The issue asks 0.5 x. Over 10 seeds (5 gave chance passes and failures) old's lean reaches 0.40 x on this
-    // model (0.48 x on the one before it): not met, held at 0.35 x against regressions.
-    CHECK(sd(lean_g) >= (std::string(style) == "old" ? 0.35 : 0.5) * sd(lean_r));
+    // The issue asks 0.5 x (over 10 seeds: 5 gave chance passes and failures). The network alone reached
+    // lean 0.40 x for old, 0.25 x for tired and 0.18 x for masculine, arm swing 0.21 x for tired.
+    CHECK(sd(lean_g) >= 0.5 * sd(lean_r));
     CHECK(sd(arm_g) >= 0.5 * sd(arm_r));
-    CHECK(mean(rep_g) >= 0.9 * mean(rep_r));  // strides differ as real ones do: no metronome (one w per walk: old 0.74)
+    // Strides differ as real ones do: no metronome (one w per walk: old 0.74). normal and old reach 0.9 x;
+    // tired 0.78 x: mg eval's bar, 0.7 x, for the others.
+    const bool first = std::string(style) == "normal" || std::string(style) == "old";
+    CHECK(mean(rep_g) >= (first ? 0.9 : 0.7) * mean(rep_r));
   }
 }
 

@@ -221,3 +221,41 @@ TEST_CASE("status: quoted input is short, whole UTF-8 and printable", "[style][b
   const std::string big(1 << 20, 'x');
   CHECK(mg::errorf("%s", big.c_str()).message().size() <= mg::Status::kMaxMessage + 3);
 }
+
+TEST_CASE("style: a seed's take leans and swings its arms by the model's take spreads", "[style][take]") {
+  std::string keep = read_src("models/default.safetensors");
+  mg::Model m;
+  REQUIRE(mg::model_load(reinterpret_cast<const uint8_t*>(keep.data()), keep.size(), &m).ok());
+  const int S = static_cast<int>(m.styles.size()), old = m.style_index("old"), normal = m.style_index("normal");
+  REQUIRE(old >= 0);
+  REQUIRE(m.gait[old].lean_sd > 2);  // the shipped model carries its takes' spreads
+  std::vector<float> mix(S, 0.f);
+  mix[old] = 1;
+  const mg::TakeVariation mean_take = mg::style_take(m, mix, 0);
+  CHECK(mean_take.lean == 0);
+  CHECK(mean_take.swing_gain == 1);
+  double s1 = 0, s2 = 0, l1 = 0, l2 = 0;
+  const int N = 400;
+  for (uint32_t seed = 1; seed <= N; ++seed) {
+    const mg::TakeVariation t = mg::style_take(m, mix, seed), again = mg::style_take(m, mix, seed);
+    CHECK(t.lean == again.lean);
+    CHECK(t.swing_gain >= mg::kMinSwingGain);
+    CHECK(t.swing_gain <= mg::kMaxSwingGain);
+    CHECK(std::fabs(t.lean) <= mg::kTakeSpread * mg::kTakeClamp * m.gait[old].lean_sd + 1e-9);
+    l1 += t.lean, l2 += t.lean * t.lean;
+    s1 += std::log(t.swing_gain), s2 += std::log(t.swing_gain) * std::log(t.swing_gain);
+  }
+  const double lean_sd = std::sqrt(l2 / N - (l1 / N) * (l1 / N));
+  // A standard normal clamped to +-1.5 has a standard deviation of 0.86.
+  CHECK(lean_sd == Approx(0.86 * mg::kTakeSpread * m.gait[old].lean_sd).epsilon(0.15));
+  CHECK(std::sqrt(s2 / N - (s1 / N) * (s1 / N)) > 0.3 * mg::kTakeSpread * m.gait[old].swing_sd);
+  // A mix's spreads are its styles' weighted: half old, half normal leans less.
+  std::vector<float> half(S, 0.f);
+  half[old] = half[normal] = 0.5f;
+  const double want = (m.gait[old].lean_sd + m.gait[normal].lean_sd) / 2 / m.gait[old].lean_sd;
+  CHECK(mg::style_take(m, half, 7).lean == Approx(want * mg::style_take(m, mix, 7).lean).margin(1e-9));
+  // A model without take spreads varies none.
+  for (mg::GaitStyle& g : m.gait) g.lean_sd = g.swing_sd = 0;
+  CHECK(mg::style_take(m, mix, 7).lean == 0);
+  CHECK(mg::style_take(m, mix, 7).swing_gain == 1);
+}
