@@ -727,11 +727,12 @@ Status eval_run(const EvalOptions& o) {
     CurveSamples cs;
     cs.position = c.path;
     cs.velocity.resize(c.path.size());
-    std::vector<float> w(m.config.style_dim);
-    style_w(walker.generator(), m, mix, seed, 1.0f, w.data());
+    // As mg generate walks a mix: its gait plan, w track and take.
     WalkOptions wo;
     wo.foot_cleanup = cleanup;
-    style_track(walker.generator(), m, mix, seed, 1.0f, cs.num_frames(), &wo.w_track);
+    style_gait(m, mix, seed, 1.0f, &wo.gait);
+    std::vector<float> w;
+    style_walk(walker.generator(), m, StyleSpec{mix}, seed, 1.0f, cs.num_frames(), &w, &wo);
     return walker.generate(cs, w.data(), wo, out);
   };
   double diversity = 0;
