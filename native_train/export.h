@@ -32,7 +32,9 @@ Status model_export_bytes(RunState& st, bool f16, int mean_w_samples, std::strin
 // `mg data gait`: the gait metadata (natural speed, cadence, how takes
 // differ) of a dataset, as train computes it with config_path's settings
 // (none: the defaults), printed; with model_in, a copy of that weight file
-// with its 'gait' metadata replaced, written to out (tensors byte for byte).
+// with the take spreads (lean_sd, swing_sd) written to out, tensors byte for
+// byte, its own speeds and cadences kept (its phase input was trained on
+// them; a model without a gait gets the dataset's).
 struct GaitRestampOptions {
   std::string data_path, config_path, model_in, out;
 };
