@@ -281,6 +281,7 @@ int cmd_generate(const GenerateArgs& a) {
               mg::backend_name(walker.generator().backend()));
   std::printf("speed %.2f m/s (%s)", co.speed, a.speed > 0 ? "--speed" : natural ? "the mix's natural speed" : "default; the model stores no natural speed");
   if (model.config.phase) std::printf(", cadence %.2f steps/s", mg::gait_plan_cadence(wo.gait, co.speed));
+  if (wo.take.lean != 0 || wo.take.swing_gain != 1) std::printf(", take: lean %+.1f degrees, arm swing x %.2f", wo.take.lean, wo.take.swing_gain);
   std::printf("\n");
   if (a.timings) {
     std::printf("timings:");
