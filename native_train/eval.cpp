@@ -154,11 +154,13 @@ Status run_gnuplot(const std::string& script) {
 struct Agg {
   std::vector<double> v;
   void add(double x) { if (std::isfinite(x)) v.push_back(x); }
-  double median() const {
+  double median() const {  // of an even count, the mean of the middle two (of two takes, not the larger)
     if (v.empty()) return NAN;
     std::vector<double> s = v;
-    std::nth_element(s.begin(), s.begin() + s.size() / 2, s.end());
-    return s[s.size() / 2];
+    const size_t h = s.size() / 2;
+    std::nth_element(s.begin(), s.begin() + h, s.end());
+    if (s.size() % 2) return s[h];
+    return (s[h] + *std::max_element(s.begin(), s.begin() + h)) / 2;
   }
   double max() const { return v.empty() ? NAN : *std::max_element(v.begin(), v.end()); }
   double sd() const {
