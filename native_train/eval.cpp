@@ -4,6 +4,7 @@
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <functional>
@@ -150,6 +151,10 @@ Status run_gnuplot(const std::string& script) {
 }
 
 // ---- drawn paths: the walks a user meets ----------------------------------
+
+// A style with less data than this is reported but not held to the bars
+// (the wide model's issue: "every style with at least 20 s of data").
+constexpr double kEvalMinStyleSeconds = 20;
 
 struct Agg {
   std::vector<double> v;
@@ -348,6 +353,9 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
                 {"toe float at 30 fps <= the style's real takes' (largest)"},
                 {"(knee flexion range >= 0.7 x the real style's median at any speed)"}};
   constexpr int kBars = sizeof(bars) / sizeof(bars[0]);
+  std::vector<std::array<int, kBars>> style_miss(S);  // per style, walks missing each bar
+  std::vector<int> style_walks(S, 0), style_all(S, 0);
+  for (auto& m : style_miss) m.fill(0);
   for (const Row& r : rows) {
     const GaitMeasures &g = r.w.g15, &g30 = r.w.g30;
     const int s = r.style;
@@ -357,10 +365,15 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
                        g.closest_repetition >= 0.7 * real[s].crep.median(), g30.penetration <= real[s].pen.max(),
                        g30.float_height <= real[s].flt.max(), g30.knee_range >= 0.7 * real[s].knee.median()};
     static_assert(sizeof(ok) / sizeof(ok[0]) == kBars, "one test per bar");
+    bool all_ok = true;
     for (int b = 0; b < kBars; ++b) {
       bars[b].n++;
       bars[b].pass += ok[b];
+      style_miss[s][b] += !ok[b];
+      all_ok &= ok[b];
     }
+    ++style_walks[s];
+    style_all[s] += all_ok;
   }
 
   std::string r;
@@ -379,7 +392,28 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
        ", the exponents fitted within styles on the real takes (knee flexion grows with walking speed, Lelas et al., Gait & Posture 2003; the stance share of the gait cycle falls). "
        "The last bar, in brackets, holds every speed to the style's own median range.\n\n";
   r += "| bar (from the issue) | walks that pass |\n|---|---|\n";
-  for (const Bar& b : bars) r += std::string("| ") + b.what + " | " + std::to_string(b.pass) + " / " + std::to_string(b.n) + " |\n";
+  for (int b = 0; b < kBars; ++b) r += "| " + std::to_string(b + 1) + ". " + bars[b].what + " | " + std::to_string(bars[b].pass) + " / " + std::to_string(bars[b].n) + " |\n";
+  {  // per style, with its seconds of data (the wide model's issue holds every style with at least 20 s to every bar)
+    std::vector<double> seconds(S, 0.0);
+    for (const Clip& c : d.clips) seconds[c.style] += c.frames / d.fps;
+    r += "\nPer style: its seconds of data (train and test), its drawn walks, those that pass every bar, and the bars (numbered as above) its other walks miss.\n\n"
+         "| style | data s | walks | pass every bar | misses (bar: walks) |\n|---|---|---|---|---|\n";
+    int big = 0, big_ok = 0, big_walks = 0, big_walks_ok = 0;
+    for (int s = 0; s < S; ++s) {
+      std::string miss;
+      for (int b = 0; b < kBars; ++b)
+        if (style_miss[s][b]) miss += (miss.empty() ? "" : ", ") + std::to_string(b + 1) + ": " + std::to_string(style_miss[s][b]);
+      r += "| " + d.styles[s] + " | " + fmt(seconds[s], 0) + " | " + std::to_string(style_walks[s]) + " | " + std::to_string(style_all[s]) + " | " + miss + " |\n";
+      if (seconds[s] >= kEvalMinStyleSeconds) {
+        ++big;
+        big_ok += style_all[s] == style_walks[s];
+        big_walks += style_walks[s];
+        big_walks_ok += style_all[s];
+      }
+    }
+    r += "\nStyles with at least " + fmt(kEvalMinStyleSeconds, 0) + " s of data: " + std::to_string(big) + "; every walk passes every bar in " +
+         std::to_string(big_ok) + " of them; their walks passing every bar: " + std::to_string(big_walks_ok) + " of " + std::to_string(big_walks) + ".\n";
+  }
   r += "\nStyle accuracy of the independent classifier on the drawn-path walks: **" + fmt(total ? 100.0 * correct / total : NAN, 1) + " %** (" +
        std::to_string(total) + " walks).\n\n";
   auto cell = [](double gen, double real, int prec) { return fmt(gen, prec) + " / " + fmt(real, prec); };
