@@ -183,10 +183,10 @@ Status model_gait_restamp(const GaitRestampOptions& o) {
   train_take_spreads(train_takes_all(data, captured, window), data.skeleton, data.fps, &gait);
   std::printf("gait of %s%s%s: cadence ~ speed^%.2f\n", o.data_path.c_str(), m.gait.empty() ? "" : " (speed, cadence as in ",
               m.gait.empty() ? "" : (o.model_in + ")").c_str(), exponent);
-  std::printf("%-16s %8s %9s %8s %9s %9s\n", "style", "speed", "cadence", "cad sd", "lean sd", "swing sd");
+  std::printf("%-16s %8s %9s %8s %9s %9s %8s\n", "style", "speed", "cadence", "cad sd", "lean sd", "swing sd", "step sd");
   for (size_t s = 0; s < gait.size(); ++s)
-    std::printf("%-16s %8.2f %9.2f %8.3f %9.2f %9.3f\n", data.styles[s].c_str(), gait[s].speed, gait[s].cadence, gait[s].spread, gait[s].lean_sd,
-                gait[s].swing_sd);
+    std::printf("%-16s %8.2f %9.2f %8.3f %9.2f %9.3f %8.3f\n", data.styles[s].c_str(), gait[s].speed, gait[s].cadence, gait[s].spread, gait[s].lean_sd,
+                gait[s].swing_sd, gait[s].step_sd);
   if (o.model_in.empty()) return Status();
   StFile f;
   MG_TRY(safetensors_parse(reinterpret_cast<const uint8_t*>(mb.data()), mb.size(), &f));
@@ -194,7 +194,10 @@ Status model_gait_restamp(const GaitRestampOptions& o) {
   w.metadata = f.metadata;
   w.metadata["gait"] = model_gait_format(gait, exponent);
   for (const StTensor& t : f.tensors) w.add(t.name, t.dtype, t.shape, f.data + t.begin, t.end - t.begin);
-  MG_TRY(file_write_atomic(o.out, w.serialize()));
+  const std::string bytes_out = w.serialize();
+  Model check;  // never leave a file the core refuses
+  MG_TRY(model_load(reinterpret_cast<const uint8_t*>(bytes_out.data()), bytes_out.size(), &check));
+  MG_TRY(file_write_atomic(o.out, bytes_out));
   std::fprintf(stderr, "data gait: %s with the gait of %s -> %s\n", o.model_in.c_str(), o.data_path.c_str(), o.out.c_str());
   return Status();
 }

@@ -271,18 +271,24 @@ void train_gait_stats(const TrainData& td, int S, double fps, std::vector<GaitSt
 void train_take_spreads(const TrainData& td, const Skeleton& sk, double fps, std::vector<GaitStyle>* gait) {
   const int S = static_cast<int>(gait->size());
   StyleGroups lean(S), swing(S);  // (log speed, lean in degrees), (log speed, log arm swing)
+  std::vector<std::vector<double>> step_cv(S);
   for (const TrainData::Entry& e : td.entries) {
     double v = 0, cad = 0;
     if (e.style >= S || !take_gait(e, fps, &v, &cad)) continue;
     const GaitMeasures g = gait_measure(sk, e.world.data(), e.frames, fps, 0);
     lean[e.style].push_back({std::log(v), g.lean});
     swing[e.style].push_back({std::log(v), std::log(std::max(g.arm_swing, 1.0))});
+    if (std::isfinite(g.step_cv)) step_cv[e.style].push_back(g.step_cv);
   }
   const std::vector<double> lean_sd = within_style_sd(lean, within_style_slope(lean, -30, 30, 0)),
                             swing_sd = within_style_sd(swing, within_style_slope(swing, 0, 2, 0));
   for (int s = 0; s < S; ++s) {
     (*gait)[s].lean_sd = std::isfinite(lean_sd[s]) ? std::min(lean_sd[s], 20.0) : 0;
     (*gait)[s].swing_sd = std::isfinite(swing_sd[s]) ? std::min(swing_sd[s], 3.0) : 0;
+    std::vector<double>& cv = step_cv[s];  // the median take's (one stumbling take is not the style's walk)
+    std::sort(cv.begin(), cv.end());
+    const size_t h = cv.size() / 2;
+    (*gait)[s].step_sd = cv.empty() ? 0 : std::min(0.2, cv.size() % 2 ? cv[h] : (cv[h - 1] + cv[h]) / 2);
   }
 }
 

@@ -162,6 +162,22 @@ GaitMeasures gait_measure(const Skeleton& sk, const Vec3* p, int T, double fps, 
   gait_lead(gj, p, J, heading.data(), T, &lead);
   m.steps = gait_phase(lead.data(), T, 0, &phase, &ev);
   if (m.steps >= 2) m.cadence = (m.steps - 1) / ((ev.back() - ev.front()) / fps);  // one step between extremes
+  if (m.steps >= 6) {
+    std::vector<double> at;
+    for (int f : ev) {
+      double x = f;
+      if (f > 0 && f + 1 < T) {
+        const double a = lead[f - 1], b = lead[f], c = lead[f + 1], den = a - 2 * b + c;
+        if (std::fabs(den) > 1e-12) x += std::clamp(0.5 * (a - c) / den, -0.5, 0.5);
+      }
+      at.push_back(x);
+    }
+    double mean = 0, q = 0;
+    const size_t n = at.size() - 1;
+    for (size_t i = 0; i < n; ++i) mean += (at[i + 1] - at[i]) / n;
+    for (size_t i = 0; i < n; ++i) q += (at[i + 1] - at[i] - mean) * (at[i + 1] - at[i] - mean);
+    m.step_cv = std::sqrt(q / (n - 1)) / mean;
+  }
 
   double knee = 0, still = 0, swing = 0, cspeed = 0;
   std::vector<double> lowest(T);

@@ -16,6 +16,7 @@
 // comes from the phase, not from wiggles of the path.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <vector>
 
@@ -60,6 +61,7 @@ struct GaitStyle {
   // How the style's takes differ at one speed (0: not known, no variation):
   double lean_sd = 0;    // degrees of forward lean
   double swing_sd = 0;   // log arm swing
+  double step_sd = 0;    // step-to-step variation of its median take (GaitMeasures::step_cv; 0: not known)
 };
 double gait_cadence(const GaitStyle& g, double exponent, double v);
 
@@ -80,8 +82,16 @@ double gait_plan_cadence(const GaitPlan& p, double v);
 // coefficient of variation of about 1-3 % in healthy adults and more in
 // older ones (Hausdorff, "Gait variability: methods, modeling and meaning",
 // J. NeuroEng. Rehab. 2:19, 2005); a walk whose every stride takes the same
-// time repeats itself exactly once per stride.
-constexpr double kGaitStepSd = 0.03;
+// time repeats itself exactly once per stride. A style's own (its median
+// take's GaitMeasures::step_cv, GaitStyle::step_sd) is used where it is
+// larger, up to kMaxGaitStepSd: the Bandai-Namco takes' medians are 2-3 %
+// for the young styles, 4-5 % for old, tired and chimpira, 7 % for sad
+// (two takes, 2.7 and 10.8 %); musical's two, 1.6 and 18.9 %, gave a
+// spike uncapped. The generated walks' step times (measured the same way)
+// vary by 3-4 % at 3 %, so the young styles are not lowered. mg eval,
+// default model: strides that differ like real ones 392 -> 410 of 448
+// (sad's misses 18 -> 9, tired's 12 -> 9).
+constexpr double kGaitStepSd = 0.03, kMaxGaitStepSd = 0.06;
 
 // Phase of a walk along sampled path speeds (m/s per frame): it advances by
 // cadence(speed) / 2 / fps cycles per frame from phase0, times
@@ -100,6 +110,10 @@ struct GaitMeasures {
   double speed = 0;          // m/s, the root's mean ground displacement over 1 s windows
   double cadence = 0;        // steps/s (0: no steps found)
   int steps = 0;
+  // Step-to-step variation: standard deviation over mean of the step times
+  // (the lead's extremes refined to a fraction of a frame by a parabola; at
+  // 15 fps whole frames alone add 4-5 %); NAN with fewer than 5 step times.
+  double step_cv = NAN;
   double knee_range = 0;     // degrees: p95 - p5 of the knee flexion, mean of both knees
   double toe_still = 0;      // share of frames a toe moves slower than 15 cm/s, mean of both toes
   double contact_speed = 0;  // cm/s: the larger over both feet of the median horizontal toe speed while the toe is within 3 cm of the floor (height only)

@@ -63,18 +63,26 @@ Status model_gait_parse(const std::string& text, int styles, std::vector<GaitSty
       out[s].swing_sd = wsd[s];
     }
   }
+  if (g.contains("step_sd")) {  // optional too
+    std::vector<float> ssd;
+    MG_TRY(float_list(g["step_sd"], styles, "gait step_sd", &ssd));
+    for (int s = 0; s < styles; ++s) {
+      if (!(ssd[s] >= 0 && ssd[s] <= 0.5)) return errorf("metadata gait of style %d is out of range (step_sd %g)", s, ssd[s]);
+      out[s].step_sd = ssd[s];
+    }
+  }
   *gait = std::move(out);
   *exponent = e;
   return Status();
 }
 
 std::string model_gait_format(const std::vector<GaitStyle>& gait, double exponent) {
-  json sp = json::array(), ca = json::array(), sd = json::array(), lsd = json::array(), wsd = json::array();
+  json sp = json::array(), ca = json::array(), sd = json::array(), lsd = json::array(), wsd = json::array(), ssd = json::array();
   for (const GaitStyle& g : gait) {
     sp.push_back(g.speed), ca.push_back(g.cadence), sd.push_back(g.spread);
-    lsd.push_back(g.lean_sd), wsd.push_back(g.swing_sd);
+    lsd.push_back(g.lean_sd), wsd.push_back(g.swing_sd), ssd.push_back(g.step_sd);
   }
-  return json{{"exponent", exponent}, {"speed", sp}, {"cadence", ca}, {"spread", sd}, {"lean_sd", lsd}, {"swing_sd", wsd}}.dump();
+  return json{{"exponent", exponent}, {"speed", sp}, {"cadence", ca}, {"spread", sd}, {"lean_sd", lsd}, {"swing_sd", wsd}, {"step_sd", ssd}}.dump();
 }
 
 Status model_load(const uint8_t* bytes, size_t size, Model* out) {

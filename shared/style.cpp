@@ -246,6 +246,19 @@ double style_max_step(const std::vector<GaitStyle>& gait) {
   return kMaxStepMargin * longest;
 }
 
+double style_step_sd(const Model& m, const std::vector<float>& a) {
+  const int S = static_cast<int>(m.gait.size());
+  auto of = [&](int s) { return std::clamp(m.gait[s].step_sd, kGaitStepSd, kMaxGaitStepSd); };
+  double bar = 0, mix = 0, sum = 0;
+  for (int s = 0; s < S; ++s) {
+    bar += of(s) / S;
+    if (s < static_cast<int>(a.size()) && std::isfinite(a[s]) && a[s] > 0) mix += a[s] * of(s), sum += a[s];
+  }
+  if (S == 0) return kGaitStepSd;
+  const double rest = std::max(0.0, 1 - sum);
+  return (mix + rest * bar) / std::max(sum + rest, 1e-9);
+}
+
 bool style_gait(const Model& m, const std::vector<float>& a, uint32_t seed, float strength, GaitPlan* out) {
   GaitPlan r;
   const int S = static_cast<int>(m.gait.size());
@@ -277,7 +290,7 @@ bool style_gait(const Model& m, const std::vector<float>& a, uint32_t seed, floa
     style_noise(seed ^ 0x6A09E667u, 2, n);  // a stream apart from the seed's z
     r.phase0 = 0.5 * (1 + std::erf(n[0] / std::sqrt(2.0)));
     r.gait.cadence *= std::exp(r.gait.spread * std::clamp(static_cast<double>(n[1]), -2.0, 2.0));
-    r.step_sd = kGaitStepSd;
+    r.step_sd = style_step_sd(m, a);
     r.step_seed = seed ^ 0xBB67AE85u;
   }
   *out = r;

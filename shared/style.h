@@ -96,10 +96,14 @@ double style_max_step(const std::vector<GaitStyle>& gait);
 // strengthened as w is (missing weight goes to the mean over styles), then
 // clamped to 0.3-2.2 m/s and 0.8-3 steps/s. A seed also picks how this take
 // differs: its cadence times exp(spread * n), its starting phase and its
-// step-to-step variation (kGaitStepSd; seed 0: the mean take, phase 0, every
-// step alike); max_step as above, whatever the seed. Returns false,
+// step-to-step variation (style_step_sd; seed 0: the mean take, phase 0,
+// every step alike); max_step as above, whatever the seed. Returns false,
 // leaving out as it is, when the model stores no gait.
 bool style_gait(const Model& m, const std::vector<float>& weights, uint32_t seed, float strength, GaitPlan* out);
+// A mix's step-to-step variation: its styles' step_sd held to
+// [kGaitStepSd, kMaxGaitStepSd] (gait.h), weighted, missing weight to the
+// mean over styles.
+double style_step_sd(const Model& m, const std::vector<float>& weights);
 // A spec's gait: its coarse mix's, so a layer mix keeps the coarse style's
 // cadence and natural speed (the gait plan drives the phase input, which no
 // layer group owns; what each group moves: docs/results/README.md, Layer mixing).

@@ -109,6 +109,12 @@ TEST_CASE("model file: gait metadata is checked, and a phase model needs it", "[
   REQUIRE(mg::model_load(reinterpret_cast<const uint8_t*>(spread_ok.data()), spread_ok.size(), &m).ok());
   CHECK(m.gait[5].lean_sd == Approx(2.5));
   CHECK(m.gait[5].swing_sd == Approx(0.3));
+  CHECK(m.gait[5].step_sd == 0);  // step_sd optional on its own
+  std::string steps_ok = with_gait(good.substr(0, good.size() - 1) + ",\"step_sd\":" + nlohmann::json(std::vector<double>(16, 0.2)).dump() + "}");
+  REQUIRE(mg::model_load(reinterpret_cast<const uint8_t*>(steps_ok.data()), steps_ok.size(), &m).ok());
+  CHECK(m.gait[2].step_sd == Approx(0.2));
+  CHECK_FALSE(load(with_gait(good.substr(0, good.size() - 1) + ",\"step_sd\":" + nlohmann::json(std::vector<double>(16, 0.9)).dump() + "}")).ok());
+  REQUIRE(mg::model_load(reinterpret_cast<const uint8_t*>(spread_ok.data()), spread_ok.size(), &m).ok());
   std::vector<mg::GaitStyle> back;
   double e = 0;
   REQUIRE(mg::model_gait_parse(mg::model_gait_format(m.gait, m.gait_exponent), 16, &back, &e).ok());
