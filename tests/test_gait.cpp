@@ -266,3 +266,35 @@ TEST_CASE("walk: toe End Sites point along the foot, level with the toe", "[walk
   INFO("lowest toe End Site " << lowest << " m");
   CHECK(lowest > -0.02);
 }
+
+// Step times to a fraction of a frame: a regular walk whose step (7.85
+// frames at 15 fps) is no whole number of frames measures as regular (whole
+// frames alone give it 3-6 %), and one whose steps alternate 10 % longer
+// and shorter (a limp) measures as irregular.
+TEST_CASE("gait: step-to-step variation is measured to a fraction of a frame", "[gait]") {
+  const mg::Skeleton s = canonical();
+  const int T = 15 * 30;
+  const std::vector<mg::Vec3> regular = stick_walk(s, T, 15, 1.2, 15.7, 0);
+  const mg::GaitMeasures g = mg::gait_measure(s, regular.data(), T, 15, 0);
+  INFO("regular: " << g.steps << " steps, cv " << g.step_cv);
+  REQUIRE(g.steps > 40);
+  CHECK(g.step_cv < 0.015);
+  // The limp: time warped so every other step takes 1.1 x, the next 0.9 x (sd 10 %).
+  std::vector<mg::Vec3> limp(regular.size());
+  const int J = s.size();
+  const double step = 15.7 / 2;
+  for (int f = 0; f < T; ++f) {
+    // source time u(f): within each pair of steps, the first runs slower
+    const double pair = std::floor(f / (2 * step)), r = f - pair * 2 * step;
+    const double u = pair * 2 * step + (r < 1.1 * step ? r / 1.1 : step + (r - 1.1 * step) / 0.9);
+    const int a = std::min(static_cast<int>(u), T - 2);
+    const double t = std::min(u - a, 1.0);
+    for (int j = 0; j < J; ++j) {
+      const mg::Vec3 p = regular[static_cast<size_t>(a) * J + j], q = regular[static_cast<size_t>(a + 1) * J + j];
+      limp[static_cast<size_t>(f) * J + j] = p + (q - p) * t;
+    }
+  }
+  const mg::GaitMeasures l = mg::gait_measure(s, limp.data(), T, 15, 0);
+  INFO("limp: cv " << l.step_cv);
+  CHECK(l.step_cv == Approx(0.10).epsilon(0.3));
+}
