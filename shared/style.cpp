@@ -246,17 +246,27 @@ double style_max_step(const std::vector<GaitStyle>& gait) {
   return kMaxStepMargin * longest;
 }
 
-double style_step_sd(const Model& m, const std::vector<float>& a) {
+namespace {
+
+// A per-style figure of a mix: weighted by the mix's positive weights, the
+// missing weight (1 - their sum) going to the mean over styles.
+template <class Of>
+double gait_mix(const Model& m, const std::vector<float>& a, Of of) {
   const int S = static_cast<int>(m.gait.size());
-  auto of = [&](int s) { return std::clamp(m.gait[s].step_sd, kGaitStepSd, kMaxGaitStepSd); };
   double bar = 0, mix = 0, sum = 0;
   for (int s = 0; s < S; ++s) {
-    bar += of(s) / S;
-    if (s < static_cast<int>(a.size()) && std::isfinite(a[s]) && a[s] > 0) mix += a[s] * of(s), sum += a[s];
+    bar += of(m.gait[s]) / S;
+    if (s < static_cast<int>(a.size()) && std::isfinite(a[s]) && a[s] > 0) mix += a[s] * of(m.gait[s]), sum += a[s];
   }
-  if (S == 0) return kGaitStepSd;
   const double rest = std::max(0.0, 1 - sum);
   return (mix + rest * bar) / std::max(sum + rest, 1e-9);
+}
+
+}  // namespace
+
+double style_step_sd(const Model& m, const std::vector<float>& a) {
+  if (m.gait.empty()) return kGaitStepSd;
+  return gait_mix(m, a, [](const GaitStyle& g) { return std::clamp(g.step_sd, kGaitStepSd, kMaxGaitStepSd); });
 }
 
 bool style_gait(const Model& m, const std::vector<float>& a, uint32_t seed, float strength, GaitPlan* out) {
@@ -303,19 +313,9 @@ bool style_gait(const Model& m, const StyleSpec& s, uint32_t seed, float strengt
 
 TakeVariation style_take(const Model& m, const std::vector<float>& a, uint32_t seed) {
   TakeVariation t;
-  const int S = static_cast<int>(m.gait.size());
-  if (!seed || S == 0) return t;
-  double lean = 0, swing = 0, sum = 0, lean_bar = 0, swing_bar = 0;
-  for (int s = 0; s < S; ++s) {
-    lean_bar += m.gait[s].lean_sd / S, swing_bar += m.gait[s].swing_sd / S;
-    if (s < static_cast<int>(a.size()) && std::isfinite(a[s]) && a[s] > 0) {
-      lean += a[s] * m.gait[s].lean_sd, swing += a[s] * m.gait[s].swing_sd;
-      sum += a[s];
-    }
-  }
-  const double rest = std::max(0.0, 1 - sum);
-  lean = (lean + rest * lean_bar) / std::max(sum + rest, 1e-9);
-  swing = (swing + rest * swing_bar) / std::max(sum + rest, 1e-9);
+  if (!seed || m.gait.empty()) return t;
+  const double lean = gait_mix(m, a, [](const GaitStyle& g) { return g.lean_sd; }),
+               swing = gait_mix(m, a, [](const GaitStyle& g) { return g.swing_sd; });
   float n[2];
   style_noise(seed ^ 0x3C6EF372u, 2, n);  // apart from the seed's z and its gait
   t.lean = kTakeSpread * lean * std::clamp(static_cast<double>(n[0]), -kTakeClamp, kTakeClamp);

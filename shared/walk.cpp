@@ -204,7 +204,6 @@ void walk_take_variation(const Skeleton& s, const TakeVariation& take, double fp
     return in;
   };
   const int spine = s.find("Spine");
-
   if (take.lean != 0 && spine > 0) {
     const std::vector<uint8_t> in = subtree(spine);
     const double a = take.lean * kPi / 180;
@@ -333,6 +332,8 @@ Status Walker::generate(const CurveSamples& curve, const float* w, const WalkOpt
   if (mixed && opt.fine_layers.size() != static_cast<size_t>(A))
     return errorf("the layer mix names %zu layers; the model has %d AdaIN layers", opt.fine_layers.size(), A);
   if (mixed && opt.fine_w.size() != D) return errorf("the fine layers' style holds %zu floats; the model's w has %zu", opt.fine_w.size(), D);
+  if (!(std::fabs(opt.take.lean) <= 45) || !(opt.take.swing_gain >= 0 && opt.take.swing_gain <= 10))
+    return errorf("the take's lean (%g degrees) or arm swing gain (%g) is out of range (+-45, 0-10)", opt.take.lean, opt.take.swing_gain);
   if (fine_track && opt.fine_track.size() != D * T)
     return errorf("the fine layers' style track holds %zu floats; the path's %d frames need %zu", opt.fine_track.size(), T, D * T);
   std::vector<double> heading;

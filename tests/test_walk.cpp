@@ -349,6 +349,26 @@ TEST_CASE("walk: a network output that is not a pose is an error, not nan in the
   }
 }
 
+TEST_CASE("walk: a take out of range is an error", "[walk][bad][take]") {
+  Loaded l = load("models/tiny.safetensors");
+  mg::Walker walker;
+  REQUIRE(walker.init(l.model, mg::Backend::Portable).ok());
+  std::vector<float> w = l.model.style_mean_w[0];
+  for (auto [lean, gain] : {std::pair<double, double>{NAN, 1}, {90, 1}, {0, -1}, {0, INFINITY}}) {
+    mg::WalkOptions o;
+    o.take.lean = lean;
+    o.take.swing_gain = gain;
+    mg::Walk walk;
+    mg::Status st = walker.generate(circle(2, 16), w.data(), o, &walk);
+    CHECK_THAT(st.message(), Catch::Contains("take"));
+  }
+  mg::WalkOptions o;
+  o.take.lean = 10;
+  o.take.swing_gain = 1.4;
+  mg::Walk walk;
+  CHECK(walker.generate(circle(2, 16), w.data(), o, &walk).ok());
+}
+
 // walk_to_json writes "%.4f" through std::to_chars: the same bytes as snprintf.
 TEST_CASE("walk: JSON positions are printf's %.4f byte for byte", "[walk]") {
   Loaded l = load("models/tiny.safetensors");
