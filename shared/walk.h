@@ -9,8 +9,8 @@
 //
 // Steps: path features -> generator (in overlapping windows when the path is
 // longer than one window, blended linearly) -> the take's lean and arm swing
-// (TakeVariation) -> path-frame poses back to the world -> rotations solved on the model's rigid skeleton (exact bone
-// lengths) -> foot-contact cleanup (planted feet locked with two-bone IK,
+// (TakeVariation) -> path-frame poses back to the world -> rotations solved
+// on the model's rigid skeleton (exact bone lengths) -> foot-contact cleanup (planted feet locked with two-bone IK,
 // blended in and out) -> final positions and rotations.
 #pragma once
 
@@ -29,8 +29,9 @@ namespace mg {
 
 // How one take differs from another of its style in what the network
 // hardly varies over seeds: the trunk's forward lean (degrees, added about
-// the hips) and the arm swing (its fore-aft swing about the walk's mean arm
-// angle, scaled). style_take draws them from the model's take spreads.
+// the hips) and the arm swing (its fore-aft swing about its running mean
+// angle, scaled). style_take draws them from the model's take spreads;
+// generate refuses a lean beyond +-45 degrees or a gain outside 0-10.
 struct TakeVariation {
   double lean = 0;        // degrees forward (negative: back)
   double swing_gain = 1;  // arm swing times this
@@ -96,8 +97,8 @@ class Walker {
   std::vector<LayerStyle> layers_;
 };
 
-// A take's lean and arm swing on path-frame poses (frames x J, root-relative,
-// forward +z, up +y): joints above the hips turn about the hips by
+// A take's lean and arm swing on path-frame poses (frames x J, about each
+// frame's path point, forward +z, up +y): joints above the hips turn about the hips by
 // take.lean; each forearm and hand turn about their shoulder joint so the
 // arm's forward angle moves gain times as far from its mean over
 // kTakeSwingSeconds as before. Rigid turns of whole sub-chains: the
