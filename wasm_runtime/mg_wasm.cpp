@@ -28,6 +28,7 @@ struct Engine {
   mg::Model model;
   std::unique_ptr<mg::Walker> walker;
   mg::Walk walk;
+  mg::TakeVariation take;  // the last walk's (style_take of its seed)
   std::string error;
 };
 Engine g;
@@ -168,7 +169,16 @@ int generate(val path_v, val style_v, val speed_v, val seed_v, val strength_v, v
   std::vector<float> w;
   mg::style_walk(g.walker->generator(), g.model, spec, sd, static_cast<float>(strength), c.num_frames(), &w, &wo);
   if (!(st = g.walker->generate(c, w.data(), wo, &g.walk))) return (g.error = st.message(), -1);
+  g.take = wo.take;
   return g.walk.frames;
+}
+
+// The last walk's take: {lean: degrees forward, swing: arm swing gain} (0 and 1 for seed 0).
+val last_take() {
+  val o = val::object();
+  o.set("lean", g.take.lean);
+  o.set("swing", g.take.swing_gain);
+  return o;
 }
 
 // Positions of the last walk: Float32Array view, frames x joints x 3 (copy it before the next call).
@@ -393,6 +403,7 @@ EMSCRIPTEN_BINDINGS(mg) {
   emscripten::function("styleVectors", &style_vectors);
   emscripten::function("generate", &generate);
   emscripten::function("naturalSpeed", &natural_speed);
+  emscripten::function("lastTake", &last_take);
   emscripten::function("positions", &positions);
   emscripten::function("contacts", &contacts);
   emscripten::function("spline", &spline);

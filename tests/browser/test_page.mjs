@@ -126,6 +126,10 @@ test('the mix lives in the URL and a new page restores the same motion', async (
   const url = page.url();
   assert.notEqual(url, before);
   assert.match(url, /seed=42/);
+  // The seed's take is shown beside it, as the core drew it.
+  const take = await page.evaluate(() => ({ text: document.getElementById('take').textContent, take: window.__mg.take }));
+  assert.match(take.text, /leans [+-]\d+\.\d°, arm swing ×\d\.\d\d/);
+  assert.ok(take.text.includes(take.take.swing.toFixed(2)), JSON.stringify(take));
   const a = await page.evaluate(() => ({ hash: location.hash, pos: Array.from(window.__mg.positions) }));
   const { page: p2, errors } = await openPage(browser, url);
   await until(p2, () => window.__mg.generatedFor === location.hash, null, 30000);

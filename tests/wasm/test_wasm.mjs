@@ -173,3 +173,16 @@ test('the shipped models match their golden vectors in WebAssembly (Winograd lay
   }
   assert.equal(mg.styles().length, 24);
 });
+
+test('a seed walks as one take: lastTake says its lean and arm swing, seed 0 the mean take', () => {
+  assert.equal(mg.load(bytes('models/default.safetensors')), true, mg.lastError());
+  const path = [0, 0, 6, 0];
+  const take = (seed) => { assert.ok(mg.generate(path, 'old', 0, seed, 1, true) > 0, mg.lastError()); return mg.lastTake(); };
+  assert.deepEqual(take(0), { lean: 0, swing: 1 });
+  const a = take(3), b = take(3), c = take(4);
+  assert.deepEqual(a, b, 'the same seed, the same take');
+  assert.ok(a.lean !== 0 && a.swing > 0.29 && a.swing < 1.51, JSON.stringify(a));
+  assert.notDeepEqual(a, c);
+  // The native CLI prints the same take for old, seed 3: lean -5.4 degrees, arm swing x 0.55.
+  assert.ok(Math.abs(a.lean + 5.4) < 0.05 && Math.abs(a.swing - 0.55) < 0.005, JSON.stringify(a));
+});
