@@ -115,8 +115,9 @@ bool style_gait(const Model& m, const StyleSpec& s, uint32_t seed, float strengt
 // the real takes' spreads at one speed; missing weight goes to the mean
 // over styles), the gain kept to [kMinSwingGain, kMaxSwingGain]. The
 // network alone varied lean and arm swing over seeds 2-10x less than takes
-// differ. mg eval, default model, styles whose seeds spread at least half
-// as much as their takes in cadence, lean and arm swing: 4 of 16 without;
+// differ. mg eval, default model (with every style's steps varying by 3 %),
+// styles whose seeds spread at least half as much as their takes in
+// cadence, lean and arm swing: 4 of 16 without;
 // kTakeSpread 0.7 / 0.85 / 1: 10 / 12 / 12, drawn-path style accuracy
 // 90.9 / 89.1 / 86.6 % (96.9 without: a classifier trained on one or two
 // takes per style reads lean and arm swing as style); kTakeSpread 1 with
