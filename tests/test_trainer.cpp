@@ -287,9 +287,16 @@ std::string train_cmd(const std::string& env, const std::string& out, const std:
 // float-rounding noise in near-zero gradients into full-size steps, so the
 // whole update is compared, not single weights.
 double update_difference(const std::string& run) {
-  static std::string one, init;
+  // Per process (CTest runs these test cases in parallel processes), removed when it exits.
+  struct Runs {
+    std::string one, init;
+    ~Runs() {
+      if (!one.empty()) std::system(("rm -rf '" + one + "' '" + init + "'").c_str());
+    }
+  };
+  static Runs runs;
+  std::string &one = runs.one, &init = runs.init;
   if (one.empty()) {
-    // Per process: CTest runs these test cases in parallel processes.
     one = tmp_dir("dist_one_" + std::to_string(getpid()));
     init = tmp_dir("dist_init_" + std::to_string(getpid()));
     REQUIRE(std::system((train_cmd("", one, "") + " > /dev/null 2>&1").c_str()) == 0);
