@@ -159,14 +159,7 @@ constexpr double kEvalMinStyleSeconds = 20;
 struct Agg {
   std::vector<double> v;
   void add(double x) { if (std::isfinite(x)) v.push_back(x); }
-  double median() const {  // of an even count, the mean of the middle two (of two takes, not the larger)
-    if (v.empty()) return NAN;
-    std::vector<double> s = v;
-    const size_t h = s.size() / 2;
-    std::nth_element(s.begin(), s.begin() + h, s.end());
-    if (s.size() % 2) return s[h];
-    return (s[h] + *std::max_element(s.begin(), s.begin() + h)) / 2;
-  }
+  double median() const { return mg::median(v); }
   double max() const { return v.empty() ? NAN : *std::max_element(v.begin(), v.end()); }
   double sd() const {
     if (v.size() < 2) return NAN;
@@ -249,11 +242,9 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
   std::vector<GaitAgg> real(S);
   std::vector<std::vector<std::pair<double, double>>> real_pts(S);  // speed, cadence per take
   std::vector<Clipish> real_clip(S);
-  std::vector<TrainData::Entry> all;
-  for (bool split : {false, true}) {
-    TrainData td = train_data_build(d, tc, 2 * lag, split);
-    for (TrainData::Entry& e : td.entries) all.push_back(std::move(e));
-  }
+  TrainData takes = train_data_build(d, tc, 2 * lag, false);
+  train_data_add_test(d, tc, 2 * lag, &takes);
+  const std::vector<TrainData::Entry>& all = takes.entries;
   // (log speed, log cadence) and (log speed, log knee range) per take, per style.
   StyleGroups cad_logs(S), knee_logs(S), still_logs(S), lean_pts(S), swing_logs(S);
   for (const TrainData::Entry& e : all) {
@@ -355,7 +346,7 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
   constexpr int kBars = sizeof(bars) / sizeof(bars[0]);
   std::vector<std::array<int, kBars>> style_miss(S);  // per style, walks missing each bar
   std::vector<int> style_walks(S, 0), style_all(S, 0);
-  for (auto& m : style_miss) m.fill(0);
+  for (auto& misses : style_miss) misses.fill(0);
   for (const Row& r : rows) {
     const GaitMeasures &g = r.w.g15, &g30 = r.w.g30;
     const int s = r.style;

@@ -173,14 +173,16 @@ Status model_gait_restamp(const GaitRestampOptions& o) {
     if (m.styles != data.styles)
       return errorf("%s's styles are not the dataset's (%zu and %zu styles, or another order)", o.model_in.c_str(), m.styles.size(), data.styles.size());
   }
+  TrainData takes = train_data_build(data, captured, window, false);
   // A trained model keeps the speeds and cadences its phase input was trained with.
   if (!m.gait.empty()) {
     gait = m.gait;
     exponent = m.gait_exponent;
   } else {
-    train_gait_stats(train_data_build(data, captured, window, false), static_cast<int>(data.styles.size()), data.fps, &gait, &exponent);
+    train_gait_stats(takes, static_cast<int>(data.styles.size()), data.fps, &gait, &exponent);
   }
-  train_take_spreads(train_takes_all(data, captured, window), data.skeleton, data.fps, &gait);
+  train_data_add_test(data, captured, window, &takes);
+  train_take_spreads(takes, data.skeleton, data.fps, &gait);
   std::printf("gait of %s%s%s: cadence ~ speed^%.2f\n", o.data_path.c_str(), m.gait.empty() ? "" : " (speed, cadence as in ",
               m.gait.empty() ? "" : (o.model_in + ")").c_str(), exponent);
   std::printf("%-16s %8s %9s %8s %9s %9s %8s\n", "style", "speed", "cadence", "cad sd", "lean sd", "swing sd", "step sd");

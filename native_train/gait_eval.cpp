@@ -59,6 +59,14 @@ Status drawn_walk(const Model& m, Walker& walker, const DrawnPath& p, const Styl
   return Status();
 }
 
+double median(std::vector<double> v) {
+  if (v.empty()) return NAN;
+  const size_t h = v.size() / 2;
+  std::nth_element(v.begin(), v.begin() + h, v.end());
+  if (v.size() % 2) return v[h];
+  return (v[h] + *std::max_element(v.begin(), v.begin() + h)) / 2;
+}
+
 double within_style_slope(const StyleGroups& groups, double lo, double hi, double fallback) {
   double sxy = 0, sxx = 0;
   for (const auto& g : groups) {

@@ -43,6 +43,10 @@ Status drawn_walk(const Model& m, Walker& walker, const DrawnPath& p, const Styl
 // within +-1 s (frames x J positions, path per frame).
 double trajectory_error(const Vec3* positions, int joints, const Vec3* path, int frames, double fps);
 
+// The median (of an even count, the mean of the middle two: of two takes,
+// not the larger); NAN for none.
+double median(std::vector<double> v);
+
 // Per-style points (x, y), e.g. (log speed, a gait feature) of each take.
 using StyleGroups = std::vector<std::vector<std::pair<double, double>>>;
 // The least-squares slope of y over x pooled within groups (each group

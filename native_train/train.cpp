@@ -285,18 +285,14 @@ void train_take_spreads(const TrainData& td, const Skeleton& sk, double fps, std
   for (int s = 0; s < S; ++s) {
     (*gait)[s].lean_sd = std::isfinite(lean_sd[s]) ? std::min(lean_sd[s], 20.0) : 0;
     (*gait)[s].swing_sd = std::isfinite(swing_sd[s]) ? std::min(swing_sd[s], 3.0) : 0;
-    std::vector<double>& cv = step_cv[s];  // the median take's (one stumbling take is not the style's walk)
-    std::sort(cv.begin(), cv.end());
-    const size_t h = cv.size() / 2;
-    (*gait)[s].step_sd = cv.empty() ? 0 : std::min(0.2, cv.size() % 2 ? cv[h] : (cv[h - 1] + cv[h]) / 2);
+    // The median take's (one stumbling take is not the style's walk).
+    (*gait)[s].step_sd = step_cv[s].empty() ? 0 : std::min(0.2, median(step_cv[s]));
   }
 }
 
-TrainData train_takes_all(const Dataset& d, const TrainConfig& tc, int window) {
-  TrainData all = train_data_build(d, tc, window, false);
+void train_data_add_test(const Dataset& d, const TrainConfig& tc, int window, TrainData* td) {
   TrainData test = train_data_build(d, tc, window, true);
-  for (TrainData::Entry& e : test.entries) all.entries.push_back(std::move(e));
-  return all;
+  for (TrainData::Entry& e : test.entries) td->entries.push_back(std::move(e));
 }
 
 void train_pose_stats(const TrainData& td, std::vector<float>* mean, std::vector<float>* stdv) {
@@ -872,9 +868,10 @@ Status train_run_impl(const TrainOptions& o) {
   {  // every take at its captured rate, shorter than a window or not (a 2 s take still has a gait)
     TrainConfig captured = tc;
     captured.speed_factors = {1.0};
-    const TrainData takes = train_data_build(data, captured, 2 * mc.time_multiple(), false);
+    TrainData takes = train_data_build(data, captured, 2 * mc.time_multiple(), false);
     train_gait_stats(takes, static_cast<int>(data.styles.size()), data.fps, &t.st.gait, &t.st.gait_exponent);
-    train_take_spreads(train_takes_all(data, captured, 2 * mc.time_multiple()), data.skeleton, data.fps, &t.st.gait);
+    train_data_add_test(data, captured, 2 * mc.time_multiple(), &takes);
+    train_take_spreads(takes, data.skeleton, data.fps, &t.st.gait);
   }
   t.st.style_sources = dataset_style_sources(data);
   if (!o.quiet && writer && mc.phase) {

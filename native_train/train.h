@@ -137,9 +137,9 @@ void train_gait_stats(const TrainData& td, int num_styles, double fps, std::vect
 // How a style's takes differ in lean and arm swing at one speed (GaitStyle's
 // lean_sd, swing_sd; 0 for a style with one take), over td's captured takes.
 void train_take_spreads(const TrainData& td, const Skeleton& skeleton, double fps, std::vector<GaitStyle>* gait);
-// The train and the test split's entries together (the take spreads come
-// from every take: a style with two takes has one in each split).
-TrainData train_takes_all(const Dataset& d, const TrainConfig& tc, int window);
+// Appends the test split's entries to td (the take spreads come from every
+// take: a style with two takes has one in each split).
+void train_data_add_test(const Dataset& d, const TrainConfig& tc, int window, TrainData* td);
 // Per-channel mean and standard deviation (floored at 1e-3) of the entries' poses.
 void train_pose_stats(const TrainData& td, std::vector<float>* mean, std::vector<float>* std);
 // Poses of a dataset clip range in the path frame (shared with eval).
