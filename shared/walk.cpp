@@ -144,9 +144,11 @@ void ground_body(const GaitJoints& gj, Vec3* positions, int frames, int J) {
 // before is left as it was. mg eval, spike-free walks: default 445 -> 448
 // of 448 (re-timed before the locks: 447), wide 650 -> 659 of 672; strides
 // 362 -> 364; wide: knee at any speed 643 -> 644, contact speed 633 ->
-// 632; the rest unchanged. At 45 m/s^2 strides 370 but style accuracy
-// 96.9 -> 96.2 %.
-constexpr double kSwingAccel = 60;
+// 632; the rest unchanged. Later, with seeds that differ like takes
+// (default model, threshold 60 -> 40): strides 410 -> 418, walks passing
+// every bar in the styles with >= 20 s of data 243 -> 249 of 280, drawn-
+// path style accuracy 89.1 -> 88.4 %, the rest unchanged.
+constexpr double kSwingAccel = 40;
 
 // The largest acceleration (m/s^2) of `joints` inside frames a..b.
 double peak_accel(const Vec3* positions, int J, double fps, int a, int b, std::initializer_list<int> joints) {
