@@ -57,7 +57,7 @@ void gait_phase_features(const double* phase, int frames, float* out);
 struct GaitStyle {
   double speed = 1.2;    // m/s, the style's mean real walking speed
   double cadence = 1.8;  // steps/s at that speed
-  double spread = 0.05;  // standard deviation of log cadence over takes
+  double spread = 0.05;  // standard deviation of log cadence over takes, at one speed
   // How the style's takes differ at one speed (0: not known, no variation):
   double lean_sd = 0;    // degrees of forward lean
   double swing_sd = 0;   // log arm swing
