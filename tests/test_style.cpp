@@ -229,6 +229,12 @@ TEST_CASE("style: a seed's take leans and swings its arms by the model's take sp
   const int S = static_cast<int>(m.styles.size()), old = m.style_index("old"), normal = m.style_index("normal");
   REQUIRE(old >= 0);
   REQUIRE(m.gait[old].lean_sd > 2);  // the shipped model carries its takes' spreads
+  // Its cadence spread too, over every take: angry and happy have one take
+  // in each split (from the train take alone: the one-take default, 5 %).
+  for (const char* two_takes : {"angry", "happy"}) {
+    INFO(two_takes);
+    CHECK(std::fabs(m.gait[m.style_index(two_takes)].spread - 0.05) > 0.02);
+  }
   std::vector<float> mix(S, 0.f);
   mix[old] = 1;
   const mg::TakeVariation mean_take = mg::style_take(m, mix, 0);
