@@ -171,22 +171,25 @@ Status bench_run(const BenchOptions& o) {
   // glibc keeps freed memory instead of trimming it back to the kernel, so
   // its passes do not page-fault their buffers in again each time (the core
   // plans its buffers once and is not affected).
-  mallopt(M_MMAP_THRESHOLD, 32 << 20);  // glibc's largest
-  mallopt(M_TRIM_THRESHOLD, INT_MAX);
-  mallopt(M_TOP_PAD, 256 << 20);
-  train_set_threads(o.threads);
   torch::NoGradGuard ng;
   GenNet net(c);
-  net->eval();
-  for (auto& p : net->named_parameters(true)) {
-    const std::vector<float>& v = m.tensor(p.key());
-    p.value().copy_(torch::from_blob(const_cast<float*>(v.data()), p.value().sizes()));
+  torch::Tensor tf, tw;
+  if (o.libtorch) {
+    mallopt(M_MMAP_THRESHOLD, 32 << 20);  // glibc's largest
+    mallopt(M_TRIM_THRESHOLD, INT_MAX);
+    mallopt(M_TOP_PAD, 256 << 20);
+    train_set_threads(o.threads);
+    net->eval();
+    for (auto& p : net->named_parameters(true)) {
+      const std::vector<float>& v = m.tensor(p.key());
+      p.value().copy_(torch::from_blob(const_cast<float*>(v.data()), p.value().sizes()));
+    }
+    tf = torch::from_blob(feat.data(), {1, c.input_rows(), frames}).clone();
+    tw = torch::from_blob(w.data(), {1, c.style_dim}).clone();
+    char tname[64];
+    std::snprintf(tname, sizeof tname, "libtorch %s (%d thread%s)", TORCH_VERSION, o.threads, o.threads > 1 ? "s" : "");
+    rows.push_back({tname, [&] { net->forward(tf, tw); return Status(); }, {}, Backend::Auto, 1, true, nullptr, {}});
   }
-  auto tf = torch::from_blob(feat.data(), {1, c.input_rows(), frames}).clone();
-  auto tw = torch::from_blob(w.data(), {1, c.style_dim}).clone();
-  char tname[64];
-  std::snprintf(tname, sizeof tname, "libtorch %s (%d thread%s)", TORCH_VERSION, o.threads, o.threads > 1 ? "s" : "");
-  rows.push_back({tname, [&] { net->forward(tf, tw); return Status(); }, {}, Backend::Auto, 1, true, nullptr, {}});
 #endif
   for (Row& r : rows) MG_TRY(r.pass());  // warm
   for (int i = 0; i < o.reps; ++i)

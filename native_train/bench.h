@@ -15,6 +15,7 @@ struct BenchOptions {
   double seconds = 10; // walk length
   int reps = 30;
   int threads = 1;     // threads of LibTorch and of the core's backends alike (the eigen baseline runs on one)
+  bool libtorch = true;  // the LibTorch row, where built with LibTorch (--no-libtorch: the core's rows only)
 };
 
 Status bench_run(const BenchOptions& o);

@@ -451,7 +451,7 @@ int main(int argc, char** argv) {
     if (!bo.config.empty()) return run_in_torch_tool(argc, argv, "mg bench --config (random weights from the trainer)");
     if (!no_libtorch && !torch_tool().empty()) return run_in_torch_tool(argc, argv, "mg bench");
 #else
-    if (no_libtorch) return fail(mg::Status::error("--no-libtorch: run it with mg, the build without LibTorch, beside this one"));
+    bo.libtorch = !no_libtorch;  // mg passes --config here (random weights), --no-libtorch or not
 #endif
     if (bo.model.empty() && bo.config.empty()) bo.model = "models/default.safetensors";
     mg::Status st = mg::bench_run(bo);

@@ -43,7 +43,7 @@ run() {
 MODEL=$SRC/models/tiny.safetensors
 CLIP=$SRC/tests/data/cmu_mb_07_01.bvh
 TINY=$SRC/tests/data/bandai_walk_happy.bvh
-mkdir -p skel && cp "$SRC"/data/skeletons/*.tsv skel/
+mkdir -p skel data/skeletons && cp "$SRC"/data/skeletons/*.tsv skel/ && cp "$SRC"/data/skeletons/canonical.tsv data/skeletons/  # bench --config reads data/skeletons
 manifest() {  # manifest NAME FILE: a one-clip manifest using the cmu joint map
   printf 'file\tstyle\tskeleton\n%s\tx\t%s\n' "$2" "${3:-cmu}" > "$1"
 }
@@ -153,6 +153,8 @@ run "9 bench --train-step --batch -4" fail "expected a whole number in \[1, 4096
 run "9 bench --train-step --batch 0" fail "expected a whole number in \[1, 4096\]" -- bench --train-step --config tiny.json --batch 0
 run "10 bench --seconds 601" fail "expected a number in \[1, 600\]" -- bench --model "$MODEL" --seconds 601
 run "10 bench --threads 256 is refused at once" fail "this machine has [0-9]+ cores" -- bench --model "$MODEL" --threads 256
+run "   bench --config --no-libtorch: the core's rows alone" ok "^\| portable \(1 thread\)" -- bench --config tiny.json --no-libtorch --reps 1 --seconds 1
+if grep -q "^| libtorch" out.txt; then fails=$((fails + 1)); echo "FAIL bench --config --no-libtorch printed a LibTorch row"; fi
 echo "== checkpoints"
 ck=run/checkpoint.pt
 cp $ck good.pt
