@@ -62,6 +62,17 @@ constexpr double kLiftSpeed = 0.5;
 // A planted toe's height is bounded to this share of lock_residual (the
 // real takes' still toes: median height 0-5 mm).
 constexpr double kHeightResidual = 0.1;
+// A planted toe is the support while the other foot is off the floor, and
+// is held onto it then, whether still or not, except in its contact's last
+// kSupportTail frames (where it starts to lift). Fast walks of slow styles
+// slid their stance toe at 0.15-0.5 m/s, 1-3 cm up while the other foot
+// swung: mg eval, default model, toe float bar 431 -> 443 of 448 (held
+// to the end of each contact: 445, but the contact-speed bar 447 -> 442:
+// the toes pulled down as they lift move into the floor band; a tail of
+// 1 frame: 444 and 445), contact speed 447 -> 446 (active and happy at
+// 1.8 m/s on the circle: 15.0 and 15.5 cm/s, happy's real takes 15.4;
+// angry's miss at 1.9 m/s went), the rest unchanged.
+constexpr int kSupportTail = 2;
 
 // Toes never below the floor after resampling: the rigid solve gives each
 // bone back the length a spline through fast-turning bones cut, and so
@@ -250,12 +261,17 @@ void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w) {
   if (!gj.ok || T < 3) return;
   auto P = [&](int f, int j) -> Vec3& { return w->positions[static_cast<size_t>(f) * J + j]; };
   if (opt.foot_cleanup) ground_body(gj, w->positions.data(), T, J);
+  // Planted: the toe near the floor and not swinging (a swinging toe that
+  // skims the floor moves at 2 m/s and more; a planted one that slides, far slower).
+  std::vector<uint8_t> planted[2];
+  std::vector<double> speeds[2];             // m/s, horizontal
+  std::vector<std::pair<int, int>> segs[2];  // contacts, [begin, end)
   for (int side = 0; side < 2; ++side) {
     const int toe = gj.toe[side];
-    // Planted: the toe near the floor and not swinging (a swinging toe that
-    // skims the floor moves at 2 m/s and more; a planted one that slides, far slower).
-    std::vector<uint8_t> c(T, 0);
-    std::vector<double> speed(T);  // m/s, horizontal
+    std::vector<uint8_t>& c = planted[side];
+    std::vector<double>& speed = speeds[side];
+    c.assign(T, 0);
+    speed.assign(T, 0);
     for (int f = 0; f < T; ++f) {
       int a = std::max(f - 1, 0), b = std::min(f + 1, T - 1);
       Vec3 v = (P(b, toe) - P(a, toe)) * (w->fps / std::max(b - a, 1));
@@ -266,17 +282,22 @@ void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w) {
       if (!c[f] && c[f - 1] && c[f + 1]) c[f] = 1;
     for (int f = 1; f + 1 < T; ++f)
       if (c[f] && !c[f - 1] && !c[f + 1]) c[f] = 0;
-    std::vector<std::pair<int, int>> seg;  // [begin, end)
     for (int f = 0; f < T;) {
       if (!c[f]) { ++f; continue; }
       int e = f;
       while (e < T && c[e]) ++e;
-      seg.push_back({f, e});
+      segs[side].push_back({f, e});
       f = e;
     }
-    for (const auto& sg : seg)
+    for (const auto& sg : segs[side])
       for (int k = sg.first; k < sg.second; ++k) w->contact[static_cast<size_t>(k) * 2 + side] = 1;
-    if (!opt.foot_cleanup) continue;
+  }
+  if (!opt.foot_cleanup) return;
+  for (int side = 0; side < 2; ++side) {
+    const int toe = gj.toe[side];
+    const std::vector<double>& speed = speeds[side];
+    const std::vector<uint8_t>& other = planted[1 - side];
+    const std::vector<std::pair<int, int>>& seg = segs[side];
     // Each contact locks the toe (on the floor) at its mean ground position,
     // blended in and out with a smoothstep over at most blend_frames, and
     // never past half the gap to the next contact, so locks never overlap
@@ -299,13 +320,17 @@ void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w) {
         // above the floor the same way, to kHeightResidual of it, where it
         // is still (the network holds planted toes up to the contact height),
         // fading out as it speeds up to lift off: pulling a lifting toe down
-        // straightens the knee that swings it.
+        // straightens the knee that swings it. But while the other foot is
+        // off the floor this toe is the support and is held down whatever
+        // its speed, up to its contact's last kSupportTail frames (walking
+        // always has a foot down: see kSupportTail).
         Vec3 o = P(k, toe) - anchor;
         o.y = 0;
         auto keep = [](double len, double r) { return r > 0 ? r / std::sqrt(r * r + len * len) : 0.0; };
         shift[k] = o * (keep(norm(o), opt.lock_residual) - 1);
         const double h = std::max(0.0, P(k, toe).y);
-        const double still = 1.0 - std::clamp((speed[k] - kToeStillSpeed) / (kLiftSpeed - kToeStillSpeed), 0.0, 1.0);
+        const bool support = !other[k] && k >= f && k < e - kSupportTail;
+        const double still = support ? 1.0 : 1.0 - std::clamp((speed[k] - kToeStillSpeed) / (kLiftSpeed - kToeStillSpeed), 0.0, 1.0);
         shift[k].y = h * (keep(h, kHeightResidual * opt.lock_residual) - 1) * still * still * (3 - 2 * still);
       }
     }

@@ -306,21 +306,25 @@ TEST_CASE("shipped model: a slow style walked fast plants its feet: steps no lon
   REQUIRE(walker.init(m).ok());
   const std::vector<mg::DrawnPath> paths = mg::drawn_paths();
   const mg::DrawnPath& line = *std::find_if(paths.begin(), paths.end(), [](const mg::DrawnPath& p) { return p.name == "line"; });
-  for (const char* style : {"sad", "proud"}) {
+  for (const char* style : {"sad", "proud", "not-confident"}) {
     std::vector<float> mix;
     REQUIRE(mg::style_parse(m, style, &mix).ok());
     mg::GaitPlan plan;
     REQUIRE(mg::style_gait(m, mix, 1, 1.0f, &plan));
-    mg::DrawnWalk d;
-    REQUIRE(mg::drawn_walk(m, walker, line, mg::StyleSpec{mix}, 1.8, 1, &d).ok());
-    // Unbounded, the plan stepped 1.0 m (sad) and the network held both toes
-    // up: the lower toe's median height was 0.94 and 1.19 cm (real takes 0.01-0.06).
-    INFO(style << " at 1.8 m/s: " << d.g30.cadence << " steps/s, toe float " << d.g30.float_height << " cm, longest step " << plan.max_step << " m");
-    CHECK(plan.max_step < 0.9);
-    CHECK(1.8 / mg::gait_plan_cadence(plan, 1.8) <= plan.max_step + 1e-9);
-    CHECK(d.g30.cadence >= 0.85 * 1.8 / plan.max_step);
-    CHECK(d.g30.float_height < 0.5);
-    CHECK(d.g30.contact_speed <= 15.0);
-    CHECK(d.g30.spike_frames == 0);
+    for (double v : {1.4, 1.8}) {
+      mg::DrawnWalk d;
+      REQUIRE(mg::drawn_walk(m, walker, line, mg::StyleSpec{mix}, v, 1, &d).ok());
+      // Unbounded, the plan stepped 1.0 m (sad) and the network held both toes
+      // up: the lower toe's median height was 0.94 and 1.19 cm (real takes
+      // 0.01-0.06). Bounded, the support toe still slid 1-3 cm up while the
+      // other foot swung: 0.22-0.43 cm, until it was held down (kSupportTail).
+      INFO(style << " at " << v << " m/s: " << d.g30.cadence << " steps/s, toe float " << d.g30.float_height << " cm, longest step " << plan.max_step << " m");
+      CHECK(plan.max_step < 0.9);
+      CHECK(v / mg::gait_plan_cadence(plan, v) <= plan.max_step + 1e-9);
+      CHECK(d.g30.cadence >= 0.85 * v / plan.max_step);
+      CHECK(d.g30.float_height < 0.15);
+      CHECK(d.g30.contact_speed <= 15.0);
+      CHECK(d.g30.spike_frames == 0);
+    }
   }
 }
