@@ -233,6 +233,9 @@ Status filmstrips(const std::string& png, const std::vector<std::pair<std::strin
   return st;
 }
 
+// Seeds on the line whose spread is compared with the takes'.
+constexpr int kSpreadSeeds = 16;
+
 Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const std::string& out, const ClassifyFn& classify,
                   std::string* report, std::string* summary) {
   const int S = static_cast<int>(d.styles.size()), lag = m.config.time_multiple();
@@ -319,6 +322,14 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
         if (p.name == "line") seed_var[s].add(r.w.g15);
         r.w.walk = Walk();  // keep the figures only
         rows.push_back(std::move(r));
+      }
+      // More seeds on the line for their spread alone: with 5 a style whose
+      // seeds spread as its takes do reads below half of that 1 time in 11
+      // (the sample sd of n normals: chi-square, n - 1 degrees), with 16 1 in 640.
+      for (int k = seeds + 1; p.name == "line" && !quick && k <= kSpreadSeeds; ++k) {
+        DrawnWalk w;
+        MG_TRY(drawn_walk(m, walker, p, StyleSpec{mix}, 0, static_cast<uint32_t>(k), &w));
+        seed_var[s].add(w.g15);
       }
       if (p.name != "line" && p.name != "circle") continue;
       for (double v : sweep) {
@@ -438,7 +449,7 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
     r += t + "\n";
   }
   {
-    std::string t = "### Seeds that differ like takes\n\nStandard deviation over " + std::to_string(seeds) +
+    std::string t = "### Seeds that differ like takes\n\nStandard deviation over " + std::to_string(quick ? seeds : std::max(seeds, kSpreadSeeds)) +
                     " seeds (the line, natural speed) against the standard deviation over the real takes of the style. The seeds walk at one "
                     "speed, the takes at their own: the real cadence's spread is given at one speed (each take's cadence times (median speed / its "
                     "speed)^" + fmt(beta, 2) + ") and, in brackets, as taken; lean and arm swing likewise (lean + " + fmt(lean_beta, 1) +

@@ -182,7 +182,7 @@ Status model_gait_restamp(const GaitRestampOptions& o) {
     train_gait_stats(takes, static_cast<int>(data.styles.size()), data.fps, &gait, &exponent);
   }
   train_data_add_test(data, captured, window, &takes);
-  train_take_spreads(takes, data.skeleton, data.fps, exponent, &gait);
+  train_take_spreads(takes, data.skeleton, data.fps, &gait);
   std::printf("gait of %s%s%s: cadence ~ speed^%.2f\n", o.data_path.c_str(), m.gait.empty() ? "" : " (speed, cadence as in ",
               m.gait.empty() ? "" : (o.model_in + ")").c_str(), exponent);
   std::printf("%-16s %8s %9s %8s %9s %9s %8s\n", "style", "speed", "cadence", "cad sd", "lean sd", "swing sd", "step sd");

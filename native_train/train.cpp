@@ -262,7 +262,7 @@ void train_gait_stats(const TrainData& td, int S, double fps, std::vector<GaitSt
   }
 }
 
-void train_take_spreads(const TrainData& td, const Skeleton& sk, double fps, double exponent, std::vector<GaitStyle>* gait) {
+void train_take_spreads(const TrainData& td, const Skeleton& sk, double fps, std::vector<GaitStyle>* gait) {
   const int S = static_cast<int>(gait->size());
   // (log speed, log cadence), (log speed, lean in degrees), (log speed, log arm swing)
   StyleGroups cadence(S), lean(S), swing(S);
@@ -276,10 +276,12 @@ void train_take_spreads(const TrainData& td, const Skeleton& sk, double fps, dou
     swing[e.style].push_back({std::log(v), std::log(std::max(g.arm_swing, 1.0))});
     if (std::isfinite(g.step_cv)) step_cv[e.style].push_back(g.step_cv);
   }
-  const std::vector<double> cadence_sd = within_style_sd(cadence, exponent), lean_sd = within_style_sd(lean, within_style_slope(lean, -30, 30, 0)),
+  // Slopes fitted within styles over these takes, as mg eval puts takes at one speed.
+  const std::vector<double> cadence_sd = within_style_sd(cadence, within_style_slope(cadence, 0.2, 1.0, 0.5)),
+                            lean_sd = within_style_sd(lean, within_style_slope(lean, -30, 30, 0)),
                             swing_sd = within_style_sd(swing, within_style_slope(swing, 0, 2, 0));
   for (int s = 0; s < S; ++s) {
-    // The take-to-take cadence factor at one speed (on the model's exponent); one take: 5 %.
+    // The take-to-take cadence factor at one speed; one take: 5 %.
     (*gait)[s].spread = std::isfinite(cadence_sd[s]) ? std::clamp(cadence_sd[s], 0.02, 0.15) : 0.05;
     (*gait)[s].lean_sd = std::isfinite(lean_sd[s]) ? std::min(lean_sd[s], 20.0) : 0;
     (*gait)[s].swing_sd = std::isfinite(swing_sd[s]) ? std::min(swing_sd[s], 3.0) : 0;
@@ -869,7 +871,7 @@ Status train_run_impl(const TrainOptions& o) {
     TrainData takes = train_data_build(data, captured, 2 * mc.time_multiple(), false);
     train_gait_stats(takes, static_cast<int>(data.styles.size()), data.fps, &t.st.gait, &t.st.gait_exponent);
     train_data_add_test(data, captured, 2 * mc.time_multiple(), &takes);
-    train_take_spreads(takes, data.skeleton, data.fps, t.st.gait_exponent, &t.st.gait);
+    train_take_spreads(takes, data.skeleton, data.fps, &t.st.gait);
   }
   t.st.style_sources = dataset_style_sources(data);
   if (!o.quiet && writer && mc.phase) {

@@ -133,10 +133,11 @@ TrainData train_data_build(const Dataset& d, const TrainConfig& tc, int window, 
 // Each style's speed and cadence over its entries of speed factor 1, and the
 // pooled within-style exponent of cadence over speed.
 void train_gait_stats(const TrainData& td, int num_styles, double fps, std::vector<GaitStyle>* styles, double* exponent);
-// How a style's takes differ at one speed, over td's captured takes
-// (GaitStyle's spread: the sd of log cadence about the exponent's line, 5 %
-// for a style with one take; lean_sd, swing_sd: 0 for one take; step_sd).
-void train_take_spreads(const TrainData& td, const Skeleton& skeleton, double fps, double exponent, std::vector<GaitStyle>* gait);
+// How a style's takes differ at one speed, over td's captured takes, each
+// feature about its slope in log speed fitted within styles over them
+// (GaitStyle's spread: log cadence, 5 % for a style with one take; lean_sd,
+// swing_sd: 0 for one take; step_sd).
+void train_take_spreads(const TrainData& td, const Skeleton& skeleton, double fps, std::vector<GaitStyle>* gait);
 // Appends the test split's entries to td (the take spreads come from every
 // take: a style with two takes has one in each split).
 void train_data_add_test(const Dataset& d, const TrainConfig& tc, int window, TrainData* td);

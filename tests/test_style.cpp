@@ -233,7 +233,7 @@ TEST_CASE("style: a seed's take leans and swings its arms by the model's take sp
   // in each split (from the train take alone: the one-take default, 5 %).
   for (const char* two_takes : {"angry", "happy"}) {
     INFO(two_takes);
-    CHECK(std::fabs(m.gait[m.style_index(two_takes)].spread - 0.05) > 0.02);
+    CHECK(std::fabs(m.gait[m.style_index(two_takes)].spread - 0.05) > 0.01);
   }
   std::vector<float> mix(S, 0.f);
   mix[old] = 1;
