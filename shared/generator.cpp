@@ -607,50 +607,64 @@ void Generator::Impl::winograd_layer(Layer& L, int max_t) const {
   L.wtiles = (max_t + wl.m - 1) / wl.m;
 }
 
-// The conv in Winograd form: transform every input row into alpha planes
-// (each [cin][H + 2 zero-padded rows][tiles], rows packed back to back), and
-// run one implicit GEMM per plane over all rows at once (N = H x tiles: row
-// h + dh of channel ci lies (ci (H + 2) + dh) x tiles floats from row h of
+// The conv in Winograd form, a block of output rows at a time: transform
+// the block's input rows (and one either side, zero beyond the ends) into
+// alpha planes (each [cin][rows][tiles], rows packed back to back), run one
+// implicit GEMM per plane over the block's rows at once (N = rows x tiles:
+// row h + dh of channel ci lies (ci rows + dh) x tiles floats from row h of
 // the plane's start, as in a direct conv of kernel width 1), then transform
 // the products back into y. Exact up to float rounding (golden tests).
+// Blocks of about 2 MB of planes, on one thread: the paper config's level 0
+// (96 channels, 81 rows, 10 MB of planes in one block) made its pass slower
+// (4 alternated runs: 43.7-44.9 ms against 42.9-43.7 in blocks; 1-4 MB
+// alike); on two threads the blocks' smaller GEMMs and extra dispatches
+// cost more (28.6-30.0 ms against 31.2-31.4). The default model's planes
+// fit one block.
+constexpr double kWinogradBlockBytes = 2 << 20;
 void Generator::Impl::conv_winograd(const Layer& L, const Act& x, GemmOut y) {
   const Winograd& wg = *L.wg;
   const int A = wg.alpha, H = L.h_out, T = x.T, tiles = (T + wg.m - 1) / wg.m;
-  const size_t S = static_cast<size_t>(tiles), pv = static_cast<size_t>(L.cin) * (H + 2) * S, pu = static_cast<size_t>(L.cout) * H * S;
+  const size_t S = static_cast<size_t>(tiles);
+  // On one thread, in blocks of rows whose planes (about
+  // kWinogradBlockBytes) stay in cache from the input transform through the
+  // GEMMs to the output one.
+  const int hb = pool ? H : std::clamp(static_cast<int>(kWinogradBlockBytes / (sizeof(float) * A * L.cin * S)) - 2, 1, H);
   float* v = wino_v.data();
   const size_t phase = winograd_phase_floats(L.wtiles, wg.m);
-  par(L.cin * H, static_cast<double>(L.cin) * H * T * A, [&](int begin, int end) {
-    float* ph = wino_phase.data() + phase * ThreadPool::current();  // one scratch per thread
-    for (int i = begin; i < end; ++i) {
-      const int ci = i / H, h = i % H;
-      winograd_input_row(wg, x.row(ci, h), T - 1 + x.p, tiles, ph, v + (static_cast<size_t>(ci) * (H + 2) + h + 1) * S, pv);
-    }
-  });
-  for (int xi = 0; xi < A; ++xi)
-    for (int ci = 0; ci < L.cin; ++ci) {  // the zero rows (the buffer is shared by layers of other shapes)
-      std::fill_n(v + xi * pv + static_cast<size_t>(ci) * (H + 2) * S, S, 0.f);
-      std::fill_n(v + xi * pv + (static_cast<size_t>(ci) * (H + 2) + H + 1) * S, S, 0.f);
-    }
-  for (int ci = 0; ci < L.cin; ++ci)
-    for (int dh = 0; dh < 3; ++dh) off[ci * 3 + dh] = static_cast<int>((static_cast<size_t>(ci) * (H + 2) + dh) * S);
-  // One GEMM per tap position: each on the pool when big enough, else the
-  // alpha GEMMs side by side (the default model's, about 1 MFLOP each).
-  const double gemm_flops = 2.0 * L.cout * L.cin * 3 * H * tiles;
-  auto gemms = [&](int begin, int end, ThreadPool* inner) {
-    for (int xi = begin; xi < end; ++xi)
-      gemm_conv(L.wa[xi], off.data(), v + xi * pv, 0, 1, H * tiles, nullptr, GemmOut{wino_u.data() + xi * pu, H * S, 0}, inner);
-  };
-  if (pool && gemm_flops < kGemmThreadFlops && gemm_flops * A >= kGemmThreadFlops)
-    pool->parallel_for(A, [&](int begin, int end) { gemms(begin, end, nullptr); });
-  else
-    gemms(0, A, pool.get());
-  par(L.cout * H, static_cast<double>(L.cout) * H * T * A / wg.m, [&](int begin, int end) {
-    for (int i = begin; i < end; ++i) {
-      const int co = i / H, h = i % H;
-      winograd_output_row(wg, wino_u.data() + (static_cast<size_t>(co) * H + h) * S, pu, T, L.bias.empty() ? 0.f : L.bias[co],
-                          y.c + co * y.ld_m + h * y.ld_row);
-    }
-  });
+  for (int h0 = 0; h0 < H; h0 += hb) {
+    const int nb = std::min(hb, H - h0), R = nb + 2;  // rows h0 - 1 .. h0 + nb
+    const size_t pv = static_cast<size_t>(L.cin) * R * S, pu = static_cast<size_t>(L.cout) * nb * S;
+    par(L.cin * R, static_cast<double>(L.cin) * R * T * A, [&](int begin, int end) {
+      float* ph = wino_phase.data() + phase * ThreadPool::current();  // one scratch per thread
+      for (int i = begin; i < end; ++i) {
+        const int ci = i / R, r = i % R, h = h0 - 1 + r;
+        float* dst = v + (static_cast<size_t>(ci) * R + r) * S;
+        if (h >= 0 && h < H) winograd_input_row(wg, x.row(ci, h), T - 1 + x.p, tiles, ph, dst, pv);
+        else
+          for (int xi = 0; xi < A; ++xi) std::fill_n(dst + xi * pv, S, 0.f);  // the zero rows
+      }
+    });
+    for (int ci = 0; ci < L.cin; ++ci)
+      for (int dh = 0; dh < 3; ++dh) off[ci * 3 + dh] = static_cast<int>((static_cast<size_t>(ci) * R + dh) * S);
+    // One GEMM per tap position: each on the pool when big enough, else the
+    // alpha GEMMs side by side (the default model's, about 1 MFLOP each).
+    const double gemm_flops = 2.0 * L.cout * L.cin * 3 * nb * tiles;
+    auto gemms = [&](int begin, int end, ThreadPool* inner) {
+      for (int xi = begin; xi < end; ++xi)
+        gemm_conv(L.wa[xi], off.data(), v + xi * pv, 0, 1, nb * tiles, nullptr, GemmOut{wino_u.data() + xi * pu, nb * S, 0}, inner);
+    };
+    if (pool && gemm_flops < kGemmThreadFlops && gemm_flops * A >= kGemmThreadFlops)
+      pool->parallel_for(A, [&](int begin, int end) { gemms(begin, end, nullptr); });
+    else
+      gemms(0, A, pool.get());
+    par(L.cout * nb, static_cast<double>(L.cout) * nb * T * A / wg.m, [&](int begin, int end) {
+      for (int i = begin; i < end; ++i) {
+        const int co = i / nb, h = i % nb;
+        winograd_output_row(wg, wino_u.data() + (static_cast<size_t>(co) * nb + h) * S, pu, T, L.bias.empty() ? 0.f : L.bias[co],
+                            y.c + co * y.ld_m + (h0 + h) * y.ld_row);
+      }
+    });
+  }
 }
 
 // ConvTranspose2d, kernel (u, 4), stride (u, 2), padding (0, 1), into y's

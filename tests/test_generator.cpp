@@ -202,6 +202,24 @@ TEST_CASE("generator: Winograd convs equal direct convs on the shipped model (F3
     REQUIRE(g.forward(feat.data(), T, w.data()).ok());
     CHECK(max_rel_err(g.output(), r) <= 1e-5);
   }
+  // A long pass on one thread runs its Winograd planes in blocks of rows
+  // (kWinogradBlockBytes; level 0 here: 27 rows, 16 channels, 4 blocks at
+  // F(4, 5)): the same outputs.
+  const int TL = 1536;
+  std::vector<float> feat_l(static_cast<size_t>(rows) * TL);
+  for (int i = 0; i < rows * TL; ++i) feat_l[i] = std::sin(i * 0.013f) * (i < TL ? 1.5f : 0.3f);
+  mg::Generator ref_l;
+  REQUIRE(ref_l.init(m, TL, mg::Backend::Eigen).ok());
+  REQUIRE(ref_l.forward(feat_l.data(), TL, w.data()).ok());
+  const std::vector<float> r_l(ref_l.output(), ref_l.output() + m.config.out_channels() * TL);
+  for (int wm : {4, 6}) {
+    INFO("long pass, winograd_m " << wm);
+    mg::Generator g_l;
+    REQUIRE(g_l.init(m, TL, mg::Backend::Portable, 1, wm).ok());
+    REQUIRE(g_l.winograd_m() == wm);
+    REQUIRE(g_l.forward(feat_l.data(), TL, w.data()).ok());
+    CHECK(max_rel_err(g_l.output(), r_l) <= 1e-5);
+  }
 }
 
 TEST_CASE("generator: portable and eigen backends match the trainer's golden vectors", "[generator][golden]") {
