@@ -172,13 +172,14 @@ Status bench_run(const BenchOptions& o) {
   // its passes do not page-fault their buffers in again each time (the core
   // plans its buffers once and is not affected).
   torch::NoGradGuard ng;
-  GenNet net(c);
+  GenNet net{nullptr};
   torch::Tensor tf, tw;
   if (o.libtorch) {
     mallopt(M_MMAP_THRESHOLD, 32 << 20);  // glibc's largest
     mallopt(M_TRIM_THRESHOLD, INT_MAX);
     mallopt(M_TOP_PAD, 256 << 20);
     train_set_threads(o.threads);
+    net = GenNet(c);
     net->eval();
     for (auto& p : net->named_parameters(true)) {
       const std::vector<float>& v = m.tensor(p.key());
