@@ -90,8 +90,11 @@ double gait_plan_cadence(const GaitPlan& p, double v);
 // spike uncapped. The generated walks' step times (measured the same way)
 // vary by 3-4 % at 3 %, so the young styles are not lowered. mg eval,
 // default model: strides that differ like real ones 392 -> 410 of 448
-// (sad's misses 18 -> 9, tired's 12 -> 9).
-constexpr double kGaitStepSd = 0.03, kMaxGaitStepSd = 0.06;
+// (sad's misses 18 -> 9, tired's 12 -> 9). Later (support toes held down,
+// swings re-timed from 40 m/s^2), the cap 0.06 -> 0.08 -> 0.1: strides 409
+// -> 412 -> 413 (sad 9 -> 6), no spike; wide model at 0.08: strides 479 ->
+// 495 of 672, spike-free 664 -> 662 (its short CMU takes measure 20 %).
+constexpr double kGaitStepSd = 0.03, kMaxGaitStepSd = 0.08;
 
 // Phase of a walk along sampled path speeds (m/s per frame): it advances by
 // cadence(speed) / 2 / fps cycles per frame from phase0, times
