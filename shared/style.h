@@ -121,9 +121,12 @@ bool style_gait(const Model& m, const StyleSpec& s, uint32_t seed, float strengt
 // kTakeSpread 0.7 / 0.85 / 1: 10 / 12 / 12, drawn-path style accuracy
 // 90.9 / 89.1 / 86.6 % (96.9 without: a classifier trained on one or two
 // takes per style reads lean and arm swing as style); kTakeSpread 1 with
-// the gain in 0.1-2 and n to +-2: 12 and 85.3 %. Seed 0, or a model
-// without take spreads: no variation.
-constexpr double kMinSwingGain = 0.3, kMaxSwingGain = 1.5, kTakeClamp = 1.5, kTakeSpread = 0.85;
+// the gain in 0.1-2 and n to +-2: 12 and 85.3 %. Later (cadence spread
+// over every take, the seeds' spread over 16 seeds), n to +-2 instead of
+// +-1.5: all three 13 -> 14 of 16 (angry's arm swing), accuracy unchanged
+// (87.2 %), wide unchanged. Seed 0, or a model without take spreads: no
+// variation.
+constexpr double kMinSwingGain = 0.3, kMaxSwingGain = 1.5, kTakeClamp = 2.0, kTakeSpread = 0.85;
 TakeVariation style_take(const Model& m, const std::vector<float>& weights, uint32_t seed);
 // The style of a walk of `frames` frames: w and wo->w_track (style_w and
 // style_track of the coarse mix), wo->take (style_take of the coarse mix),
