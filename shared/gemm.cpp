@@ -13,16 +13,20 @@ namespace mg {
 
 typedef VecF vf;
 
-void gemm_pack_a(int M, int K, const float* a, PackedA* out) {
+int gemm_panel_rows(int max_cols) { return kVL == 16 && max_cols <= kNCWide ? kMRWide : kMR; }
+
+void gemm_pack_a(int M, int K, const float* a, PackedA* out, int mr) {
   out->M = M;
   out->K = K;
-  const int panels = (M + kMR - 1) / kMR;
-  out->data.assign(static_cast<size_t>(panels) * K * kMR, 0.f);
+  out->mr = mr == kMRWide ? kMRWide : kMR;
+  mr = out->mr;
+  const int panels = (M + mr - 1) / mr;
+  out->data.assign(static_cast<size_t>(panels) * K * mr, 0.f);
   for (int p = 0; p < panels; ++p)
     for (int k = 0; k < K; ++k)
-      for (int r = 0; r < kMR; ++r) {
-        int m = p * kMR + r;
-        out->data[(static_cast<size_t>(p) * K + k) * kMR + r] = m < M ? a[static_cast<size_t>(m) * K + k] : 0.f;
+      for (int r = 0; r < mr; ++r) {
+        int m = p * mr + r;
+        out->data[(static_cast<size_t>(p) * K + k) * mr + r] = m < M ? a[static_cast<size_t>(m) * K + k] : 0.f;
       }
 }
 
@@ -74,6 +78,26 @@ static inline void kernel_packed(int K, const float* __restrict a, const float* 
     for (int r = 0; r < kMR; ++r) {
       vf av = a[r] - (vf){};  // broadcast
       for (int v = 0; v < NV; ++v) acc[r][v] += av * bv[v];
+    }
+  }
+}
+
+// The wide form's block: kMRWide rows x NC columns, acc[n] rows of column
+// n, B's value k of column n at x[off[k] + n].
+template <bool PF>
+static inline void kernel_wide(int K, const float* __restrict a, const float* __restrict x, const int* __restrict off,
+                               vf acc[kNCWide][2]) {
+  for (int k = 0; k < K; ++k, a += kMRWide) {
+    if (PF) {
+      __builtin_prefetch(a + kPrefetchAhead, 0, 2);
+      if (kMRWide * 4 > 64) __builtin_prefetch(a + kPrefetchAhead + kMRWide / 2, 0, 2);
+    }
+    const vf a0 = vec_load(a), a1 = vec_load(a + kVL);
+    const float* b = x + off[k];
+    for (int n = 0; n < kNCWide; ++n) {
+      const vf bv = b[n] - (vf){};  // broadcast
+      acc[n][0] += a0 * bv;
+      acc[n][1] += a1 * bv;
     }
   }
 }
@@ -194,10 +218,55 @@ void gemm_run(const PackedA& A, const int* off, const float* x, size_t x_row, in
   conv_tiles<NV>(A, off, x, x_row, cols, bias, out, 0, tiles, 0, panels);
 }
 
+// gemm_conv with A in kMRWide-row panels: blocks (panel p, row r, kNCWide
+// columns from c0), item i = (p rows + r) chunks + chunk, over all of K at
+// once; a panel's blocks one after another, so that it streams in once and
+// stays in L2 for the rest. The last chunk of a row reads B up to
+// kNCWide - 1 floats past cols (within kGemmSlack).
+void wide_blocks(const PackedA& A, const int* off, const float* x, size_t x_row, int rows, int cols, const float* bias, GemmOut out,
+                 int begin, int end) {
+  const int M = A.M, K = A.K, chunks = (cols + kNCWide - 1) / kNCWide;
+  const bool pf = A.data.size() * sizeof(float) > kPrefetchBytes;
+  for (int i = begin; i < end; ++i) {
+    const int p = i / (rows * chunks), r = i / chunks % rows, c0 = i % chunks * kNCWide, w = std::min(kNCWide, cols - c0);
+    alignas(64) float t[kNCWide][kMRWide];
+    for (int j = 0; j < kMRWide; ++j) t[0][j] = bias && p * kMRWide + j < M ? bias[p * kMRWide + j] : 0.f;
+    vf acc[kNCWide][2];
+    for (int n = 0; n < kNCWide; ++n) {
+      acc[n][0] = vec_load(t[0]);
+      acc[n][1] = vec_load(t[0] + kVL);
+    }
+    const float* ap = A.data.data() + static_cast<size_t>(p) * K * kMRWide;
+    const float* xb = x + r * x_row + c0;
+    if (pf) kernel_wide<true>(K, ap, xb, off, acc);
+    else kernel_wide<false>(K, ap, xb, off, acc);
+    for (int n = 0; n < kNCWide; ++n) {
+      vec_store(t[n], acc[n][0]);
+      vec_store(t[n] + kVL, acc[n][1]);
+    }
+    float* c = out.c + r * out.ld_row + c0;
+    for (int j = 0; j < kMRWide && p * kMRWide + j < M; ++j) {
+      float* dst = c + static_cast<size_t>(p * kMRWide + j) * out.ld_m;
+      for (int n = 0; n < w; ++n) dst[n] = t[n][j];
+    }
+  }
+}
+
+void gemm_wide(const PackedA& A, const int* off, const float* x, size_t x_row, int rows, int cols, const float* bias, GemmOut out,
+               ThreadPool* pool) {
+  const int items = rows * ((cols + kNCWide - 1) / kNCWide) * ((A.M + kMRWide - 1) / kMRWide);
+  const double flops = 2.0 * A.M * A.K * rows * cols;
+  if (pool && pool->threads() > 1 && flops >= kGemmThreadFlops && items >= 2)
+    pool->parallel_for(items, [&](int begin, int end) { wide_blocks(A, off, x, x_row, rows, cols, bias, out, begin, end); });
+  else
+    wide_blocks(A, off, x, x_row, rows, cols, bias, out, 0, items);
+}
+
 }  // namespace
 
 void gemm_conv(const PackedA& A, const int* off, const float* x, size_t x_row, int rows, int cols, const float* bias, GemmOut out,
                ThreadPool* pool) {
+  if (A.mr == kMRWide) return gemm_wide(A, off, x, x_row, rows, cols, bias, out, pool);
   if (kNV > 1 && cols <= kVL) return gemm_run<1>(A, off, x, x_row, rows, cols, bias, out, pool);
   gemm_run<kNV>(A, off, x, x_row, rows, cols, bias, out, pool);
 }

@@ -55,12 +55,29 @@ constexpr int kNR = kNV * kVL;
 // (the tail of the last tile): inputs need that much slack after their end.
 constexpr int kGemmSlack = kNR;
 
+// A GEMM of few columns (the paper config's deepest Winograd GEMMs, 384 x
+// 1152 x 12 for a 10 s walk) runs faster the other way round: A in panels
+// of kMRWide rows, two vectors of A per k against kNCWide broadcast values
+// of B, so that no lane idles on a missing column. Measured with AVX-512,
+// one thread: those GEMMs 83 -> 132 GFLOP/s, the paper config's pass
+// 43.7-44.7 -> 42.4-42.8 ms (3 alternated runs; 2 threads 28.2-28.4 ->
+// 27.5-27.9); longer walks (13 to 60 s) with it up to 24 to 96 columns
+// differed by no more than the noise.
+constexpr int kMRWide = 2 * kVL;
+constexpr int kNCWide = kVL == 16 ? 12 : 6;  // 2 kNCWide accumulators + 3 fit the register file
+static_assert(kMRWide != kMR, "the two panel forms must differ");
+// The panel rows for a GEMM of at most max_cols columns (gemm_conv's rows x
+// cols): kMRWide up to kNCWide columns with AVX-512 (measured), else kMR.
+int gemm_panel_rows(int max_cols);
+
 struct PackedA {
   int M = 0, K = 0;
-  std::vector<float> data;  // ceil(M / kMR) panels of K x kMR
+  int mr = kMR;             // rows per panel: kMR or kMRWide
+  std::vector<float> data;  // ceil(M / mr) panels of K x mr
 };
 
-void gemm_pack_a(int M, int K, const float* a, PackedA* out);  // a: M x K row-major
+// a: M x K row-major; mr: kMR or kMRWide (any columns run either way).
+void gemm_pack_a(int M, int K, const float* a, PackedA* out, int mr = kMR);
 
 struct GemmOut {
   float* c;    // element (m, r, t) at c[m * ld_m + r * ld_row + t]

@@ -592,6 +592,8 @@ void Generator::Impl::winograd_layer(Layer& L, int max_t) const {
   const Winograd& wl = *L.wg;
   const int A = wl.alpha, r = wl.r, kd = L.cin * L.kh;
   std::vector<float> a(static_cast<size_t>(L.cout) * kd);
+  L.wtiles = (max_t + wl.m - 1) / wl.m;
+  const int mr = gemm_panel_rows(L.h_out * L.wtiles);  // the GEMMs' most columns (conv_winograd)
   L.wa.assign(A, PackedA{});
   for (int xi = 0; xi < A; ++xi) {
     for (int co = 0; co < L.cout; ++co)
@@ -601,10 +603,9 @@ void Generator::Impl::winograd_layer(Layer& L, int max_t) const {
         for (int t = 0; t < r; ++t) s += wl.G[static_cast<size_t>(xi) * r + t] * w[t];
         a[static_cast<size_t>(co) * kd + k] = static_cast<float>(s);
       }
-    gemm_pack_a(L.cout, kd, a.data(), &L.wa[xi]);
+    gemm_pack_a(L.cout, kd, a.data(), &L.wa[xi], mr);
   }
   L.a = PackedA{};  // the direct form is not used (running short inputs directly measured no faster)
-  L.wtiles = (max_t + wl.m - 1) / wl.m;
 }
 
 // The conv in Winograd form, a block of output rows at a time: transform

@@ -49,16 +49,20 @@ double max_rel_err(const float* a, const std::vector<float>& ref) {
 }  // namespace
 
 TEST_CASE("gemm: packed micro-kernel matches the naive reference", "[gemm]") {
-  // As a plain GEMM: B row-major K x N, off[k] = k * N, one row.
-  for (int M : {1, 3, 4, 7, 16, 33})
-    for (int N : {1, 5, mg::kNR, mg::kNR + 3, 100})
+  // As a plain GEMM: B row-major K x N, off[k] = k * N, one row; A in
+  // panels of kMR rows and in the few-column form's kMRWide.
+  for (int mr : {mg::kMR, mg::kMRWide})
+  for (int M : {1, 3, 4, 7, 16, 33, 70})
+    for (int N : {1, 5, mg::kNCWide, mg::kNCWide + 1, mg::kNR, mg::kNR + 3, 100})
       for (int K : {1, 2, 15, 64, 300}) {
+        INFO("mr " << mr << ", " << M << " x " << K << " x " << N);
         std::vector<float> a(M * K), b(K * N + mg::kGemmSlack), bias(M), c(M * N), ref(M * N);
         for (size_t i = 0; i < a.size(); ++i) a[i] = std::sin(i * 0.37f);
         for (size_t i = 0; i < b.size(); ++i) b[i] = std::cos(i * 0.11f);
         for (int i = 0; i < M; ++i) bias[i] = 0.1f * i;
         mg::PackedA pa;
-        mg::gemm_pack_a(M, K, a.data(), &pa);
+        mg::gemm_pack_a(M, K, a.data(), &pa, mr);
+        REQUIRE(pa.mr == mr);
         std::vector<int> off(K);
         for (int k = 0; k < K; ++k) off[k] = k * N;
         mg::gemm_conv(pa, off.data(), b.data(), 0, 1, N, bias.data(), mg::GemmOut{c.data(), static_cast<size_t>(N), 0});
@@ -69,26 +73,31 @@ TEST_CASE("gemm: packed micro-kernel matches the naive reference", "[gemm]") {
 
 TEST_CASE("gemm: an A too big for L2 (the prefetching path) matches the naive reference", "[gemm]") {
   const int M = 300, K = 520, N = 37;  // 624 KB of A, past the 512 KB prefetch threshold; a one-vector tail tile
+  for (int mr : {mg::kMR, mg::kMRWide}) {
+  INFO("mr " << mr);
   std::vector<float> a(static_cast<size_t>(M) * K), b(static_cast<size_t>(K) * N + mg::kGemmSlack), bias(M), c(M * N), ref(M * N);
   for (size_t i = 0; i < a.size(); ++i) a[i] = std::sin(i * 0.0037f);
   for (size_t i = 0; i < b.size(); ++i) b[i] = std::cos(i * 0.011f);
   for (int i = 0; i < M; ++i) bias[i] = 0.01f * i;
   mg::PackedA pa;
-  mg::gemm_pack_a(M, K, a.data(), &pa);
+  mg::gemm_pack_a(M, K, a.data(), &pa, mr);
   REQUIRE(pa.data.size() * sizeof(float) > (512u << 10));
   std::vector<int> off(K);
   for (int k = 0; k < K; ++k) off[k] = k * N;
   mg::gemm_conv(pa, off.data(), b.data(), 0, 1, N, bias.data(), mg::GemmOut{c.data(), static_cast<size_t>(N), 0});
   mg::gemm_naive(M, N, K, a.data(), b.data(), bias.data(), ref.data());
   for (int i = 0; i < M * N; ++i) REQUIRE(c[i] == Approx(ref[i]).margin(1e-3));
+  }
 }
 
 TEST_CASE("gemm: implicit conv form reads shifted rows in place", "[gemm]") {
   // C(m, r, t) = sum_k A(m, k) x[r * x_row + t + off[k]] with scattered
   // offsets, several rows and a strided output, without bias.
-  for (int M : {2, 9})
+  for (int mr : {mg::kMR, mg::kMRWide})
+  for (int M : {2, 9, 40})
     for (int rows : {1, 3})
-      for (int cols : {3, mg::kNR + 1, 40}) {
+      for (int cols : {3, mg::kNCWide + 2, mg::kNR + 1, 40}) {
+        INFO("mr " << mr << ", M " << M << ", rows " << rows << ", cols " << cols);
         const int K = 7, x_row = cols + 11;
         std::vector<int> off(K);
         for (int k = 0; k < K; ++k) off[k] = (k * 37) % 50 + (k % 3) * rows * x_row;
@@ -96,7 +105,7 @@ TEST_CASE("gemm: implicit conv form reads shifted rows in place", "[gemm]") {
         for (size_t i = 0; i < a.size(); ++i) a[i] = std::sin(i * 0.71f);
         for (size_t i = 0; i < x.size(); ++i) x[i] = std::cos(i * 0.13f);
         mg::PackedA pa;
-        mg::gemm_pack_a(M, K, a.data(), &pa);
+        mg::gemm_pack_a(M, K, a.data(), &pa, mr);
         const size_t ld_row = cols + 2, ld_m = rows * ld_row + 5;
         std::vector<float> c(M * ld_m, -7.f);
         mg::gemm_conv(pa, off.data(), x.data(), x_row, rows, cols, nullptr, mg::GemmOut{c.data(), ld_m, ld_row});
@@ -114,14 +123,17 @@ TEST_CASE("gemm: implicit conv form reads shifted rows in place", "[gemm]") {
 
 TEST_CASE("gemm: a GEMM split over threads gives the single-thread result", "[gemm]") {
   // Big enough to take the threaded path (kGemmThreadFlops), several rows.
-  const int M = 40, K = 600, rows = 3, cols = 700;
+  const int M = 40, K = 600, rows = 3;
+  for (int mr : {mg::kMR, mg::kMRWide}) {
+  const int cols = mr == mg::kMR ? 700 : 2 * mg::kNCWide + 1;
+  INFO("mr " << mr << ", cols " << cols);
   REQUIRE(2.0 * M * K * rows * cols >= mg::kGemmThreadFlops);
   std::vector<float> a(static_cast<size_t>(M) * K), x(static_cast<size_t>(K + rows) * cols + mg::kGemmSlack), bias(M);
   for (size_t i = 0; i < a.size(); ++i) a[i] = std::sin(i * 0.013f);
   for (size_t i = 0; i < x.size(); ++i) x[i] = std::cos(i * 0.007f);
   for (int i = 0; i < M; ++i) bias[i] = 0.01f * i;
   mg::PackedA pa;
-  mg::gemm_pack_a(M, K, a.data(), &pa);
+  mg::gemm_pack_a(M, K, a.data(), &pa, mr);
   std::vector<int> off(K);
   for (int k = 0; k < K; ++k) off[k] = k * cols;
   std::vector<float> c1(static_cast<size_t>(M) * rows * cols), c2(c1.size(), 1.f);
@@ -134,11 +146,12 @@ TEST_CASE("gemm: a GEMM split over threads gives the single-thread result", "[ge
   // and it is the product: spot-check against a double sum
   for (int m : {0, 17, M - 1})
     for (int r = 0; r < rows; ++r)
-      for (int t : {0, 333, cols - 1}) {
+      for (int t : {0, cols / 2, cols - 1}) {
         double s = bias[m];
         for (int k = 0; k < K; ++k) s += static_cast<double>(a[static_cast<size_t>(m) * K + k]) * x[static_cast<size_t>(r) * cols + t + off[k]];
         REQUIRE(c1[(static_cast<size_t>(m) * rows + r) * cols + t] == Approx(s).margin(1e-3));
       }
+  }
 }
 
 TEST_CASE("winograd: F(m, r) transforms of a row equal the direct correlation", "[winograd]") {
@@ -220,6 +233,21 @@ TEST_CASE("generator: Winograd convs equal direct convs on the shipped model (F3
     REQUIRE(g_l.forward(feat_l.data(), TL, w.data()).ok());
     CHECK(max_rel_err(g_l.output(), r_l) <= 1e-5);
   }
+  // Planned for a short walk, the deepest Winograd GEMMs have few columns
+  // (gemm_panel_rows: the kMRWide form where it is used): the same outputs.
+  const int TS = 40;
+  mg::Generator ref_s;
+  REQUIRE(ref_s.init(m, TS, mg::Backend::Eigen).ok());
+  REQUIRE(ref_s.forward(feat.data(), TS, w.data()).ok());
+  const std::vector<float> r_s(ref_s.output(), ref_s.output() + m.config.out_channels() * TS);
+  for (int wm : {4, 6})
+    for (int threads : {1, 2}) {
+      INFO("short plan, winograd_m " << wm << ", threads " << threads);
+      mg::Generator g_s;
+      REQUIRE(g_s.init(m, TS, mg::Backend::Portable, threads, wm).ok());
+      REQUIRE(g_s.forward(feat.data(), TS, w.data()).ok());
+      CHECK(max_rel_err(g_s.output(), r_s) <= 1e-5);
+    }
 }
 
 TEST_CASE("generator: portable and eigen backends match the trainer's golden vectors", "[generator][golden]") {
