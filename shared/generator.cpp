@@ -75,7 +75,8 @@ struct Layer {
   // (the top output row, whose row above is zero) and 0-1 (the bottom one).
   PackedA a_top, a_bot;
   // Portable ConvT (see conv_t): A of the even and odd output frames,
-  // [(cout, kh)][(cin, 2 taps)], and the bias of each of its rows.
+  // [(cout, kh)][(cin, 2 taps)], and the bias of each of its rows; in
+  // Winograd form, wa holds phase q's A at q alpha + xi instead.
   PackedA a_phase[2];
   std::vector<float> bias_rows;
   std::string name;  // its tensors' prefix: enc0, up1, dec1, ...
@@ -216,6 +217,18 @@ void fill_pads(const Act& a, int c_begin = 0, int c_end = -1) {
 #endif
 #endif
 constexpr int kWinogradMinCin = MG_WINOGRAD_MIN_CIN, kWinogradMinCinForced = 4;
+// The ConvTs' phases as F(kWinogradMT, 2) from this many input channels
+// (winograd_conv_t). Measured natively, one thread, alternated runs: the
+// paper config's pass (ConvTs from 192 to 512 channels) 41.5-42.8 -> 39.6-
+// 40.3 ms with F(6, 2) (F(4, 2), F(8, 2), F(9, 2) no quicker); the default
+// model's with its 64-channel up3 0.85-0.87 -> 0.90-0.92 ms, hence 128.
+#ifndef MG_WINOGRAD_MIN_CIN_T
+#define MG_WINOGRAD_MIN_CIN_T 128
+#endif
+#ifndef MG_WINOGRAD_M_T
+#define MG_WINOGRAD_M_T 6
+#endif
+constexpr int kWinogradMinCinT = MG_WINOGRAD_MIN_CIN_T, kWinogradMT = MG_WINOGRAD_M_T;
 // The wider tile winograd_layer may choose for the default (winograd_m -1):
 // measured with AVX-512 only.
 constexpr int kWinogradWideM = 6;
@@ -251,6 +264,7 @@ struct Generator::Impl {
   std::vector<double> stats;  // [cout][2]: AdaIN's mean and variance, from the pass that writes a map
   Winograd wg;       // wg.m == 0: direct convs
   Winograd wg_wide;  // F(6, K) where it fits, chosen per layer (winograd_layer); m 0: none
+  Winograd wg_t;     // F(m, 2) for the ConvTs' phases (winograd_conv_t); m 0: none
   std::vector<float> wino_v, wino_u, wino_phase;
   bool profiling = false;
   double conv_s = 0;
@@ -301,6 +315,8 @@ struct Generator::Impl {
   void conv(const Layer& L, const Act& x, GemmOut y, double* stats = nullptr);
   void winograd_layer(Layer& L, int max_t) const;
   void conv_winograd(const Layer& L, const Act& x, GemmOut y);
+  void winograd_gemms(const Layer& L, int q, const float* v, size_t pv, int cols, size_t pu);
+  void winograd_conv_t(Layer& L, int max_tin) const;
   void conv_t(const Layer& L, const Act& x, const Act& y, double* stats);
   bool skip_direct(const Layer& S) const { return backend == Backend::Portable && S.wa.empty(); }
   void skip_conv(const Layer& S, const Act& e, int H, float* out);
@@ -390,7 +406,10 @@ Status Generator::Impl::build(const Model& m, int frames) {
   if (backend == Backend::Portable && wm >= 1 && wm + K - 1 >= 4) MG_TRY(winograd_make(wm, K, &wg));
   if (kWinogradWide && wg.m == kWinogradM && !wino_forced && kWinogradWideM + K - 1 <= kWinogradMaxAlpha)
     MG_TRY(winograd_make(kWinogradWideM, K, &wg_wide));
+  const int wm_t = wino_forced || wino_m == 0 ? wino_m : kWinogradMT;  // 0: direct convs
+  if (backend == Backend::Portable && wm_t + 1 >= 4 && wm_t + 1 <= kWinogradMaxAlpha) MG_TRY(winograd_make(wm_t, 2, &wg_t));
   for (int i = 1; i <= n; ++i) {
+    winograd_conv_t(up[i], frames >> i);
     winograd_layer(dec[i], frames >> (i - 1));
     winograd_layer(skip[i], frames >> (i - 1));
     Layer& S = skip[i];
@@ -446,10 +465,13 @@ Status Generator::Impl::build(const Model& m, int frames) {
   if (eigen) cols_max = std::max(cols_max, static_cast<size_t>(out.cin) * h0 * frames);
   size_t wv_max = 0, wu_max = 0, wp_max = 0;
   for (int i = 1; i <= n; ++i)
-    for (const Layer* L : {&dec[i], &skip[i]}) {
+    for (const Layer* L : {&up[i], &dec[i], &skip[i]}) {
       if (L->wa.empty()) continue;
-      wv_max = std::max(wv_max, static_cast<size_t>(L->wg->alpha) * L->cin * (L->h_out + 2) * L->wtiles + kGemmSlack);
-      wu_max = std::max(wu_max, static_cast<size_t>(L->wg->alpha) * L->cout * L->h_out * L->wtiles + 16);
+      // planes [alpha][cin][rows][tiles] in, [alpha][M][rows][tiles] out
+      const bool t = L->kind == Kind::ConvT;
+      const size_t rows_in = t ? L->h_in : L->h_out + 2, rows_out = t ? L->h_in : L->h_out, M = static_cast<size_t>(L->cout) * (t ? L->kh : 1);
+      wv_max = std::max(wv_max, static_cast<size_t>(L->wg->alpha) * L->cin * rows_in * L->wtiles + kGemmSlack);
+      wu_max = std::max(wu_max, static_cast<size_t>(L->wg->alpha) * M * rows_out * L->wtiles + 16);
       wp_max = std::max(wp_max, winograd_phase_floats(L->wtiles, L->wg->m));
     }
   alloc(wino_v, wv_max);
@@ -647,17 +669,7 @@ void Generator::Impl::conv_winograd(const Layer& L, const Act& x, GemmOut y) {
     });
     for (int ci = 0; ci < L.cin; ++ci)
       for (int dh = 0; dh < 3; ++dh) off[ci * 3 + dh] = static_cast<int>((static_cast<size_t>(ci) * R + dh) * S);
-    // One GEMM per tap position: each on the pool when big enough, else the
-    // alpha GEMMs side by side (the default model's, about 1 MFLOP each).
-    const double gemm_flops = 2.0 * L.cout * L.cin * 3 * nb * tiles;
-    auto gemms = [&](int begin, int end, ThreadPool* inner) {
-      for (int xi = begin; xi < end; ++xi)
-        gemm_conv(L.wa[xi], off.data(), v + xi * pv, 0, 1, nb * tiles, nullptr, GemmOut{wino_u.data() + xi * pu, nb * S, 0}, inner);
-    };
-    if (pool && gemm_flops < kGemmThreadFlops && gemm_flops * A >= kGemmThreadFlops)
-      pool->parallel_for(A, [&](int begin, int end) { gemms(begin, end, nullptr); });
-    else
-      gemms(0, A, pool.get());
+    winograd_gemms(L, 0, v, pv, nb * tiles, pu);
     par(L.cout * nb, static_cast<double>(L.cout) * nb * T * A / wg.m, [&](int begin, int end) {
       for (int i = begin; i < end; ++i) {
         const int co = i / nb, h = i % nb;
@@ -666,6 +678,50 @@ void Generator::Impl::conv_winograd(const Layer& L, const Act& x, GemmOut y) {
       }
     });
   }
+}
+
+// The alpha GEMMs of a layer in Winograd form (phase q's, of a ConvT), from
+// the planes at v (pv floats apart, off set) into wino_u (pu apart): each on
+// the pool when big enough, else the alpha GEMMs side by side (the default
+// model's, about 1 MFLOP each).
+void Generator::Impl::winograd_gemms(const Layer& L, int q, const float* v, size_t pv, int cols, size_t pu) {
+  const int A = L.wg->alpha;
+  const PackedA* wa = L.wa.data() + q * A;
+  const double gemm_flops = 2.0 * wa->M * wa->K * cols;
+  auto gemms = [&](int begin, int end, ThreadPool* inner) {
+    for (int xi = begin; xi < end; ++xi)
+      gemm_conv(wa[xi], off.data(), v + xi * pv, 0, 1, cols, nullptr, GemmOut{wino_u.data() + xi * pu, static_cast<size_t>(cols), 0}, inner);
+  };
+  if (pool && gemm_flops < kGemmThreadFlops && gemm_flops * A >= kGemmThreadFlops)
+    pool->parallel_for(A, [&](int begin, int end) { gemms(begin, end, nullptr); });
+  else
+    gemms(0, A, pool.get());
+}
+
+// A portable ConvT's phases in Winograd form F(m, 2) (conv_t): each phase
+// is a stride-1 correlation of 2 taps in time, y[t] = g0 x[t - 1] + g1 x[t],
+// with g = (w[kw 3], w[kw 1]) on x for the even frames and (w[kw 2],
+// w[kw 0]) on x one frame on for the odd ones. A_{q, xi}[(co, kh)][ci] =
+// sum_j G[xi][j] g_{q, j}[ci][(co, kh)], for inputs of up to max_tin frames.
+void Generator::Impl::winograd_conv_t(Layer& L, int max_tin) const {
+  if (wg_t.m == 0 || L.kind != Kind::ConvT || L.cin < (wino_forced ? kWinogradMinCinForced : kWinogradMinCinT)) return;
+  L.wg = &wg_t;
+  const int A = wg_t.alpha, rows = L.cout * L.kh, taps[2][2] = {{3, 1}, {2, 0}};
+  L.wtiles = (max_tin + wg_t.m - 1) / wg_t.m;
+  const int mr = gemm_panel_rows(L.h_in * L.wtiles);
+  std::vector<float> a(static_cast<size_t>(rows) * L.cin);
+  L.wa.assign(2 * A, PackedA{});
+  for (int q = 0; q < 2; ++q)
+    for (int xi = 0; xi < A; ++xi) {
+      const double g0 = wg_t.G[static_cast<size_t>(xi) * 2], g1 = wg_t.G[static_cast<size_t>(xi) * 2 + 1];
+      for (int r = 0; r < rows; ++r)
+        for (int ci = 0; ci < L.cin; ++ci) {
+          const float* w = &L.w[(static_cast<size_t>(ci) * rows + r) * L.kw];
+          a[static_cast<size_t>(r) * L.cin + ci] = static_cast<float>(g0 * w[taps[q][0]] + g1 * w[taps[q][1]]);
+        }
+      gemm_pack_a(rows, L.cin, a.data(), &L.wa[q * A + xi], mr);
+    }
+  L.a_phase[0] = L.a_phase[1] = PackedA{};
 }
 
 // ConvTranspose2d, kernel (u, 4), stride (u, 2), padding (0, 1), into y's
@@ -705,6 +761,25 @@ void Generator::Impl::conv_t(const Layer& L, const Act& x, const Act& y, double*
   // ends), into planes E and O of scratch; then E and O interleave into y.
   const size_t R = x.R(), N = static_cast<size_t>(Hin) * R, M = static_cast<size_t>(L.cout) * u;
   float* planes = scratch.data();
+  if (L.wg) {  // in Winograd form (winograd_conv_t): per phase, over all input rows' tiles at once
+    const Winograd& wg = *L.wg;
+    const int A = wg.alpha, tiles = (Tin + wg.m - 1) / wg.m;
+    const size_t S = static_cast<size_t>(tiles), pv = static_cast<size_t>(L.cin) * Hin * S, pu = M * Hin * S;
+    const size_t phase = winograd_phase_floats(L.wtiles, wg.m);
+    for (int ci = 0; ci < L.cin; ++ci) off[ci] = static_cast<int>(static_cast<size_t>(ci) * Hin * S);
+    for (int q = 0; q < 2; ++q) {
+      par(L.cin * Hin, static_cast<double>(L.cin) * Hin * Tin * A, [&](int begin, int end) {
+        float* ph = wino_phase.data() + phase * ThreadPool::current();
+        for (int i = begin; i < end; ++i)
+          winograd_input_row(wg, x.row(i / Hin, i % Hin) + q, Tin - 1 - q, tiles, ph, wino_v.data() + i * S, pv);
+      });
+      winograd_gemms(L, q, wino_v.data(), pv, Hin * tiles, pu);
+      par(static_cast<int>(M) * Hin, static_cast<double>(M) * Hin * Tin * A / wg.m, [&](int begin, int end) {
+        for (int i = begin; i < end; ++i)
+          winograd_output_row(wg, wino_u.data() + i * S, pu, Tin, L.bias_rows[i / Hin], planes + q * M * N + (i / Hin) * N + (i % Hin) * R);
+      });
+    }
+  } else {
   for (int q = 0; q < 2; ++q) {
     for (int ci = 0; ci < L.cin; ++ci) {
       const int base = static_cast<int>(static_cast<size_t>(ci) * (Hin + 2) * R);
@@ -713,6 +788,7 @@ void Generator::Impl::conv_t(const Layer& L, const Act& x, const Act& y, double*
     }
     gemm_conv(L.a_phase[q], off.data(), x.row(0, 0), 0, 1, static_cast<int>((Hin - 1) * R + Tin), L.bias_rows.data(),
               GemmOut{planes + q * M * N, N, 0}, pool.get());
+  }
   }
   par(L.cout, static_cast<double>(L.cout) * y.H * y.T * 2, [&](int co_begin, int co_end) {
     for (int co = co_begin; co < co_end; ++co) {
@@ -1237,6 +1313,13 @@ int64_t Generator::macs_executed(int T) const {
       const int64_t per_out = static_cast<int64_t>(L->cout) * L->cin * L->kh * L->h_out;
       s += per_out * (static_cast<int64_t>(L->wg->alpha) * ((To + L->wg->m - 1) / L->wg->m) - static_cast<int64_t>(L->kw) * To);
     }
+  for (int i = 1; i <= I.cfg.levels(); ++i) {  // a ConvT in Winograd form: 2 phases x alpha products per tile, not 4 taps per frame
+    const Layer& U = I.up[i];
+    if (U.wa.empty()) continue;
+    const int Tin = T >> i;
+    const int64_t per = static_cast<int64_t>(U.h_in) * U.cin * U.cout * U.kh;
+    s += per * (2 * static_cast<int64_t>(U.wg->alpha) * ((Tin + U.wg->m - 1) / U.wg->m) - 4 * static_cast<int64_t>(Tin));
+  }
   return s;
 }
 
