@@ -203,20 +203,33 @@ void fill_pads(const Act& a, int c_begin = 0, int c_end = -1) {
 }  // namespace
 
 // Below this many input channels the transforms and the smaller GEMMs cost
-// what the saved multiplications give. Natively (AVX-512 tiles of 8 x 32)
-// the default model's decoder (16 to 48 channels) measured no faster on one
-// thread and slower on two, the paper config's (96 to 384) 1.3 to 1.4 times
-// faster; in WebAssembly (4 x 8 tiles) the default model's network pass
+// what the saved multiplications give; natively, below 64 channels, also
+// on layers planned for fewer than kWinogradShortFrames frames. Natively
+// (AVX-512, F(6, 5)), the default model's pass (1 thread / 2 threads, ms):
+// from 64 channels (none of its stride-1 convs) 0.805 / 0.525 at 184
+// frames, 1.054 / 0.649 at 256, 0.315 / 0.241 at 64; from 32 channels,
+// 0.763-0.773 / 0.489-0.492, 0.969 / 0.596, and 0.350 / 0.249 at 64,
+// where the 48-frame rule keeps it at 0.314 / 0.239. From 16 channels:
+// 0.778 / 0.494 at 184. The paper config's (96 to 384) 1.3 to 1.4 times
+// faster. In WebAssembly (4 x 8 tiles) the default model's network pass
 // takes 4.3 to 5.1 ms with it from 16 channels, 5.5 to 5.7 ms without. An
 // explicit winograd_m applies it from 4 channels on (the tests).
 #ifndef MG_WINOGRAD_MIN_CIN
 #if defined(__EMSCRIPTEN__)
 #define MG_WINOGRAD_MIN_CIN 16
 #else
-#define MG_WINOGRAD_MIN_CIN 64
+#define MG_WINOGRAD_MIN_CIN 32
+#endif
+#endif
+#ifndef MG_WINOGRAD_SHORT_FRAMES
+#if defined(__EMSCRIPTEN__)
+#define MG_WINOGRAD_SHORT_FRAMES 0
+#else
+#define MG_WINOGRAD_SHORT_FRAMES 48
 #endif
 #endif
 constexpr int kWinogradMinCin = MG_WINOGRAD_MIN_CIN, kWinogradMinCinForced = 4;
+constexpr int kWinogradShortCin = 64, kWinogradShortFrames = MG_WINOGRAD_SHORT_FRAMES;
 // The ConvTs' phases as F(kWinogradMT, 2) from this many input channels
 // (winograd_conv_t). Measured natively, one thread, alternated runs: the
 // paper config's pass (ConvTs from 192 to 512 channels) 41.5-42.8 -> 39.6-
@@ -605,6 +618,7 @@ void Generator::Impl::conv(const Layer& L, const Act& x, GemmOut y, double* stat
 // to max_t frames: A_xi[co][(ci, dh)] = sum_k G[xi][k] w[co][ci][dh][k].
 void Generator::Impl::winograd_layer(Layer& L, int max_t) const {
   if (wg.m == 0 || L.kind != Kind::Conv || L.stride_t != 1 || L.kw != wg.r || L.kh != 3 || L.cin < (wino_forced ? kWinogradMinCinForced : kWinogradMinCin)) return;
+  if (!wino_forced && L.cin < kWinogradShortCin && max_t < kWinogradShortFrames) return;
   L.wg = &wg;
   // F(6, K) where the pass is planned at other than a power of two frames
   // (measured on the paper config, 1 thread, interleaved: 3-9 % quicker at
