@@ -1173,7 +1173,9 @@ Status Generator::init(const Model& model, int max_frames, Backend backend, int 
   // planning XNNPACK alone takes 3.2 to 7.7 ms (portable 0.9 to 4.1), and
   // short calibration passes mispredict: at 32 frames XNNPACK was faster on
   // 2 threads (0.28 against 0.40 ms a pass) and at 184 frames slower (1.19
-  // to 1.31 against 1.10 to 1.26).
+  // to 1.31 against 1.10 to 1.26). 2026-12-22, with Winograd from 32
+  // channels, default model on 2 threads: portable 0.54 ms against 0.61 to
+  // 0.62 (both vCPUs free), 0.95 against 0.90 (the second one busy).
   if (backend == Backend::Auto) backend = Backend::Portable;
   if (!backend_available(backend)) return errorf("backend '%s' is not built into this binary", backend_name(backend));
   // A fresh plan each time; on failure the generator is left uninitialised
