@@ -794,15 +794,15 @@ void Generator::Impl::conv_t(const Layer& L, const Act& x, const Act& y, double*
       });
     }
   } else {
-  for (int q = 0; q < 2; ++q) {
-    for (int ci = 0; ci < L.cin; ++ci) {
-      const int base = static_cast<int>(static_cast<size_t>(ci) * (Hin + 2) * R);
-      off[2 * ci] = base;
-      off[2 * ci + 1] = base + (q == 0 ? -1 : 1);
+    for (int q = 0; q < 2; ++q) {
+      for (int ci = 0; ci < L.cin; ++ci) {
+        const int base = static_cast<int>(static_cast<size_t>(ci) * (Hin + 2) * R);
+        off[2 * ci] = base;
+        off[2 * ci + 1] = base + (q == 0 ? -1 : 1);
+      }
+      gemm_conv(L.a_phase[q], off.data(), x.row(0, 0), 0, 1, static_cast<int>((Hin - 1) * R + Tin), L.bias_rows.data(),
+                GemmOut{planes + q * M * N, N, 0}, pool.get());
     }
-    gemm_conv(L.a_phase[q], off.data(), x.row(0, 0), 0, 1, static_cast<int>((Hin - 1) * R + Tin), L.bias_rows.data(),
-              GemmOut{planes + q * M * N, N, 0}, pool.get());
-  }
   }
   par(L.cout, static_cast<double>(L.cout) * y.H * y.T * 2, [&](int co_begin, int co_end) {
     for (int co = co_begin; co < co_end; ++co) {

@@ -74,19 +74,19 @@ TEST_CASE("gemm: packed micro-kernel matches the naive reference", "[gemm]") {
 TEST_CASE("gemm: an A too big for L2 (the prefetching path) matches the naive reference", "[gemm]") {
   const int M = 300, K = 520, N = 37;  // 624 KB of A, past the 512 KB prefetch threshold; a one-vector tail tile
   for (int mr : {mg::kMR, mg::kMRWide}) {
-  INFO("mr " << mr);
-  std::vector<float> a(static_cast<size_t>(M) * K), b(static_cast<size_t>(K) * N + mg::kGemmSlack), bias(M), c(M * N), ref(M * N);
-  for (size_t i = 0; i < a.size(); ++i) a[i] = std::sin(i * 0.0037f);
-  for (size_t i = 0; i < b.size(); ++i) b[i] = std::cos(i * 0.011f);
-  for (int i = 0; i < M; ++i) bias[i] = 0.01f * i;
-  mg::PackedA pa;
-  mg::gemm_pack_a(M, K, a.data(), &pa, mr);
-  REQUIRE(pa.data.size() * sizeof(float) > (512u << 10));
-  std::vector<int> off(K);
-  for (int k = 0; k < K; ++k) off[k] = k * N;
-  mg::gemm_conv(pa, off.data(), b.data(), 0, 1, N, bias.data(), mg::GemmOut{c.data(), static_cast<size_t>(N), 0});
-  mg::gemm_naive(M, N, K, a.data(), b.data(), bias.data(), ref.data());
-  for (int i = 0; i < M * N; ++i) REQUIRE(c[i] == Approx(ref[i]).margin(1e-3));
+    INFO("mr " << mr);
+    std::vector<float> a(static_cast<size_t>(M) * K), b(static_cast<size_t>(K) * N + mg::kGemmSlack), bias(M), c(M * N), ref(M * N);
+    for (size_t i = 0; i < a.size(); ++i) a[i] = std::sin(i * 0.0037f);
+    for (size_t i = 0; i < b.size(); ++i) b[i] = std::cos(i * 0.011f);
+    for (int i = 0; i < M; ++i) bias[i] = 0.01f * i;
+    mg::PackedA pa;
+    mg::gemm_pack_a(M, K, a.data(), &pa, mr);
+    REQUIRE(pa.data.size() * sizeof(float) > (512u << 10));
+    std::vector<int> off(K);
+    for (int k = 0; k < K; ++k) off[k] = k * N;
+    mg::gemm_conv(pa, off.data(), b.data(), 0, 1, N, bias.data(), mg::GemmOut{c.data(), static_cast<size_t>(N), 0});
+    mg::gemm_naive(M, N, K, a.data(), b.data(), bias.data(), ref.data());
+    for (int i = 0; i < M * N; ++i) REQUIRE(c[i] == Approx(ref[i]).margin(1e-3));
   }
 }
 
@@ -125,32 +125,32 @@ TEST_CASE("gemm: a GEMM split over threads gives the single-thread result", "[ge
   // Big enough to take the threaded path (kGemmThreadFlops), several rows.
   const int M = 40, K = 600, rows = 3;
   for (int mr : {mg::kMR, mg::kMRWide}) {
-  const int cols = mr == mg::kMR ? 700 : 2 * mg::kNCWide + 1;
-  INFO("mr " << mr << ", cols " << cols);
-  REQUIRE(2.0 * M * K * rows * cols >= mg::kGemmThreadFlops);
-  std::vector<float> a(static_cast<size_t>(M) * K), x(static_cast<size_t>(K + rows) * cols + mg::kGemmSlack), bias(M);
-  for (size_t i = 0; i < a.size(); ++i) a[i] = std::sin(i * 0.013f);
-  for (size_t i = 0; i < x.size(); ++i) x[i] = std::cos(i * 0.007f);
-  for (int i = 0; i < M; ++i) bias[i] = 0.01f * i;
-  mg::PackedA pa;
-  mg::gemm_pack_a(M, K, a.data(), &pa, mr);
-  std::vector<int> off(K);
-  for (int k = 0; k < K; ++k) off[k] = k * cols;
-  std::vector<float> c1(static_cast<size_t>(M) * rows * cols), c2(c1.size(), 1.f);
-  const mg::GemmOut o1{c1.data(), static_cast<size_t>(rows) * cols, static_cast<size_t>(cols)};
-  const mg::GemmOut o2{c2.data(), static_cast<size_t>(rows) * cols, static_cast<size_t>(cols)};
-  mg::ThreadPool pool(2);
-  mg::gemm_conv(pa, off.data(), x.data(), cols, rows, cols, bias.data(), o1);
-  mg::gemm_conv(pa, off.data(), x.data(), cols, rows, cols, bias.data(), o2, &pool);
-  for (size_t i = 0; i < c1.size(); ++i) REQUIRE(c1[i] == c2[i]);  // same order of sums per element
-  // and it is the product: spot-check against a double sum
-  for (int m : {0, 17, M - 1})
-    for (int r = 0; r < rows; ++r)
-      for (int t : {0, cols / 2, cols - 1}) {
-        double s = bias[m];
-        for (int k = 0; k < K; ++k) s += static_cast<double>(a[static_cast<size_t>(m) * K + k]) * x[static_cast<size_t>(r) * cols + t + off[k]];
-        REQUIRE(c1[(static_cast<size_t>(m) * rows + r) * cols + t] == Approx(s).margin(1e-3));
-      }
+    const int cols = mr == mg::kMR ? 700 : 4 * mg::kNCWide + 1;
+    INFO("mr " << mr << ", cols " << cols);
+    REQUIRE(2.0 * M * K * rows * cols >= mg::kGemmThreadFlops);
+    std::vector<float> a(static_cast<size_t>(M) * K), x(static_cast<size_t>(K + rows) * cols + mg::kGemmSlack), bias(M);
+    for (size_t i = 0; i < a.size(); ++i) a[i] = std::sin(i * 0.013f);
+    for (size_t i = 0; i < x.size(); ++i) x[i] = std::cos(i * 0.007f);
+    for (int i = 0; i < M; ++i) bias[i] = 0.01f * i;
+    mg::PackedA pa;
+    mg::gemm_pack_a(M, K, a.data(), &pa, mr);
+    std::vector<int> off(K);
+    for (int k = 0; k < K; ++k) off[k] = k * cols;
+    std::vector<float> c1(static_cast<size_t>(M) * rows * cols), c2(c1.size(), 1.f);
+    const mg::GemmOut o1{c1.data(), static_cast<size_t>(rows) * cols, static_cast<size_t>(cols)};
+    const mg::GemmOut o2{c2.data(), static_cast<size_t>(rows) * cols, static_cast<size_t>(cols)};
+    mg::ThreadPool pool(2);
+    mg::gemm_conv(pa, off.data(), x.data(), cols, rows, cols, bias.data(), o1);
+    mg::gemm_conv(pa, off.data(), x.data(), cols, rows, cols, bias.data(), o2, &pool);
+    for (size_t i = 0; i < c1.size(); ++i) REQUIRE(c1[i] == c2[i]);  // same order of sums per element
+    // and it is the product: spot-check against a double sum
+    for (int m : {0, 17, M - 1})
+      for (int r = 0; r < rows; ++r)
+        for (int t : {0, cols / 2, cols - 1}) {
+          double s = bias[m];
+          for (int k = 0; k < K; ++k) s += static_cast<double>(a[static_cast<size_t>(m) * K + k]) * x[static_cast<size_t>(r) * cols + t + off[k]];
+          REQUIRE(c1[(static_cast<size_t>(m) * rows + r) * cols + t] == Approx(s).margin(1e-3));
+        }
   }
 }
 
