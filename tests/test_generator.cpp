@@ -217,7 +217,7 @@ TEST_CASE("generator: Winograd convs equal direct convs on the shipped model (F3
   }
   // A long pass on one thread runs its Winograd planes in blocks of rows
   // (kWinogradBlockBytes; level 0 here: 27 rows, 16 channels, 4 blocks at
-  // F(4, 5)): the same outputs.
+  // F(4, 5)); on two, in one block: the same outputs, and after a shorter pass.
   const int TL = 1536;
   std::vector<float> feat_l(static_cast<size_t>(rows) * TL);
   for (int i = 0; i < rows * TL; ++i) feat_l[i] = std::sin(i * 0.013f) * (i < TL ? 1.5f : 0.3f);
@@ -225,14 +225,22 @@ TEST_CASE("generator: Winograd convs equal direct convs on the shipped model (F3
   REQUIRE(ref_l.init(m, TL, mg::Backend::Eigen).ok());
   REQUIRE(ref_l.forward(feat_l.data(), TL, w.data()).ok());
   const std::vector<float> r_l(ref_l.output(), ref_l.output() + m.config.out_channels() * TL);
-  for (int wm : {4, 6}) {
-    INFO("long pass, winograd_m " << wm);
-    mg::Generator g_l;
-    REQUIRE(g_l.init(m, TL, mg::Backend::Portable, 1, wm).ok());
-    REQUIRE(g_l.winograd_m() == wm);
-    REQUIRE(g_l.forward(feat_l.data(), TL, w.data()).ok());
-    CHECK(max_rel_err(g_l.output(), r_l) <= 1e-5);
-  }
+  const int TL2 = TL / 2 + 8;
+  REQUIRE(ref_l.forward(feat_l.data(), TL2, w.data()).ok());
+  const std::vector<float> r_l2(ref_l.output(), ref_l.output() + m.config.out_channels() * TL2);
+  for (int wm : {4, 6})
+    for (int threads : {1, 2}) {
+      INFO("long pass, winograd_m " << wm << ", threads " << threads);
+      mg::Generator g_l;
+      REQUIRE(g_l.init(m, TL, mg::Backend::Portable, threads, wm).ok());
+      REQUIRE(g_l.winograd_m() == wm);
+      for (int t : {TL, TL2}) {  // a shorter pass: smaller planes in the same blocks
+        REQUIRE(g_l.forward(feat_l.data(), t, w.data()).ok());
+        CHECK(max_rel_err(g_l.output(), t == TL ? r_l : r_l2) <= 1e-5);
+      }
+      REQUIRE(g_l.forward(feat_l.data(), TL, w.data()).ok());
+      CHECK(max_rel_err(g_l.output(), r_l) <= 1e-5);
+    }
   // Planned for a short walk, the deepest Winograd GEMMs have few columns
   // (gemm_panel_rows: the kMRWide form where it is used): the same outputs.
   const int TS = 40;
