@@ -208,9 +208,10 @@ void fill_pads(const Act& a, int c_begin = 0, int c_end = -1) {
 // (AVX-512, F(6, 5)), the default model's pass (1 thread / 2 threads, ms):
 // from 64 channels (none of its stride-1 convs) 0.805 / 0.525 at 184
 // frames, 1.054 / 0.649 at 256, 0.315 / 0.241 at 64; from 32 channels,
-// 0.763-0.773 / 0.489-0.492, 0.969 / 0.596, and 0.350 / 0.249 at 64,
-// where the 48-frame rule keeps it at 0.314 / 0.239. From 16 channels:
-// 0.778 / 0.494 at 184. The paper config's (96 to 384) 1.3 to 1.4 times
+// 0.759-0.763 / 0.489-0.491, 0.973 / 0.598, and 0.350 / 0.249 at 64; so
+// with the 48-frame rule (its 48-channel level, 46 frames at 184, then
+// direct), 0.773 / 0.492, 0.969 / 0.596, 0.314 / 0.239. From 16
+// channels: 0.778 / 0.494 at 184. The paper config's (96 to 384) 1.3 to 1.4 times
 // faster. In WebAssembly (4 x 8 tiles) the default model's network pass
 // takes 4.3 to 5.1 ms with it from 16 channels, 5.5 to 5.7 ms without. An
 // explicit winograd_m applies it from 4 channels on (the tests).
