@@ -199,10 +199,14 @@ TEST_CASE("generator: Winograd convs equal direct convs on the shipped model (F3
   std::vector<float> feat(static_cast<size_t>(rows) * T), w(m.config.style_dim);
   for (int i = 0; i < rows * T; ++i) feat[i] = std::sin(i * 0.1f) * (i < T ? 1.5f : 0.3f);
   for (int k = 0; k < m.config.style_dim; ++k) w[k] = std::cos(k * 0.7f);
-  mg::Generator ref;
-  REQUIRE(ref.init(m, 256, mg::Backend::Eigen).ok());
-  REQUIRE(ref.forward(feat.data(), T, w.data()).ok());
-  std::vector<float> r(ref.output(), ref.output() + m.config.out_channels() * T);
+  // The eigen backend's output for a pass of t frames planned for plan.
+  auto eigen_out = [&](int plan, const std::vector<float>& f, int t) {
+    mg::Generator ref;
+    REQUIRE(ref.init(m, plan, mg::Backend::Eigen).ok());
+    REQUIRE(ref.forward(f.data(), t, w.data()).ok());
+    return std::vector<float>(ref.output(), ref.output() + m.config.out_channels() * t);
+  };
+  const std::vector<float> r = eigen_out(256, feat, T);
   for (int wm : {0, 2, 3, 4, -1})
   for (int threads : {1, 2}) {  // -1: the default choice; 2 threads: the pool's split GEMMs, transforms, AdaIN
     INFO("winograd_m " << wm << ", threads " << threads);
@@ -221,13 +225,8 @@ TEST_CASE("generator: Winograd convs equal direct convs on the shipped model (F3
   const int TL = 1536;
   std::vector<float> feat_l(static_cast<size_t>(rows) * TL);
   for (int i = 0; i < rows * TL; ++i) feat_l[i] = std::sin(i * 0.013f) * (i < TL ? 1.5f : 0.3f);
-  mg::Generator ref_l;
-  REQUIRE(ref_l.init(m, TL, mg::Backend::Eigen).ok());
-  REQUIRE(ref_l.forward(feat_l.data(), TL, w.data()).ok());
-  const std::vector<float> r_l(ref_l.output(), ref_l.output() + m.config.out_channels() * TL);
   const int TL2 = TL / 2 + 8;
-  REQUIRE(ref_l.forward(feat_l.data(), TL2, w.data()).ok());
-  const std::vector<float> r_l2(ref_l.output(), ref_l.output() + m.config.out_channels() * TL2);
+  const std::vector<float> r_l = eigen_out(TL, feat_l, TL), r_l2 = eigen_out(TL, feat_l, TL2);
   for (int wm : {4, 6})
     for (int threads : {1, 2}) {
       INFO("long pass, winograd_m " << wm << ", threads " << threads);
@@ -244,10 +243,7 @@ TEST_CASE("generator: Winograd convs equal direct convs on the shipped model (F3
   // Planned for a short walk, the deepest Winograd GEMMs have few columns
   // (gemm_panel_rows: the kMRWide form where it is used): the same outputs.
   const int TS = 40;
-  mg::Generator ref_s;
-  REQUIRE(ref_s.init(m, TS, mg::Backend::Eigen).ok());
-  REQUIRE(ref_s.forward(feat.data(), TS, w.data()).ok());
-  const std::vector<float> r_s(ref_s.output(), ref_s.output() + m.config.out_channels() * TS);
+  const std::vector<float> r_s = eigen_out(TS, feat, TS);
   for (int wm : {4, 6})
     for (int threads : {1, 2}) {
       INFO("short plan, winograd_m " << wm << ", threads " << threads);
