@@ -82,15 +82,15 @@ static inline void kernel_packed(int K, const float* __restrict a, const float* 
   }
 }
 
-// The wide form's block: kMRWide rows x NC columns, acc[n] rows of column
-// n, B's value k of column n at x[off[k] + n].
+// The wide form's block: kMRWide rows x kNCWide columns, acc[n] the rows
+// of column n, B's value k of column n at x[off[k] + n].
 template <bool PF>
 static inline void kernel_wide(int K, const float* __restrict a, const float* __restrict x, const int* __restrict off,
                                vf acc[kNCWide][2]) {
   for (int k = 0; k < K; ++k, a += kMRWide) {
     if (PF) {
       __builtin_prefetch(a + kPrefetchAhead, 0, 2);
-      if (kMRWide * 4 > 64) __builtin_prefetch(a + kPrefetchAhead + kMRWide / 2, 0, 2);
+      if (kMRWide * 4 > 64) __builtin_prefetch(a + kPrefetchAhead + kMRWide / 2, 0, 2);  // a k-row past one line
     }
     const vf a0 = vec_load(a), a1 = vec_load(a + kVL);
     const float* b = x + off[k];

@@ -4,7 +4,8 @@
 //   mg::gemm_conv(a, off, x, x_row, rows, cols, bias, {c, ld_m, ld_row});
 //       // C[m][r][t] = bias[m] + sum_k A[m][k] * x[r * x_row + t + off[k]]
 //
-// A (weights) is packed in panels of kMR rows, k-major. B is never packed or
+// A (weights) is packed in panels of kMR rows, k-major (kMRWide rows for
+// GEMMs of few columns, see gemm_panel_rows). B is never packed or
 // copied: it is read in place through a table of offsets, one per k (an
 // "implicit" or indirect GEMM, as in XNNPACK's igemm). For a stride-1
 // convolution over an activation stored with its padding, off[k] is the
