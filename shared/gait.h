@@ -109,6 +109,9 @@ void gait_plan_phase(const GaitPlan& p, const double* speed, int frames, double 
 // y = 0). Heading comes from the root's ground path smoothed over 0.4 s, so
 // real clips and generated walks are measured the same way.
 constexpr double kRepeatMinSeconds = 0.25, kRepeatMaxSeconds = 2.7;
+// A swinging toe on the floor: the Bandai-Namco takes' toes are lower than
+// this in 0.4 % of the frames they move faster than this (m, m/s).
+constexpr double kScuffHeight = 0.0025, kScuffSpeed = 1.0;
 struct GaitMeasures {
   double speed = 0;          // m/s, the root's mean ground displacement over 1 s windows
   double cadence = 0;        // steps/s (0: no steps found)
@@ -123,6 +126,7 @@ struct GaitMeasures {
   double contact_share = 0;  // share of frames a toe is within 3 cm of the floor
   double penetration = 0;    // cm: mean depth of the lowest toe below the floor
   double float_height = 0;   // cm: median height of the lower toe above the floor
+  double scuff = 0;          // %: of the frames a toe moves faster than kScuffSpeed (horizontally), those it is lower than kScuffHeight (a swing dragging on the floor)
   int spike_frames = 0;      // frames with a joint accelerating faster than 100 m/s^2
   double accel_p99 = 0;      // m/s^2 over all joints and frames
   double repetition = 0;     // cm: median over frames of the largest joint move (root-relative) between t and t + lag

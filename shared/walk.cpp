@@ -74,36 +74,38 @@ constexpr double kHeightResidual = 0.1;
 // angry's miss at 1.9 m/s went), the rest unchanged.
 constexpr int kSupportTail = 2;
 
-// Toes never below the floor after resampling: the rigid solve gives each
-// bone back the length a spline through fast-turning bones cut, and so
-// lowers the toes (millimetres in stance, up to 2-3 cm in a fast swing).
-// Each toe below the floor is raised onto it by pitching its foot about the
+// Raises side's toe to height y (if lower) by pitching its foot about the
 // ankle (toe bone length kept), or by lifting the leg where that moves the
 // knee and ankle less than half as far as the pitch would move the toe. A
 // straight knee (stance) moves sqrt(2 L dy) when lifted, centimetres for
-// millimetres (lifting always: 25 knees past 100 m/s^2 in the 448 walks of
-// mg eval); a toe pointing down (a fast swing) moves as much when pitched
-// (pitching always: 4 walks with a toe past 100 m/s^2; lifting whenever it
-// moves less: 2 others, and 3 more in the wide model's 672). Returns whether
-// it moved any.
+// millimetres; a toe pointing down (a fast swing) moves as much when
+// pitched. Returns whether it moved.
+bool raise_toe(const GaitJoints& gj, int side, Vec3* P, double y) {
+  const Vec3 a = P[gj.ankle[side]], o = P[gj.toe[side]] - a;
+  const double len = norm(o), h = std::hypot(o.x, o.z);
+  if (a.y + o.y >= y || h < 1e-12) return false;
+  const double oy = std::min(y - a.y, len), k = std::sqrt(std::max(0.0, len * len - oy * oy)) / h;
+  const Vec3 pitched = a + Vec3{o.x * k, oy, o.z * k};
+  const double dy = y - (a.y + o.y);
+  Vec3 knee = P[gj.knee[side]], ankle = a;
+  two_bone_ik(P[gj.hip[side]], &knee, &ankle, a + Vec3{0, dy, 0});
+  const double lift_move = std::max(norm(knee - P[gj.knee[side]]), norm(ankle - a));
+  if (lift_move < 0.5 * norm(pitched - P[gj.toe[side]]) && ankle.y + o.y >= y - 1e-9) leg_move(gj, side, P, Vec3{0, dy, 0});
+  else P[gj.toe[side]] = pitched;
+  return true;
+}
+
+// Toes never below the floor after resampling: the rigid solve gives each
+// bone back the length a spline through fast-turning bones cut, and so
+// lowers the toes (millimetres in stance, up to 2-3 cm in a fast swing).
+// Each toe below the floor is raised onto it (raise_toe: lifting always
+// gave 25 knees past 100 m/s^2 in the 448 walks of mg eval, pitching always
+// 4 walks with a toe past 100 m/s^2; lifting whenever it moves less: 2
+// others, and 3 more in the wide model's 672). Returns whether it moved any.
 bool feet_above_floor(const GaitJoints& gj, Vec3* positions, int frames, int J) {
   bool moved = false;
   for (int f = 0; f < frames; ++f)
-    for (int side = 0; side < 2; ++side) {
-      Vec3* P = positions + static_cast<size_t>(f) * J;
-      const Vec3 a = P[gj.ankle[side]], o = P[gj.toe[side]] - a;
-      const double len = norm(o), h = std::hypot(o.x, o.z);
-      if (a.y + o.y >= 0 || h < 1e-12) continue;
-      const double oy = std::min(-a.y, len), k = std::sqrt(std::max(0.0, len * len - oy * oy)) / h;
-      const Vec3 pitched = a + Vec3{o.x * k, oy, o.z * k};
-      const double dy = -(a.y + o.y);
-      Vec3 knee = P[gj.knee[side]], ankle = a;
-      two_bone_ik(P[gj.hip[side]], &knee, &ankle, a + Vec3{0, dy, 0});
-      const double lift_move = std::max(norm(knee - P[gj.knee[side]]), norm(ankle - a));
-      if (lift_move < 0.5 * norm(pitched - P[gj.toe[side]]) && ankle.y + o.y >= -1e-9) leg_move(gj, side, P, Vec3{0, dy, 0});
-      else P[gj.toe[side]] = pitched;
-      moved = true;
-    }
+    for (int side = 0; side < 2; ++side) moved |= raise_toe(gj, side, positions + static_cast<size_t>(f) * J, 0.0);
   return moved;
 }
 
@@ -201,6 +203,75 @@ void retime_swing(const GaitJoints& gj, int side, Vec3* positions, int J, double
   for (int k = 1; k < n; ++k) P(a + k, knee) = kn[k], P(a + k, ankle) = an[k], P(a + k, toe) = to[k];
 }
 
+// A swinging toe keeps off the floor: in the Bandai-Namco takes a toe
+// moving faster than 1 m/s is at least 1.0-1.5 cm up in 95 % of frames (0.3-
+// 0.9 cm in 99 %; lower than kScuffHeight in 0.4 %), while the network's
+// fast walks dragged it along the floor (default model, drawn walks at 30
+// fps: 4.2 % of such frames, toes at 0 cm moving at up to 8 m/s; wide
+// model 6.4 %). Outside its contacts a toe moving at v is lifted to at least
+// `clear` times smoothstep((v - kLiftSpeed) / kLiftSpeed), the lift dilated
+// over +-r frames (r = fps / 15) and then averaged over a triangle as wide
+// (so no lower than needed, and smooth). It runs before the swings are
+// re-timed (after them: one walk with a toe past 100 m/s^2 at 30 fps).
+// kSwingClearance at the generated rate, half of it again after
+// resampling: mg eval, toe scuff at 30 fps 4.2 -> 0.002 % (wide: 6.4 ->
+// 0.02 %), walks within their style's real scuff 207 -> 446 of 448; the
+// full clearance after resampling too: one walk with a spike.
+constexpr double kSwingClearance = 0.01;
+bool swing_clearance(const GaitJoints& gj, int side, const std::vector<uint8_t>& contact, Vec3* positions, int T, int J, double fps, double clear) {
+  auto P = [&](int f, int j) -> Vec3& { return positions[static_cast<size_t>(f) * J + j]; };
+  const int knee = gj.knee[side], ankle = gj.ankle[side], toe = gj.toe[side];
+  std::vector<double> need(T, 0.0), wide(T, 0.0), lift(T, 0.0);
+  for (int f = 0; f < T; ++f) {
+    if (contact[f]) continue;
+    const int a = std::max(f - 1, 0), b = std::min(f + 1, T - 1);
+    const Vec3 v = (P(b, toe) - P(a, toe)) * (fps / std::max(b - a, 1));
+    const double x = std::clamp((std::hypot(v.x, v.z) - kLiftSpeed) / kLiftSpeed, 0.0, 1.0);
+    need[f] = std::max(0.0, clear * x * x * (3 - 2 * x) - P(f, toe).y);
+  }
+  const int r = std::max(1, static_cast<int>(std::lround(fps / 15)));
+  for (int f = 0; f < T; ++f)
+    for (int k = std::max(f - r, 0); k <= std::min(f + r, T - 1); ++k) wide[f] = std::max(wide[f], need[k]);
+  for (int f = 0; f < T; ++f) {
+    double sum = 0, wsum = 0;
+    for (int k = std::max(f - r, 0); k <= std::min(f + r, T - 1); ++k) sum += (r + 1 - std::abs(k - f)) * wide[k], wsum += r + 1 - std::abs(k - f);
+    lift[f] = sum / wsum;
+  }
+  // Each run of lifted frames by raise_toe (a knee near straight, as at the
+  // end of a swing, keeps its extension: lifting the leg always cost the
+  // wide model 7 walks of knee range), or by lifting the leg where the pitch
+  // would accelerate the leg past kSwingAccel, faster than before and than
+  // the lift does (pitching always: angry at 1.9 m/s on the corners, a toe
+  // at 135 m/s^2 at 30 fps).
+  bool moved = false;
+  std::vector<Vec3> saved;
+  for (int a = 0; a < T;) {
+    if (lift[a] <= 1e-9) { ++a; continue; }
+    int b = a;
+    while (b < T && lift[b] > 1e-9) ++b;
+    const int lo = std::max(a - 1, 0), hi = std::min(b, T - 1);
+    const double before = peak_accel(positions, J, fps, lo, hi, {knee, ankle, toe});
+    saved.clear();
+    for (int f = a; f < b; ++f) saved.insert(saved.end(), {P(f, knee), P(f, ankle), P(f, toe)});
+    auto restore = [&] {
+      for (int f = a; f < b; ++f) P(f, knee) = saved[3 * (f - a)], P(f, ankle) = saved[3 * (f - a) + 1], P(f, toe) = saved[3 * (f - a) + 2];
+    };
+    for (int f = a; f < b; ++f) raise_toe(gj, side, &P(f, 0), P(f, toe).y + lift[f]);
+    const double pitched = peak_accel(positions, J, fps, lo, hi, {knee, ankle, toe});
+    if (pitched > kSwingAccel && pitched > before) {
+      restore();
+      for (int f = a; f < b; ++f) leg_move(gj, side, &P(f, 0), Vec3{0, lift[f], 0});
+      if (peak_accel(positions, J, fps, lo, hi, {knee, ankle, toe}) >= pitched) {
+        restore();
+        for (int f = a; f < b; ++f) raise_toe(gj, side, &P(f, 0), P(f, toe).y + lift[f]);
+      }
+    }
+    moved = true;
+    a = b;
+  }
+  return moved;
+}
+
 }  // namespace
 
 void walk_take_variation(const Skeleton& s, const TakeVariation& take, double fps, int T, Vec3* L) {
@@ -293,6 +364,7 @@ void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w) {
       for (int k = sg.first; k < sg.second; ++k) w->contact[static_cast<size_t>(k) * 2 + side] = 1;
   }
   if (!opt.foot_cleanup) return;
+  w->cleaned = true;
   for (int side = 0; side < 2; ++side) {
     const int toe = gj.toe[side];
     const std::vector<double>& speed = speeds[side];
@@ -340,6 +412,9 @@ void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w) {
       d.y = std::max(y + d.y, 0.0) - y;  // and never below the floor
       if (norm(d) >= 1e-9) leg_move(gj, side, &P(f, 0), d);
     }
+    std::vector<uint8_t> in_contact(T, 0);
+    for (const auto& sg : seg) std::fill(in_contact.begin() + sg.first, in_contact.begin() + sg.second, 1);
+    swing_clearance(gj, side, in_contact, w->positions.data(), T, J, w->fps, kSwingClearance);
     for (size_t i = 0; i + 1 < seg.size(); ++i) retime_swing(gj, side, w->positions.data(), J, w->fps, seg[i].second - 1, seg[i + 1].first);
   }
 }
@@ -519,7 +594,24 @@ Status walk_resample(const Walk& w, const Skeleton& s, double out_fps, WalkFrame
     };
     rigid(pos);
     const GaitJoints gj = gait_joints(s);
-    if (gj.ok && feet_above_floor(gj, r.positions.data(), r.frames, J)) rigid(r.positions);
+    if (gj.ok) {
+      // The spline lowers fast swings between generated frames: a cleaned
+      // walk's swings get half their clearance again, outside the frames
+      // next to a contact.
+      bool moved = false;
+      if (w.cleaned && w.contact.size() == static_cast<size_t>(n) * 2)
+        for (int side = 0; side < 2; ++side) {
+          std::vector<uint8_t> c(r.frames);
+          for (int f = 0; f < r.frames; ++f) {
+            const double src = f * w.fps / out_fps;
+            const int a = std::min(static_cast<int>(src), n - 1), b = std::min(a + 1, n - 1);
+            c[f] = w.contact[static_cast<size_t>(a) * 2 + side] || w.contact[static_cast<size_t>(b) * 2 + side];
+          }
+          moved |= swing_clearance(gj, side, c, r.positions.data(), r.frames, J, out_fps, kSwingClearance / 2);
+        }
+      moved |= feet_above_floor(gj, r.positions.data(), r.frames, J);
+      if (moved) rigid(r.positions);
+    }
   }
   for (int f = 0; f < r.frames; ++f) r.roots[f] = r.positions[static_cast<size_t>(f) * J];
   *out = std::move(r);

@@ -42,7 +42,12 @@ struct WalkOptions {
   double contact_height = 0.05;  // m: a toe lower than this ...
   double contact_speed = 1.0;    // m/s: ... and not swinging (slower than this) is planted
   int blend_frames = 3;          // lock blends in and out over this many frames
-  double lock_residual = 0.005;  // m: a locked toe keeps its own motion about the anchor, softly bounded to this (0: still)
+  // m: a locked toe keeps its own motion about the anchor, softly bounded to
+  // this (0: still). 5 mm made planted toes move faster than real ones (the
+  // line at natural speed: contact toe speed 1.4x the real style's, geometric
+  // mean over styles; 3 mm: 1.04x, 2 mm: 0.88x); mg eval, contact speed
+  // within 15 cm/s 445 -> 447 of 448 walks at 3 mm, toe float 442 -> 443.
+  double lock_residual = 0.003;
   // Models with a phase input (ModelConfig::phase): the gait phase advances
   // at this plan's cadence over the path's speed (style_gait gives a mix's).
   GaitPlan gait;
@@ -67,6 +72,7 @@ struct Walk {
   std::vector<Quat> globals;    // frames x J: world rotations of the rigid skeleton
   std::vector<Vec3> path;       // frames: the path point of each frame
   std::vector<uint8_t> contact; // frames x 2: left, right foot planted
+  bool cleaned = false;         // the foot cleanup ran (walk_resample then keeps fast swings off the floor too)
   std::vector<Vec3> rest;       // J: rest offsets (the model's mean pose)
   const Vec3& at(int f, int j) const { return positions[static_cast<size_t>(f) * joints + j]; }
 };

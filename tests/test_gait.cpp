@@ -153,6 +153,14 @@ TEST_CASE("gait: measures see sliding, spikes and loops", "[gait]") {
   CHECK(b.contact_speed > 50);  // no speed gate: the sliding toe counts
   CHECK(a.toe_still > 0.4);
   CHECK(b.toe_still < 0.05);
+  // A swing that drags its toe along the floor scuffs; one 10 cm up does not.
+  std::vector<mg::Vec3> dragging = planted;
+  for (int f = 0; f < T; ++f)
+    for (const char* toe : {"LeftToe", "RightToe"}) dragging[static_cast<size_t>(f) * s.size() + s.find(toe)].y = 0.001;
+  const mg::GaitMeasures dr = mg::gait_measure(s, dragging.data(), T, fps, 16);
+  INFO("toe scuff: planted " << a.scuff << " %, dragging " << dr.scuff << " %");
+  CHECK(a.scuff == 0);
+  CHECK(dr.scuff == Approx(100));
   // A period of 32 frames repeats at 32, not at 16 (half a cycle mirrors the legs).
   CHECK(a.repetition > 5);
   CHECK(mg::gait_measure(s, planted.data(), T, fps, 32).repetition < 0.5);

@@ -328,3 +328,30 @@ TEST_CASE("shipped model: a slow style walked fast plants its feet: steps no lon
     }
   }
 }
+
+// Fast walks dragged their swinging toes along the floor (toes at 0 cm
+// moving at up to 8 m/s: 4.2 % of the 30 fps frames of mg eval's drawn walks
+// in which a toe moves faster than 1 m/s; the real takes 0.4 %); the
+// cleanup now keeps a fast toe off the floor (walk.cpp, swing_clearance).
+TEST_CASE("shipped model: fast walks keep their swinging toes off the floor", "[shipped][gait]") {
+  const mg::Model& m = shipped().model;
+  mg::Walker walker;
+  REQUIRE(walker.init(m).ok());
+  const std::vector<mg::DrawnPath> paths = mg::drawn_paths();
+  auto path = [&](const char* name) { return *std::find_if(paths.begin(), paths.end(), [&](const mg::DrawnPath& p) { return p.name == name; }); };
+  const struct {
+    const char *style, *path;
+    double speed;  // 0: natural
+  } walks[] = {{"angry", "corners", 0}, {"active", "circle", 1.8}, {"happy", "circle", 1.8}, {"normal", "line", 1.8}};
+  for (const auto& k : walks) {
+    std::vector<float> mix;
+    REQUIRE(mg::style_parse(m, k.style, &mix).ok());
+    mg::DrawnWalk d;
+    REQUIRE(mg::drawn_walk(m, walker, path(k.path), mg::StyleSpec{mix}, k.speed, 1, &d).ok());
+    INFO(k.style << " on the " << k.path << " at " << d.speed << " m/s: toe scuff " << d.g30.scuff << " %, contact toe speed " << d.g30.contact_speed
+                 << " cm/s, " << d.g30.spike_frames << " spike frames");
+    CHECK(d.g30.scuff <= 0.4);
+    CHECK(d.g30.contact_speed <= 15.0);
+    CHECK(d.g30.spike_frames == 0);
+  }
+}

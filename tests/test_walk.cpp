@@ -306,10 +306,17 @@ TEST_CASE("walk: foot cleanup lowers a body that floats with both toes up onto t
     CAPTURE(f);
     drop[f] = before.positions[f * w.joints].y - w.positions[f * w.joints].y;
     for (int j = 0; j < w.joints; ++j) {  // a rigid move down
+      if (j == lt || j == rt) continue;
       CHECK(w.positions[f * w.joints + j].x == before.positions[f * w.joints + j].x);
       CHECK(before.positions[f * w.joints + j].y - w.positions[f * w.joints + j].y == Approx(drop[f]).margin(1e-12));
     }
-    lows[f] = std::min(w.positions[f * w.joints + lt].y, w.positions[f * w.joints + rt].y);
+    // The toes too, but for the swing clearance, which only raises them (to
+    // 1 cm at 1.5 m/s: a toe that fast is swinging).
+    for (int j : {lt, rt}) {
+      CHECK(w.positions[f * w.joints + j].y >= before.positions[f * w.joints + j].y - drop[f] - 1e-12);
+      CHECK(w.positions[f * w.joints + j].y >= 0.01 - 1e-9);
+    }
+    lows[f] = std::min(before.positions[f * w.joints + lt].y, before.positions[f * w.joints + rt].y) - drop[f];
     lows_before[f] = std::min(lift(f), lift(f + 3));
     CHECK(lows[f] >= -1e-12);  // never into the floor
   }
