@@ -195,6 +195,7 @@ Status model_gait_restamp(const GaitRestampOptions& o) {
   StWriter w;
   w.metadata = f.metadata;
   w.metadata["gait"] = model_gait_format(gait, exponent);
+  if (o.drift >= 0) w.metadata["style_drift"] = json(o.drift).dump();
   for (const StTensor& t : f.tensors) w.add(t.name, t.dtype, t.shape, f.data + t.begin, t.end - t.begin);
   const std::string bytes_out = w.serialize();
   Model check;  // never leave a file the core refuses

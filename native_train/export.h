@@ -37,6 +37,7 @@ Status model_export_bytes(RunState& st, bool f16, int mean_w_samples, std::strin
 // them; a model without a gait gets the dataset's).
 struct GaitRestampOptions {
   std::string data_path, config_path, model_in, out;
+  double drift = -1;  // >= 0: also write this style_drift (Model::style_drift)
 };
 Status model_gait_restamp(const GaitRestampOptions& o);
 

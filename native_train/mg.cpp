@@ -326,13 +326,16 @@ int main(int argc, char** argv) {
 #ifdef MG_HAVE_TORCH
   mg::GaitRestampOptions gro;
 #else
-  struct { std::string data_path, config_path, model_in, out; } gro;
+  struct { std::string data_path, config_path, model_in, out; double drift = -1; } gro;
 #endif
   CLI::App* gait_cmd = data->add_subcommand("gait", "print a dataset's gait per style (speed, cadence, how takes differ); with --model, write the take spreads into a copy of a weight file");
   gait_cmd->add_option("--data", gro.data_path, "dataset file from `mg data build`")->required();
   gait_cmd->add_option("--config", gro.config_path, "the training config whose path settings to use (default: the trainer's defaults)");
   CLI::Option* gait_model = gait_cmd->add_option("--model", gro.model_in, "weight file to copy with the dataset's take spreads (its own speeds and cadences kept; its styles must be the dataset's)");
   gait_cmd->add_option("--out", gro.out, "the weight file to write")->needs(gait_model);
+  gait_cmd->add_option("--drift", gro.drift, "also set how far a take wanders along a walk (the model's style drift; default 0.7)")
+      ->check(number_in(0, mg::kMaxStyleDrift))
+      ->needs(gait_model);
 
 #ifdef MG_HAVE_TORCH
   mg::TrainOptions topt;

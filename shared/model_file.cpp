@@ -164,6 +164,13 @@ Status model_load(const uint8_t* bytes, size_t size, Model* out) {
   if (it != f.metadata.end()) m.iterations = std::atoll(it->second.c_str());
   it = f.metadata.find("gait");
   if (it != f.metadata.end()) MG_TRY(model_gait_parse(it->second, c.num_styles, &m.gait, &m.gait_exponent));
+  it = f.metadata.find("style_drift");
+  if (it != f.metadata.end()) {
+    const json v = json::parse(it->second, nullptr, false);
+    if (!v.is_number() || !(v.get<double>() >= 0 && v.get<double>() <= kMaxStyleDrift))
+      return errorf("metadata 'style_drift' must be a number in [0, %g]", kMaxStyleDrift);
+    m.style_drift = v.get<double>();
+  }
   it = f.metadata.find("style_sources");
   if (it != f.metadata.end()) {
     json so = json::parse(it->second, nullptr, false);

@@ -27,6 +27,7 @@ namespace mg {
 constexpr const char* kModelFormat = "motiongan-model";
 constexpr int kModelVersion = 1;
 constexpr size_t kMaxStyleSourceBytes = 1024;
+constexpr double kMaxStyleDrift = 3;
 
 struct Model {
   ModelConfig config;
@@ -39,6 +40,7 @@ struct Model {
   std::vector<GaitStyle> gait;                   // [styles]: natural speed and cadence (metadata 'gait'; may be empty)
   double gait_exponent = 0.5;                    // cadence ~ speed^exponent
   std::vector<std::string> style_sources;        // [styles] or empty: each style's datasets and labels there (metadata 'style_sources')
+  double style_drift = -1;                       // metadata 'style_drift' (0-3): how far a take wanders along a walk (style_track); -1: style.h's kStyleDrift
   bool f16 = false;                              // weights were stored as F16
   std::map<std::string, std::vector<float>> tensors;  // PyTorch layouts, F32
   const std::vector<float>& tensor(const std::string& name) const { return tensors.at(name); }

@@ -329,7 +329,8 @@ void style_walk(const Generator& g, const Model& m, const StyleSpec& s, uint32_t
   wo->take = style_take(m, s.coarse, seed);
   w->assign(D, 0.f);
   style_w(g, m, s.coarse, seed, strength, w->data());
-  style_track(g, m, s.coarse, seed, strength, frames, &wo->w_track);
+  const float drift = m.style_drift >= 0 ? static_cast<float>(m.style_drift) : kStyleDrift;
+  style_track(g, m, s.coarse, seed, strength, frames, &wo->w_track, drift);
   wo->fine_layers.clear();
   wo->fine_w.clear();
   wo->fine_track.clear();
@@ -337,7 +338,7 @@ void style_walk(const Generator& g, const Model& m, const StyleSpec& s, uint32_t
   for (int i = 0; i < g.adain_layers(); ++i) wo->fine_layers.push_back(g.adain_layer_level(i) < s.split);
   wo->fine_w.assign(D, 0.f);
   style_w(g, m, s.fine, seed, strength, wo->fine_w.data());
-  style_track(g, m, s.fine, seed, strength, frames, &wo->fine_track);
+  style_track(g, m, s.fine, seed, strength, frames, &wo->fine_track, drift);
 }
 
 // ---- URL state ------------------------------------------------------------

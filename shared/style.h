@@ -73,6 +73,10 @@ void style_w(const Generator& g, const Model& m, const std::vector<float>& weigh
 // two before: mg eval's closest self-repetition reached 0.7 x the real
 // style's in 282 of 448 drawn walks, with drift 0.7 in 365 (knee range and
 // style accuracy no lower; 1.0 cost spikes and test-path accuracy).
+// A model may carry its own (Model::style_drift, which style_walk uses):
+// the wide model's mapping varies w less, and at 0.7 its strides were
+// copies in 173 of 672 walks (1.0: 96, 1.3: 68, with 5 and 12 more
+// walks with a spike; the default model at 1.0: 4 more).
 // Seed 0 (the mean take) or drift 0: style_w throughout.
 constexpr double kStyleDriftSeconds = 1.0;
 constexpr float kStyleDrift = 0.7f;

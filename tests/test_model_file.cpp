@@ -162,6 +162,23 @@ TEST_CASE("model file: style sources are one bounded text per style, or absent",
   }
 }
 
+TEST_CASE("model file: a model's style drift is a number in [0, 3], or absent", "[model_file][bad][hostile]") {
+  std::string b = read_src("models/tiny.safetensors");
+  auto with = [&](const std::string& v) { return edit_header(b, [&](nlohmann::json& h) { h["__metadata__"]["style_drift"] = v; }); };
+  mg::Model m;
+  REQUIRE(mg::model_load(reinterpret_cast<const uint8_t*>(b.data()), b.size(), &m).ok());
+  CHECK(m.style_drift == -1);  // absent: the core's default
+  std::string ok = with("1.25");
+  REQUIRE(mg::model_load(reinterpret_cast<const uint8_t*>(ok.data()), ok.size(), &m).ok());
+  CHECK(m.style_drift == 1.25);
+  for (const char* bad : {"-0.1", "3.5", "1e400", "nan", "\"1\"", "[1]", ""}) {
+    mg::Status st = load(with(bad));
+    INFO(bad << " -> " << st.message());
+    CHECK_FALSE(st.ok());
+    CHECK(st.message().find("style_drift") != std::string::npos);
+  }
+}
+
 // Issue 14 (3, 4): metadata finite as double but not as float, and a frame
 // rate inside the old (0, 240] that made walk_to_bvh allocate without bound.
 TEST_CASE("model file: metadata beyond float range and absurd frame rates are refused", "[model_file][bad][hostile]") {

@@ -3,6 +3,7 @@
 
 #include "style.h"
 #include "test_util.h"
+#include "walk.h"
 
 namespace {
 mg::Model tiny(std::string* keep) {
@@ -264,4 +265,32 @@ TEST_CASE("style: a seed's take leans and swings its arms by the model's take sp
   for (mg::GaitStyle& g : m.gait) g.lean_sd = g.swing_sd = 0;
   CHECK(mg::style_take(m, mix, 7).lean == 0);
   CHECK(mg::style_take(m, mix, 7).swing_gain == 1);
+}
+
+TEST_CASE("style: a walk's take wanders by the model's own style drift, or the core's", "[style][take]") {
+  std::string keep;
+  mg::Model m = tiny(&keep);
+  mg::Walker walker;
+  REQUIRE(walker.init(m).ok());
+  std::vector<float> mix(m.styles.size(), 0.f);
+  mix[0] = 1;
+  const mg::StyleSpec spec{mix};
+  const int frames = 60;
+  auto track_of = [&](double model_drift) {
+    m.style_drift = model_drift;
+    std::vector<float> w;
+    mg::WalkOptions wo;
+    mg::style_walk(walker.generator(), m, spec, 3, 1.0f, frames, &w, &wo);
+    return wo.w_track;
+  };
+  std::vector<float> core, own;
+  mg::style_track(walker.generator(), m, mix, 3, 1.0f, frames, &core);
+  mg::style_track(walker.generator(), m, mix, 3, 1.0f, frames, &own, 1.5f);
+  CHECK(track_of(-1) == core);  // none in the file: kStyleDrift
+  CHECK(track_of(1.5) == own);
+  CHECK(own != core);
+  const std::vector<float> still = track_of(0);  // no drift: one w throughout
+  const size_t D = static_cast<size_t>(m.config.style_dim);
+  REQUIRE(still.size() == D * frames);
+  CHECK(std::equal(still.begin(), still.begin() + D, still.end() - D));
 }
