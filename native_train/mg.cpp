@@ -333,7 +333,7 @@ int main(int argc, char** argv) {
   gait_cmd->add_option("--config", gro.config_path, "the training config whose path settings to use (default: the trainer's defaults)");
   CLI::Option* gait_model = gait_cmd->add_option("--model", gro.model_in, "weight file to copy with the dataset's take spreads (its own speeds and cadences kept; its styles must be the dataset's)");
   gait_cmd->add_option("--out", gro.out, "the weight file to write")->needs(gait_model);
-  gait_cmd->add_option("--drift", gro.drift, "also set how far a take wanders along a walk (the model's style drift; default 0.7)")
+  gait_cmd->add_option("--drift", gro.drift, "also write the model's style drift, how far a take wanders along a walk (0-3; unset: the file's own, else the core's 0.7)")
       ->check(number_in(0, mg::kMaxStyleDrift))
       ->needs(gait_model);
 
