@@ -73,10 +73,12 @@ void style_w(const Generator& g, const Model& m, const std::vector<float>& weigh
 // two before: mg eval's closest self-repetition reached 0.7 x the real
 // style's in 282 of 448 drawn walks, with drift 0.7 in 365 (knee range and
 // style accuracy no lower; 1.0 cost spikes and test-path accuracy).
-// A model may carry its own (Model::style_drift, which style_walk uses):
-// the wide model's mapping varies w less, and at 0.7 its strides were
-// copies in 173 of 672 walks (1.0: 96, 1.3: 68, with 5 and 12 more
-// walks with a spike; the default model at 1.0: 4 more).
+// A model may carry its own (Model::style_drift, which style_walk uses).
+// Once flicking arms were eased (walk.cpp, ease_arms): the default model at
+// 0.85, strides copies in 23 of 448 walks (0.7: 35; 1.0: 14, with 2
+// walks with a spike, active's seed 5); the wide model, whose mapping
+// varies w less, at 1.0: 96 of 672 (0.7: 173; 1.3, before the easing: 68,
+// with 7 more walks with a spike).
 // Seed 0 (the mean take) or drift 0: style_w throughout.
 constexpr double kStyleDriftSeconds = 1.0;
 constexpr float kStyleDrift = 0.7f;

@@ -272,6 +272,42 @@ bool swing_clearance(const GaitJoints& gj, int side, const std::vector<uint8_t>&
   return moved;
 }
 
+// An arm that flicks (a hand past kArmAccel m/s^2 at the generated rate;
+// the Bandai-Namco takes' hands: p99.9 52, one frame of 114 000 at 63.5) is
+// eased there: the elbow's and hand's offsets from the shoulder averaged
+// over [1 2 1] at the flick and a frame either side, up to kArmPasses times,
+// the bone lengths put back after each pass. Where the take drifted more
+// (style_track), hands flicked past 100 m/s^2 at 30 fps: default model at
+// drift 0.85, 4 walks (active, musical), none eased; wide model at 1.0,
+// spike-free walks 657 -> 664 of 672.
+constexpr double kArmAccel = 60;
+constexpr int kArmPasses = 3;
+void ease_arms(const Skeleton& s, Vec3* positions, int T, int J, double fps) {
+  auto P = [&](int f, int j) -> Vec3& { return positions[static_cast<size_t>(f) * J + j]; };
+  for (const char* side : {"Left", "Right"}) {
+    const std::string n = side;
+    const int arm = s.find(n + "Arm"), fore = s.find(n + "ForeArm"), hand = s.find(n + "Hand");
+    if (arm < 0 || fore < 0 || hand < 0 || T < 3) continue;
+    for (int pass = 0; pass < kArmPasses; ++pass) {
+      std::vector<uint8_t> ease(T, 0);
+      bool any = false;
+      for (int f = 1; f + 1 < T; ++f)
+        if (norm(P(f + 1, hand) - P(f, hand) * 2 + P(f - 1, hand)) * fps * fps > kArmAccel) ease[f - 1] = ease[f] = ease[f + 1] = 1, any = true;
+      if (!any) break;
+      std::vector<Vec3> e(T), h(T);
+      for (int f = 0; f < T; ++f) e[f] = P(f, fore) - P(f, arm), h[f] = P(f, hand) - P(f, arm);
+      for (int f = 1; f + 1 < T; ++f) {
+        if (!ease[f]) continue;
+        const Vec3 ef = (e[f - 1] + e[f] * 2.0 + e[f + 1]) * 0.25, hf = (h[f - 1] + h[f] * 2.0 + h[f + 1]) * 0.25;
+        const double l1 = norm(e[f]), l2 = norm(h[f] - e[f]);
+        const Vec3 elbow = P(f, arm) + unitv(ef) * l1;
+        P(f, hand) = elbow + unitv(P(f, arm) + hf - elbow) * l2;
+        P(f, fore) = elbow;
+      }
+    }
+  }
+}
+
 }  // namespace
 
 void walk_take_variation(const Skeleton& s, const TakeVariation& take, double fps, int T, Vec3* L) {
@@ -417,6 +453,7 @@ void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w) {
     swing_clearance(gj, side, in_contact, w->positions.data(), T, J, w->fps, kSwingClearance);
     for (size_t i = 0; i + 1 < seg.size(); ++i) retime_swing(gj, side, w->positions.data(), J, w->fps, seg[i].second - 1, seg[i + 1].first);
   }
+  ease_arms(s, w->positions.data(), T, J, w->fps);
 }
 
 Status Walker::generate(const CurveSamples& curve, const float* w, const WalkOptions& opt, Walk* out) {

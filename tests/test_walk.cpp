@@ -481,3 +481,43 @@ TEST_CASE("walk: a take's lean and arm swing turn whole sub-chains, bones kept",
   }
   CHECK(step < 0.15);  // the raw hand moves at most 0.11 m per frame; x 1.5
 }
+
+// A hand that flicks (one frame of the forearm turned 60 degrees: 150 m/s^2
+// at 15 fps; real takes' hands stay under 64) is eased, bones kept; an arm
+// that swings as real ones do is left alone.
+TEST_CASE("walk: foot cleanup eases an arm's flick, bone lengths kept", "[walk]") {
+  mg::Skeleton s;
+  REQUIRE(mg::skeleton_parse(read_src("data/skeletons/canonical.tsv"), &s).ok());
+  mg::Walk w;
+  w.frames = 30;
+  w.joints = s.size();
+  w.fps = 15;
+  w.positions = arms_pose(s, w.frames, false);
+  const int J = w.joints, arm = s.find("RightArm"), fore = s.find("RightForeArm"), hand = s.find("RightHand"), lhand = s.find("LeftHand");
+  auto P = [&](mg::Walk& v, int f, int j) -> mg::Vec3& { return v.positions[static_cast<size_t>(f) * J + j]; };
+  {  // the flick: the forearm turned forward about the elbow at frame 15
+    const mg::Vec3 d = P(w, 15, hand) - P(w, 15, fore);
+    const double a = 60 * mg::kPi / 180, c = std::cos(a), sn = std::sin(a);
+    P(w, 15, hand) = P(w, 15, fore) + mg::Vec3{d.x, d.y * c - d.z * sn, d.y * sn + d.z * c};
+  }
+  auto peak = [&](mg::Walk& v, int j) {
+    double m = 0;
+    for (int f = 1; f + 1 < v.frames; ++f) m = std::max(m, mg::norm(P(v, f + 1, j) - P(v, f, j) * 2 + P(v, f - 1, j)) * v.fps * v.fps);
+    return m;
+  };
+  mg::Walk before = w;
+  mg::walk_foot_cleanup(s, mg::WalkOptions(), &w);
+  INFO("right hand peak " << peak(before, hand) << " -> " << peak(w, hand) << " m/s^2, left " << peak(before, lhand) << " -> " << peak(w, lhand));
+  CHECK(peak(before, hand) > 100);
+  CHECK(peak(w, hand) < 0.5 * peak(before, hand));
+  CHECK(peak(w, lhand) == Approx(peak(before, lhand)).margin(1e-9));  // a real swing: untouched
+  for (int f = 0; f < w.frames; ++f) {
+    CAPTURE(f);
+    CHECK(mg::norm(P(w, f, fore) - P(w, f, arm)) == Approx(0.28).margin(1e-9));
+    CHECK(mg::norm(P(w, f, hand) - P(w, f, fore)) == Approx(0.25).margin(1e-9));
+    if (f < 11 || f > 19) {  // away from the flick, as it was (the body moved down as a whole)
+      const mg::Vec3 a = P(w, f, hand) - P(w, f, 0), b = P(before, f, hand) - P(before, f, 0);
+      CHECK(mg::norm(a - b) < 1e-9);
+    }
+  }
+}
