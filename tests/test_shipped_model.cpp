@@ -31,6 +31,13 @@ const Shipped& shipped(const std::string& name = "default") {
   }
   return s;
 }
+// One of mg eval's drawn paths by name.
+mg::DrawnPath drawn_path(const std::string& name) {
+  const std::vector<mg::DrawnPath> paths = mg::drawn_paths();
+  const auto it = std::find_if(paths.begin(), paths.end(), [&](const mg::DrawnPath& p) { return p.name == name; });
+  REQUIRE(it != paths.end());
+  return *it;
+}
 // The canonical skeleton and the Bandai-Namco joint map, for reading real takes.
 struct Retarget {
   mg::Skeleton canon;
@@ -282,8 +289,6 @@ TEST_CASE("shipped model: fast swings without a spike (skimming the floor or end
   const mg::Model& m = shipped().model;
   mg::Walker walker;
   REQUIRE(walker.init(m).ok());
-  const std::vector<mg::DrawnPath> paths = mg::drawn_paths();
-  auto path = [&](const char* name) { return *std::find_if(paths.begin(), paths.end(), [&](const mg::DrawnPath& p) { return p.name == name; }); };
   // The last two: a fast swing that snapped forward at its end, and a short
   // one the toe locks' blends sharpened (re-timed).
   for (const auto& [style, p, speed, seed] : {std::tuple<const char*, const char*, double, uint32_t>{"active", "circle", 1.8, 1},
@@ -293,7 +298,7 @@ TEST_CASE("shipped model: fast swings without a spike (skimming the floor or end
     std::vector<float> mix;
     REQUIRE(mg::style_parse(m, style, &mix).ok());
     mg::DrawnWalk d;
-    REQUIRE(mg::drawn_walk(m, walker, path(p), mg::StyleSpec{mix}, speed, seed, &d).ok());
+    REQUIRE(mg::drawn_walk(m, walker, drawn_path(p), mg::StyleSpec{mix}, speed, seed, &d).ok());
     INFO(style << ", " << p << " at " << d.speed << " m/s, seed " << seed);
     CHECK(d.g30.spike_frames == 0);
     CHECK(d.g30.penetration < 0.005);  // cm: never into the floor either
@@ -304,8 +309,7 @@ TEST_CASE("shipped model: a slow style walked fast plants its feet: steps no lon
   const mg::Model& m = shipped().model;
   mg::Walker walker;
   REQUIRE(walker.init(m).ok());
-  const std::vector<mg::DrawnPath> paths = mg::drawn_paths();
-  const mg::DrawnPath& line = *std::find_if(paths.begin(), paths.end(), [](const mg::DrawnPath& p) { return p.name == "line"; });
+  const mg::DrawnPath line = drawn_path("line");
   for (const char* style : {"sad", "proud", "not-confident"}) {
     std::vector<float> mix;
     REQUIRE(mg::style_parse(m, style, &mix).ok());
@@ -337,8 +341,6 @@ TEST_CASE("shipped model: fast walks keep their swinging toes off the floor", "[
   const mg::Model& m = shipped().model;
   mg::Walker walker;
   REQUIRE(walker.init(m).ok());
-  const std::vector<mg::DrawnPath> paths = mg::drawn_paths();
-  auto path = [&](const char* name) { return *std::find_if(paths.begin(), paths.end(), [&](const mg::DrawnPath& p) { return p.name == name; }); };
   const struct {
     const char *style, *path;
     double speed;  // 0: natural
@@ -347,7 +349,7 @@ TEST_CASE("shipped model: fast walks keep their swinging toes off the floor", "[
     std::vector<float> mix;
     REQUIRE(mg::style_parse(m, k.style, &mix).ok());
     mg::DrawnWalk d;
-    REQUIRE(mg::drawn_walk(m, walker, path(k.path), mg::StyleSpec{mix}, k.speed, 1, &d).ok());
+    REQUIRE(mg::drawn_walk(m, walker, drawn_path(k.path), mg::StyleSpec{mix}, k.speed, 1, &d).ok());
     INFO(k.style << " on the " << k.path << " at " << d.speed << " m/s: toe scuff " << d.g30.scuff << " %, contact toe speed " << d.g30.contact_speed
                  << " cm/s, " << d.g30.spike_frames << " spike frames");
     CHECK(d.g30.scuff <= 0.4);
