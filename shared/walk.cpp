@@ -204,7 +204,7 @@ void retime_swing(const GaitJoints& gj, int side, Vec3* positions, int J, double
 }
 
 // A swinging toe keeps off the floor: in the Bandai-Namco takes a toe
-// moving faster than 1 m/s is at least 1.0-1.5 cm up in 95 % of frames (0.3-
+// moving faster than 1 m/s is at least 1.0-1.5 cm up in 95 % of frames (0.2-
 // 0.9 cm in 99 %; lower than kScuffHeight in 0.4 %), while the network's
 // fast walks dragged it along the floor (default model, drawn walks at 30
 // fps: 4.2 % of such frames, toes at 0 cm moving at up to 8 m/s; wide
@@ -278,7 +278,7 @@ bool swing_clearance(const GaitJoints& gj, int side, const std::vector<uint8_t>&
 // over [1 2 1] at the flick and a frame either side, up to kArmPasses times,
 // the bone lengths put back after each pass. Where the take drifted more
 // (style_track), hands flicked past 100 m/s^2 at 30 fps: default model at
-// drift 0.85, 4 walks (active, musical), none eased; wide model at 1.0,
+// drift 0.85, 4 walks (active, musical), none once eased; wide model at 1.0,
 // spike-free walks 657 -> 664 of 672.
 constexpr double kArmAccel = 60;
 constexpr int kArmPasses = 3;
