@@ -256,21 +256,28 @@ bool swing_clearance(const GaitJoints& gj, int side, const std::vector<uint8_t>&
     auto restore = [&] {
       for (int f = a; f < b; ++f) P(f, knee) = saved[3 * (f - a)], P(f, ankle) = saved[3 * (f - a) + 1], P(f, toe) = saved[3 * (f - a) + 2];
     };
-    for (int f = a; f < b; ++f) raise_toe(gj, side, &P(f, 0), P(f, toe).y + lift[f]);
+    auto pitch = [&] {
+      for (int f = a; f < b; ++f) raise_toe(gj, side, &P(f, 0), P(f, toe).y + lift[f]);
+    };
+    pitch();
     const double pitched = peak_accel(positions, J, fps, lo, hi, {knee, ankle, toe});
     if (pitched > kSwingAccel && pitched > before) {
       restore();
       for (int f = a; f < b; ++f) leg_move(gj, side, &P(f, 0), Vec3{0, lift[f], 0});
-      if (peak_accel(positions, J, fps, lo, hi, {knee, ankle, toe}) >= pitched) {
-        restore();
-        for (int f = a; f < b; ++f) raise_toe(gj, side, &P(f, 0), P(f, toe).y + lift[f]);
-      }
+      if (peak_accel(positions, J, fps, lo, hi, {knee, ankle, toe}) >= pitched) restore(), pitch();
     }
     moved = true;
     a = b;
   }
   return moved;
 }
+
+// One side's ("Left", "Right") arm chain: upper arm, forearm, hand (-1 where absent).
+struct ArmJoints {
+  int arm, fore, hand;
+  bool ok() const { return arm >= 0 && fore >= 0 && hand >= 0; }
+};
+ArmJoints arm_joints(const Skeleton& s, const std::string& side) { return {s.find(side + "Arm"), s.find(side + "ForeArm"), s.find(side + "Hand")}; }
 
 // An arm that flicks (a hand past kArmAccel m/s^2 at the generated rate;
 // the Bandai-Namco takes' hands: p99.9 52, one frame of 114 000 at 63.5) is
@@ -285,9 +292,9 @@ constexpr int kArmPasses = 3;
 void ease_arms(const Skeleton& s, Vec3* positions, int T, int J, double fps) {
   auto P = [&](int f, int j) -> Vec3& { return positions[static_cast<size_t>(f) * J + j]; };
   for (const char* side : {"Left", "Right"}) {
-    const std::string n = side;
-    const int arm = s.find(n + "Arm"), fore = s.find(n + "ForeArm"), hand = s.find(n + "Hand");
-    if (arm < 0 || fore < 0 || hand < 0 || T < 3) continue;
+    const ArmJoints aj = arm_joints(s, side);
+    if (!aj.ok() || T < 3) continue;
+    const int arm = aj.arm, fore = aj.fore, hand = aj.hand;
     for (int pass = 0; pass < kArmPasses; ++pass) {
       std::vector<uint8_t> ease(T, 0);
       bool any = false;
@@ -337,9 +344,9 @@ void walk_take_variation(const Skeleton& s, const TakeVariation& take, double fp
   if (take.swing_gain == 1 || T < 2) return;
   const int half = std::max(1, static_cast<int>(std::lround(kTakeSwingSeconds * fps / 2)));
   for (const char* side : {"Left", "Right"}) {
-    const std::string p = side;
-    const int arm = s.find(p + "Arm"), fore = s.find(p + "ForeArm"), hand = s.find(p + "Hand");
-    if (arm < 0 || fore < 0 || hand < 0) continue;
+    const ArmJoints aj = arm_joints(s, side);
+    if (!aj.ok()) continue;
+    const int arm = aj.arm, fore = aj.fore, hand = aj.hand;
     // The arm's forward angle from straight down, unwrapped (an arm held up
     // crosses +-pi), and its running mean.
     std::vector<double> phi(T), sum(T + 1, 0.0);
@@ -448,9 +455,7 @@ void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w) {
       d.y = std::max(y + d.y, 0.0) - y;  // and never below the floor
       if (norm(d) >= 1e-9) leg_move(gj, side, &P(f, 0), d);
     }
-    std::vector<uint8_t> in_contact(T, 0);
-    for (const auto& sg : seg) std::fill(in_contact.begin() + sg.first, in_contact.begin() + sg.second, 1);
-    swing_clearance(gj, side, in_contact, w->positions.data(), T, J, w->fps, kSwingClearance);
+    swing_clearance(gj, side, planted[side], w->positions.data(), T, J, w->fps, kSwingClearance);  // planted: the contacts' frames
     for (size_t i = 0; i + 1 < seg.size(); ++i) retime_swing(gj, side, w->positions.data(), J, w->fps, seg[i].second - 1, seg[i + 1].first);
   }
   ease_arms(s, w->positions.data(), T, J, w->fps);
