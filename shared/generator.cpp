@@ -1318,7 +1318,13 @@ int64_t Generator::macs_executed(int T) const {
   if (!I.model) return 0;
   // The direct count (model_macs_executed), less what the Winograd layers save.
   int64_t s = model_macs_executed(I.cfg, T);
-  for (int i = 1; i <= I.cfg.levels(); ++i)
+  for (int i = 1; i <= I.cfg.levels(); ++i) {
+    const Layer& U = I.up[i];
+    if (!U.wa.empty()) {  // a ConvT in Winograd form: 2 phases x alpha products per tile, not 4 taps per frame
+      const int Tin = T >> i;
+      const int64_t per = static_cast<int64_t>(U.h_in) * U.cin * U.cout * U.kh;
+      s += per * (2 * static_cast<int64_t>(U.wg->alpha) * ((Tin + U.wg->m - 1) / U.wg->m) - 4 * static_cast<int64_t>(Tin));
+    }
     for (const Layer* L : {&I.dec[i], &I.skip[i]}) {
       if (L == &I.skip[i] && I.skip_direct(*L)) {  // kind rows, less the top and bottom rows' zero kernel row
         const int64_t H = I.cfg.joint_axis(i - 1), per_row = static_cast<int64_t>(L->cout) * L->cin * L->kw * (T >> (i - 1));
@@ -1330,12 +1336,6 @@ int64_t Generator::macs_executed(int T) const {
       const int64_t per_out = static_cast<int64_t>(L->cout) * L->cin * L->kh * L->h_out;
       s += per_out * (static_cast<int64_t>(L->wg->alpha) * ((To + L->wg->m - 1) / L->wg->m) - static_cast<int64_t>(L->kw) * To);
     }
-  for (int i = 1; i <= I.cfg.levels(); ++i) {  // a ConvT in Winograd form: 2 phases x alpha products per tile, not 4 taps per frame
-    const Layer& U = I.up[i];
-    if (U.wa.empty()) continue;
-    const int Tin = T >> i;
-    const int64_t per = static_cast<int64_t>(U.h_in) * U.cin * U.cout * U.kh;
-    s += per * (2 * static_cast<int64_t>(U.wg->alpha) * ((Tin + U.wg->m - 1) / U.wg->m) - 4 * static_cast<int64_t>(Tin));
   }
   return s;
 }
