@@ -203,9 +203,17 @@ TEST_CASE("walk: long paths run in windows with bounded buffers", "[walk]") {
   for (const mg::Vec3& p : walk.positions) REQUIRE(std::isfinite(p.x + p.y + p.z));
 }
 
-TEST_CASE("walk: foot cleanup plants a sliding foot", "[walk]") {
+namespace {
+// The canonical skeleton (data/skeletons/canonical.tsv: names and directions).
+mg::Skeleton canonical_skeleton() {
   mg::Skeleton s;
   REQUIRE(mg::skeleton_parse(read_src("data/skeletons/canonical.tsv"), &s).ok());
+  return s;
+}
+}  // namespace
+
+TEST_CASE("walk: foot cleanup plants a sliding foot", "[walk]") {
+  const mg::Skeleton s = canonical_skeleton();
   // A synthetic leg: the toe slides 2 cm per frame at floor height.
   mg::Walk w;
   w.frames = 12;
@@ -249,8 +257,7 @@ TEST_CASE("walk: foot cleanup plants a sliding foot", "[walk]") {
 // moves like a lifting toe (0.6 m/s, still under the contact speed) keeps
 // its height, so the knee that swings it is not straightened.
 TEST_CASE("walk: foot cleanup puts a still toe on the floor, not a lifting one", "[walk]") {
-  mg::Skeleton s;
-  REQUIRE(mg::skeleton_parse(read_src("data/skeletons/canonical.tsv"), &s).ok());
+  const mg::Skeleton s = canonical_skeleton();
   const int hip = s.find("LeftUpLeg"), knee = s.find("LeftLeg"), ank = s.find("LeftFoot"), toe = s.find("LeftToe");
   auto leg = [&](double speed) {
     mg::Walk w;
@@ -285,8 +292,7 @@ TEST_CASE("walk: foot cleanup puts a still toe on the floor, not a lifting one",
 }
 
 TEST_CASE("walk: foot cleanup lowers a body that floats with both toes up onto the lower toe, smoothly", "[walk]") {
-  mg::Skeleton s;
-  REQUIRE(mg::skeleton_parse(read_src("data/skeletons/canonical.tsv"), &s).ok());
+  const mg::Skeleton s = canonical_skeleton();
   const int lt = s.find("LeftToe"), rt = s.find("RightToe");
   mg::Walk w;
   w.frames = 30;
@@ -422,8 +428,7 @@ std::vector<mg::Vec3> arms_pose(const mg::Skeleton& s, int T, bool raised) {
 }  // namespace
 
 TEST_CASE("walk: a take's lean and arm swing turn whole sub-chains, bones kept", "[walk][take]") {
-  mg::Skeleton s;
-  REQUIRE(mg::skeleton_parse(read_src("data/skeletons/canonical.tsv"), &s).ok());
+  const mg::Skeleton s = canonical_skeleton();
   const int J = s.size(), T = 60;
   const std::vector<mg::Vec3> L0 = arms_pose(s, T, false);
   mg::GaitJoints gj = mg::gait_joints(s);
@@ -486,8 +491,7 @@ TEST_CASE("walk: a take's lean and arm swing turn whole sub-chains, bones kept",
 // at 15 fps; real takes' hands stay under 64) is eased, bones kept; an arm
 // that swings as real ones do is left alone.
 TEST_CASE("walk: foot cleanup eases an arm's flick, bone lengths kept", "[walk]") {
-  mg::Skeleton s;
-  REQUIRE(mg::skeleton_parse(read_src("data/skeletons/canonical.tsv"), &s).ok());
+  const mg::Skeleton s = canonical_skeleton();
   mg::Walk w;
   w.frames = 30;
   w.joints = s.size();
