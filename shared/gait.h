@@ -112,6 +112,10 @@ constexpr double kRepeatMinSeconds = 0.25, kRepeatMaxSeconds = 2.7;
 // A swinging toe on the floor: the Bandai-Namco takes' toes are lower than
 // this in 0.4 % of the frames they move faster than this (m, m/s).
 constexpr double kScuffHeight = 0.0025, kScuffSpeed = 1.0;
+// A foot raised in place: a toe this high (m) moving slower than this
+// horizontally (m/s). The Bandai-Namco takes: 0-2.2 % of toe frames per
+// style (pooled over takes), the lift in place the cleanup had made 0.4-8 %.
+constexpr double kHoverLow = 0.02, kHoverHigh = 0.06, kHoverSpeed = 0.2;
 struct GaitMeasures {
   double speed = 0;          // m/s, the root's mean ground displacement over 1 s windows
   double cadence = 0;        // steps/s (0: no steps found)
@@ -127,6 +131,7 @@ struct GaitMeasures {
   double penetration = 0;    // cm: mean depth of the lowest toe below the floor
   double float_height = 0;   // cm: median height of the lower toe above the floor
   double scuff = 0;          // %: of the frames a toe moves faster than kScuffSpeed (horizontally), those it is lower than kScuffHeight (a swing dragging on the floor)
+  double hover = 0;          // %: of the toe frames (both toes), those a toe is kHoverLow-kHoverHigh up moving slower than kHoverSpeed horizontally
   int spike_frames = 0;      // frames with a joint accelerating faster than 100 m/s^2
   double accel_p99 = 0;      // m/s^2 over all joints and frames
   double repetition = 0;     // cm: median over frames of the largest joint move (root-relative) between t and t + lag

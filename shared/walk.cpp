@@ -203,6 +203,21 @@ void retime_swing(const GaitJoints& gj, int side, Vec3* positions, int J, double
   for (int k = 1; k < n; ++k) P(a + k, knee) = kn[k], P(a + k, ankle) = an[k], P(a + k, toe) = to[k];
 }
 
+// need dilated over +-r frames (max) and then triangle-averaged over as
+// many: never below need, and smooth.
+std::vector<double> dilate_smooth(const std::vector<double>& need, int r) {
+  const int T = static_cast<int>(need.size());
+  std::vector<double> wide(T, 0.0), out(T, 0.0);
+  for (int f = 0; f < T; ++f)
+    for (int k = std::max(f - r, 0); k <= std::min(f + r, T - 1); ++k) wide[f] = std::max(wide[f], need[k]);
+  for (int f = 0; f < T; ++f) {
+    double sum = 0, wsum = 0;
+    for (int k = std::max(f - r, 0); k <= std::min(f + r, T - 1); ++k) sum += (r + 1 - std::abs(k - f)) * wide[k], wsum += r + 1 - std::abs(k - f);
+    out[f] = sum / wsum;
+  }
+  return out;
+}
+
 // A swinging toe keeps off the floor: in the Bandai-Namco takes a toe
 // moving faster than 1 m/s is at least 1.0-1.5 cm up in 95 % of frames (0.2-
 // 0.9 cm in 99 %; lower than kScuffHeight in 0.4 %), while the network's
@@ -221,7 +236,7 @@ constexpr double kSwingClearance = 0.01;
 bool swing_clearance(const GaitJoints& gj, int side, const std::vector<uint8_t>& contact, Vec3* positions, int T, int J, double fps, double clear) {
   auto P = [&](int f, int j) -> Vec3& { return positions[static_cast<size_t>(f) * J + j]; };
   const int knee = gj.knee[side], ankle = gj.ankle[side], toe = gj.toe[side];
-  std::vector<double> need(T, 0.0), wide(T, 0.0), lift(T, 0.0);
+  std::vector<double> need(T, 0.0);
   for (int f = 0; f < T; ++f) {
     if (contact[f]) continue;
     const int a = std::max(f - 1, 0), b = std::min(f + 1, T - 1);
@@ -229,14 +244,7 @@ bool swing_clearance(const GaitJoints& gj, int side, const std::vector<uint8_t>&
     const double x = std::clamp((std::hypot(v.x, v.z) - kLiftSpeed) / kLiftSpeed, 0.0, 1.0);
     need[f] = std::max(0.0, clear * x * x * (3 - 2 * x) - P(f, toe).y);
   }
-  const int r = std::max(1, static_cast<int>(std::lround(fps / 15)));
-  for (int f = 0; f < T; ++f)
-    for (int k = std::max(f - r, 0); k <= std::min(f + r, T - 1); ++k) wide[f] = std::max(wide[f], need[k]);
-  for (int f = 0; f < T; ++f) {
-    double sum = 0, wsum = 0;
-    for (int k = std::max(f - r, 0); k <= std::min(f + r, T - 1); ++k) sum += (r + 1 - std::abs(k - f)) * wide[k], wsum += r + 1 - std::abs(k - f);
-    lift[f] = sum / wsum;
-  }
+  const std::vector<double> lift = dilate_smooth(need, std::max(1, static_cast<int>(std::lround(fps / 15))));
   // Each run of lifted frames by raise_toe (a knee near straight, as at the
   // end of a swing, keeps its extension: lifting the leg always cost the
   // wide model 7 walks of knee range), or by lifting the leg where the pitch
@@ -268,6 +276,63 @@ bool swing_clearance(const GaitJoints& gj, int side, const std::vector<uint8_t>&
     }
     moved = true;
     a = b;
+  }
+  return moved;
+}
+
+// A toe leaves and meets the floor moving: in the Bandai-Namco takes (15
+// fps) a toe 2-6 cm up has risen at most 0.65-1.81 times as far as it has
+// travelled along the floor since it was last on it (p99 per style) and
+// is at most 1.1-2.4 times its travel to where it next lands, while the
+// cleanup's toes rose and fell in place (the lock holds a lifting toe's
+// ground position: p99 9-23 and 2-34, a foot lifted straight up, then
+// swung). Each toe is held to kToeRise times its travel since it was last
+// below kToeFloor and kToeLand times its travel to the next such frame (the
+// amount dilated and triangle-averaged over +-fps/15 frames, so smooth,
+// and faded out as the toe speeds from kLiftSpeed to kScuffSpeed, so a
+// swing is not lowered onto the floor), by turning the foot about the toe
+// (heel up, as at toe-off). mg eval, default model: toe hover (gait.h)
+// within the style's real takes' 72 -> 259 of 448 walks, toe float 442 ->
+// 448, strides like real 425 -> 427, style accuracy 86.9 -> 87.5 %, the
+// rest unchanged. Without the speed fade: hover 281, but contact speed 447
+// and scuff 446 (active at 1.8 m/s on the circle); kToeRise 2: hover 269,
+// accuracy 86.9 %; pitching the foot about the ankle instead (the toe
+// swings back under it): contact speed 424, scuff 399.
+constexpr double kToeFloor = 0.005, kToeRise = 2.5, kToeLand = 3.0;
+bool steep_toes(const GaitJoints& gj, int side, Vec3* positions, int T, int J, double fps) {
+  auto P = [&](int f, int j) -> Vec3& { return positions[static_cast<size_t>(f) * J + j]; };
+  const int toe = gj.toe[side], ankle = gj.ankle[side];
+  std::vector<double> travel(T, 0.0), down(T, 0.0);
+  for (int f = 1; f < T; ++f) {
+    const Vec3 d = P(f, toe) - P(f - 1, toe);
+    travel[f] = travel[f - 1] + std::hypot(d.x, d.z);
+  }
+  std::vector<int> next(T, -1);
+  for (int f = T - 1, n = -1; f >= 0; --f) next[f] = n = P(f, toe).y < kToeFloor ? f : n;
+  for (int f = 0, last = -1; f < T; ++f) {
+    const double y = P(f, toe).y;
+    if (y < kToeFloor) { last = f; continue; }
+    double cap = 1e9;
+    if (last >= 0) cap = std::min(cap, kToeRise * (travel[f] - travel[last]));
+    if (next[f] >= 0) cap = std::min(cap, kToeLand * (travel[next[f]] - travel[f]));
+    down[f] = std::max(0.0, y - std::max(cap, kToeFloor));
+  }
+  const std::vector<double> lower = dilate_smooth(down, std::max(1, static_cast<int>(std::lround(fps / 15))));
+  bool moved = false;
+  for (int f = 0; f < T; ++f) {
+    const int a0 = std::max(f - 1, 0), a1 = std::min(f + 1, T - 1);
+    const double v = (travel[a1] - travel[a0]) * fps / std::max(a1 - a0, 1);
+    const double x = std::clamp((v - kLiftSpeed) / (kScuffSpeed - kLiftSpeed), 0.0, 1.0);
+    const double dy = std::min(lower[f] * (1 - x * x * (3 - 2 * x)), P(f, toe).y);
+    if (dy <= 1e-9) continue;
+    // The toe lowered in place, the ankle onto the sphere about it nearest
+    // where it was (the foot turning about the toe), the knee by IK; where
+    // the leg cannot reach, the toe stays the bone's length from the ankle.
+    const Vec3 t = P(f, toe) - Vec3{0, dy, 0}, a = P(f, ankle);
+    const double len = norm(P(f, toe) - a);
+    two_bone_ik(P(f, gj.hip[side]), &P(f, gj.knee[side]), &P(f, ankle), t + unitv(a - t) * len);
+    P(f, toe) = P(f, ankle) + unitv(t - P(f, ankle)) * len;
+    moved = true;
   }
   return moved;
 }
@@ -455,6 +520,7 @@ void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w) {
       d.y = std::max(y + d.y, 0.0) - y;  // and never below the floor
       if (norm(d) >= 1e-9) leg_move(gj, side, &P(f, 0), d);
     }
+    steep_toes(gj, side, w->positions.data(), T, J, w->fps);
     swing_clearance(gj, side, planted[side], w->positions.data(), T, J, w->fps, kSwingClearance);  // planted: the contacts' frames
     for (size_t i = 0; i + 1 < seg.size(); ++i) retime_swing(gj, side, w->positions.data(), J, w->fps, seg[i].second - 1, seg[i + 1].first);
   }

@@ -161,6 +161,17 @@ TEST_CASE("gait: measures see sliding, spikes and loops", "[gait]") {
   INFO("toe scuff: planted " << a.scuff << " %, dragging " << dr.scuff << " %");
   CHECK(a.scuff == 0);
   CHECK(dr.scuff == Approx(100));
+  // A foot held up in place hovers; one planted on the floor does not.
+  std::vector<mg::Vec3> raised = planted;
+  for (int f = 0; f < T; ++f)
+    for (const char* toe : {"LeftToe", "RightToe"}) {
+      mg::Vec3& p = raised[static_cast<size_t>(f) * s.size() + s.find(toe)];
+      if (p.y < 0.015) p.y += 0.03;  // the stance toe (at 1 cm) to 4 cm
+    }
+  const mg::GaitMeasures up = mg::gait_measure(s, raised.data(), T, fps, 16);
+  INFO("toe hover: planted " << a.hover << " %, raised " << up.hover << " %");
+  CHECK(a.hover < 1);
+  CHECK(up.hover > 100 * a.toe_still - 10);
   // A period of 32 frames repeats at 32, not at 16 (half a cycle mirrors the legs).
   CHECK(a.repetition > 5);
   CHECK(mg::gait_measure(s, planted.data(), T, fps, 32).repetition < 0.5);

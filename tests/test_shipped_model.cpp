@@ -357,3 +357,29 @@ TEST_CASE("shipped model: fast walks keep their swinging toes off the floor", "[
     CHECK(d.g30.spike_frames == 0);
   }
 }
+
+// The cleanup lifted feet straight up and lowered them in place (its lock
+// holds a lifting toe's ground position): mg eval's toe hover, the share of
+// toe frames a toe is 2-6 cm up moving slower than 20 cm/s, was 6.1 % for
+// sad on the line at its natural speed, 2.4 % for old, 3.7 % for normal at
+// 0.6 m/s (real takes: at most 1.2, 0.7, 0.0); the foot now turns about the
+// toe as it leaves and meets the floor (walk.cpp, steep_toes): 2.1, 0.5, 0.4.
+TEST_CASE("shipped model: feet leave and meet the floor moving, not in place", "[shipped][gait]") {
+  const mg::Model& m = shipped().model;
+  mg::Walker walker;
+  REQUIRE(walker.init(m).ok());
+  const struct {
+    const char* style;
+    double speed, most;  // speed 0: natural; most: the hover allowed, %
+  } walks[] = {{"sad", 0, 3.0}, {"old", 0, 1.0}, {"normal", 0.6, 1.0}};
+  for (const auto& k : walks) {
+    std::vector<float> mix;
+    REQUIRE(mg::style_parse(m, k.style, &mix).ok());
+    mg::DrawnWalk d;
+    REQUIRE(mg::drawn_walk(m, walker, drawn_path("line"), mg::StyleSpec{mix}, k.speed, 1, &d).ok());
+    INFO(k.style << " on the line at " << d.speed << " m/s: toe hover " << d.g30.hover << " %, contact toe speed " << d.g30.contact_speed << " cm/s");
+    CHECK(d.g30.hover <= k.most);
+    CHECK(d.g30.contact_speed <= 15.0);
+    CHECK(d.g30.spike_frames == 0);
+  }
+}
