@@ -336,6 +336,15 @@ Children children_of(const Skeleton& s) {
   return c;
 }
 
+// A toe leaf's End Site direction at rest: forward along the foot at the
+// toe's own height (its bone points down at the floor); {0,0,0} for any
+// other joint.
+Vec3 toe_tip_rest_dir(const Skeleton& s, const std::vector<Vec3>& rest, int j) {
+  if (j <= 0 || s.names[j].find("Toe") == std::string::npos) return {};
+  const Vec3 d = rest[j];
+  return std::hypot(d.x, d.z) > 1e-6 ? unit(Vec3{d.x, 0, d.z}) : Vec3{};
+}
+
 }  // namespace
 
 void skeleton_rest_offsets(const Skeleton& s, const Vec3* mean_pose, std::vector<Vec3>* rest) {
@@ -364,6 +373,8 @@ void skeleton_solve(const Skeleton& s, const std::vector<Vec3>& rest, const Vec3
   }
   for (Node& n : node)
     if (n.count > 1 && n.left >= 0 && n.right >= 0) n.rest_frame = conj(frame_quat(rest[n.first], rest[n.left] - rest[n.right]));
+  std::vector<Vec3> tips(J);
+  for (int j = 0; j < J; ++j) tips[j] = toe_tip_rest_dir(s, rest, j);
   for (int f = 0; f < frames; ++f) {
     const Vec3* p = positions + static_cast<size_t>(f) * J;
     Quat* g = globals + static_cast<size_t>(f) * J;
@@ -371,7 +382,13 @@ void skeleton_solve(const Skeleton& s, const std::vector<Vec3>& rest, const Vec3
       const Node& n = node[j];
       const Quat parent = j == 0 ? Quat{} : g[s.parents[j]];
       if (n.count == 0) {
+        // A leaf turns with its parent, but a toe bends up where the foot
+        // pitches down (heel off): its tip stays level, as real toes stay
+        // on the floor at toe-off (the tip turned with the foot dipped up
+        // to 2 cm under it).
         g[j] = parent;
+        const Vec3 tip = norm(tips[j]) > 0 ? rotate(parent, tips[j]) : Vec3{};
+        if (tip.y < 0 && std::hypot(tip.x, tip.z) > 1e-6) g[j] = quat_normalize(quat_between(tip, unit(Vec3{tip.x, 0, tip.z})) * parent);
       } else if (n.count == 1 || n.left < 0 || n.right < 0) {
         Vec3 want = unit(p[n.first] - p[j]);
         Vec3 have = unit(rotate(parent, rest[n.first]));
@@ -428,8 +445,8 @@ Bvh skeleton_to_bvh(const Skeleton& s, const std::vector<Vec3>& rest, const Vec3
       // foot at the toe's own height (the bone itself points down at the floor).
       Vec3 d = j > 0 ? unit(rest[j]) : Vec3{0, 1, 0};
       double len = 0.08;
-      if (s.names[j].find("Toe") != std::string::npos && std::hypot(d.x, d.z) > 1e-6) {
-        d = unit(Vec3{d.x, 0, d.z});
+      if (norm(toe_tip_rest_dir(s, rest, j)) > 0) {
+        d = toe_tip_rest_dir(s, rest, j);
         len = 0.05;  // the toes' own length, about
       }
       jt.end_site = d * (len * cm);

@@ -283,22 +283,24 @@ bool swing_clearance(const GaitJoints& gj, int side, const std::vector<uint8_t>&
 // A toe leaves and meets the floor moving: in the Bandai-Namco takes (15
 // fps) a toe 2-6 cm up has risen at most 0.65-1.81 times as far as it has
 // travelled along the floor since it was last on it (p99 per style) and
-// is at most 1.1-2.4 times its travel to where it next lands, while the
+// is at most 1.3-2.4 times its travel to where it next lands, while the
 // cleanup's toes rose and fell in place (the lock holds a lifting toe's
 // ground position: p99 9-23 and 2-34, a foot lifted straight up, then
 // swung). Each toe is held to kToeRise times its travel since it was last
 // below kToeFloor and kToeLand times its travel to the next such frame (the
-// amount dilated and triangle-averaged over +-fps/15 frames, so smooth,
-// and faded out as the toe speeds from kLiftSpeed to kScuffSpeed, so a
-// swing is not lowered onto the floor), by turning the foot about the toe
-// (heel up, as at toe-off). mg eval, default model: toe hover (gait.h)
-// within the style's real takes' 72 -> 259 of 448 walks, toe float 442 ->
-// 448, strides like real 425 -> 427, style accuracy 86.9 -> 87.5 %, the
-// rest unchanged. Without the speed fade: hover 281, but contact speed 447
-// and scuff 446 (active at 1.8 m/s on the circle); kToeRise 2: hover 269,
-// accuracy 86.9 %; pitching the foot about the ankle instead (the toe
-// swings back under it): contact speed 424, scuff 399.
-constexpr double kToeFloor = 0.005, kToeRise = 2.5, kToeLand = 3.0;
+// real takes' p99s, the median over styles; the amount dilated and
+// triangle-averaged over +-fps/15 frames, so smooth, and faded out as the
+// toe speeds from kLiftSpeed to kScuffSpeed, so a swing is not lowered onto
+// the floor), by turning the foot about the toe (heel up, as at toe-off).
+// mg eval, default model: toe hover (gait.h) within the style's real
+// takes' 72 -> 319 of 448 walks, toe float 442 -> 448, strides like real
+// 425 -> 426, the rest unchanged (style accuracy 86.9 %); wide model: hover
+// 502 of 672, float 508 -> 579, toes still 625 -> 662, contact speed 636 ->
+// 633, knee 653 -> 651. Rise and land 2.5 and 3: hover 259; 1.5 and 2:
+// 306. Without the speed fade (2.5, 3): contact speed 447, scuff 446
+// (active at 1.8 m/s on the circle). Pitching the foot about the ankle
+// instead (the toe swings back under it): contact speed 424, scuff 399.
+constexpr double kToeFloor = 0.005, kToeRise = 1.1, kToeLand = 2.0;
 bool steep_toes(const GaitJoints& gj, int side, Vec3* positions, int T, int J, double fps) {
   auto P = [&](int f, int j) -> Vec3& { return positions[static_cast<size_t>(f) * J + j]; };
   const int toe = gj.toe[side], ankle = gj.ankle[side];

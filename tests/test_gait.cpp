@@ -269,7 +269,7 @@ TEST_CASE("walk: toe End Sites point along the foot, level with the toe", "[walk
   }
   // Every toe End Site, posed (toe + its global rotation applied to the
   // offset: BVH offsets are in the rest frame), stays at the floor: the tip
-  // of a foot pitched at toe-off may dip a little (the old End Site, 8 cm
+  // of a foot pitched at toe-off stays up too, the toe bending (the old End Site, 8 cm
   // along the toe bone pointing 52 degrees down, sat 5-13 cm below it).
   mg::WalkFrames f30;
   REQUIRE(mg::walk_resample(walk, m.skeleton, 30, &f30).ok());
@@ -283,7 +283,7 @@ TEST_CASE("walk: toe End Sites point along the foot, level with the toe", "[walk
     }
   }
   INFO("lowest toe End Site " << lowest << " m");
-  CHECK(lowest > -0.02);
+  CHECK(lowest > -0.005);
 }
 
 // Step times to a fraction of a frame: a regular walk whose step (7.85

@@ -363,7 +363,7 @@ TEST_CASE("shipped model: fast walks keep their swinging toes off the floor", "[
 // toe frames a toe is 2-6 cm up moving slower than 20 cm/s, was 6.1 % for
 // sad on the line at its natural speed, 2.4 % for old, 3.7 % for normal at
 // 0.6 m/s (real takes: at most 1.2, 0.7, 0.0); the foot now turns about the
-// toe as it leaves and meets the floor (walk.cpp, steep_toes): 2.1, 0.5, 0.4.
+// toe as it leaves and meets the floor (walk.cpp, steep_toes): 1.4, 0.3, 0.
 TEST_CASE("shipped model: feet leave and meet the floor moving, not in place", "[shipped][gait]") {
   const mg::Model& m = shipped().model;
   mg::Walker walker;
@@ -371,7 +371,7 @@ TEST_CASE("shipped model: feet leave and meet the floor moving, not in place", "
   const struct {
     const char* style;
     double speed, most;  // speed 0: natural; most: the hover allowed, %
-  } walks[] = {{"sad", 0, 3.0}, {"old", 0, 1.0}, {"normal", 0.6, 1.0}};
+  } walks[] = {{"sad", 0, 2.0}, {"old", 0, 0.75}, {"normal", 0.6, 0.5}};
   for (const auto& k : walks) {
     std::vector<float> mix;
     REQUIRE(mg::style_parse(m, k.style, &mix).ok());
