@@ -266,17 +266,20 @@ int cmd_generate(const GenerateArgs& a) {
   mark("generation");
   std::string out;
   const bool json = a.out.size() > 5 && a.out.compare(a.out.size() - 5, 5, ".json") == 0;
+  int frames = walk.frames;  // as written: JSON at the generated rate, BVH at --fps
+  double fps = model.config.fps;
   if (json) {
     out = mg::walk_to_json(walk, model.skeleton);
   } else {
     mg::Bvh bvh;
     if (!(st = mg::walk_to_bvh(walk, model.skeleton, a.fps, &bvh))) return fail(st);
     out = mg::bvh_write(bvh);
+    frames = bvh.num_frames, fps = a.fps;
   }
   mark(json ? "JSON text" : "resampling and BVH text");
   if (!(st = mg::file_write_atomic(a.out, out))) return fail(st);
   mark("write");
-  std::printf("wrote %s: %d frames (%.1f s along a %.1f m path), style %s, seed %u, backend %s\n", a.out.c_str(), walk.frames,
+  std::printf("wrote %s: %d frames at %g fps (%.1f s along a %.1f m path), style %s, seed %u, backend %s\n", a.out.c_str(), frames, fps,
               (walk.frames - 1) / model.config.fps, curve.length, mg::style_spec_format(model, style).c_str(), a.seed,
               mg::backend_name(walker.generator().backend()));
   std::printf("speed %.2f m/s (%s)", co.speed, a.speed > 0 ? "--speed" : natural ? "the mix's natural speed" : "default; the model stores no natural speed");
