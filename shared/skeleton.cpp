@@ -445,8 +445,9 @@ Bvh skeleton_to_bvh(const Skeleton& s, const std::vector<Vec3>& rest, const Vec3
       // foot at the toe's own height (the bone itself points down at the floor).
       Vec3 d = j > 0 ? unit(rest[j]) : Vec3{0, 1, 0};
       double len = 0.08;
-      if (norm(toe_tip_rest_dir(s, rest, j)) > 0) {
-        d = toe_tip_rest_dir(s, rest, j);
+      const Vec3 tip = toe_tip_rest_dir(s, rest, j);
+      if (norm(tip) > 0) {
+        d = tip;
         len = 0.05;  // the toes' own length, about
       }
       jt.end_site = d * (len * cm);

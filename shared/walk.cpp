@@ -301,7 +301,7 @@ bool swing_clearance(const GaitJoints& gj, int side, const std::vector<uint8_t>&
 // (active at 1.8 m/s on the circle). Pitching the foot about the ankle
 // instead (the toe swings back under it): contact speed 424, scuff 399.
 constexpr double kToeFloor = 0.005, kToeRise = 1.1, kToeLand = 2.0;
-bool steep_toes(const GaitJoints& gj, int side, Vec3* positions, int T, int J, double fps) {
+void steep_toes(const GaitJoints& gj, int side, Vec3* positions, int T, int J, double fps) {
   auto P = [&](int f, int j) -> Vec3& { return positions[static_cast<size_t>(f) * J + j]; };
   const int toe = gj.toe[side], ankle = gj.ankle[side];
   std::vector<double> travel(T, 0.0), down(T, 0.0);
@@ -320,7 +320,6 @@ bool steep_toes(const GaitJoints& gj, int side, Vec3* positions, int T, int J, d
     down[f] = std::max(0.0, y - std::max(cap, kToeFloor));
   }
   const std::vector<double> lower = dilate_smooth(down, std::max(1, static_cast<int>(std::lround(fps / 15))));
-  bool moved = false;
   for (int f = 0; f < T; ++f) {
     const int a0 = std::max(f - 1, 0), a1 = std::min(f + 1, T - 1);
     const double v = (travel[a1] - travel[a0]) * fps / std::max(a1 - a0, 1);
@@ -334,9 +333,7 @@ bool steep_toes(const GaitJoints& gj, int side, Vec3* positions, int T, int J, d
     const double len = norm(P(f, toe) - a);
     two_bone_ik(P(f, gj.hip[side]), &P(f, gj.knee[side]), &P(f, ankle), t + unitv(a - t) * len);
     P(f, toe) = P(f, ankle) + unitv(t - P(f, ankle)) * len;
-    moved = true;
   }
-  return moved;
 }
 
 // One side's ("Left", "Right") arm chain: upper arm, forearm, hand (-1 where absent).
