@@ -182,7 +182,8 @@ GaitMeasures gait_measure(const Skeleton& sk, const Vec3* p, int T, double fps, 
   double knee = 0, still = 0, swing = 0, cspeed = 0;
   std::vector<double> lowest(T);
   for (int t = 0; t < T; ++t) lowest[t] = std::min(P(t, gj.toe[0]).y, P(t, gj.toe[1]).y);
-  int contact_frames = 0, fast_frames = 0, scuff_frames = 0, hover_frames = 0;
+  int contact_frames = 0, fast_frames = 0, scuff_frames = 0, hover_frames = 0, tiptoe_frames = 0;
+  const double steep = std::sin(kMaxFootPitch * kPi / 180);
   for (int k = 0; k < 2; ++k) {
     std::vector<double> flex(T), fore(T), cs;
     int still_n = 0;
@@ -197,6 +198,8 @@ GaitMeasures gait_measure(const Skeleton& sk, const Vec3* p, int T, double fps, 
       if (std::hypot(v.x, v.z) > kScuffSpeed) ++fast_frames, scuff_frames += P(t, gj.toe[k]).y < kScuffHeight;
       const double y = P(t, gj.toe[k]).y;
       hover_frames += y > kHoverLow && y < kHoverHigh && std::hypot(v.x, v.z) < kHoverSpeed;
+      const Vec3 foot = P(t, gj.toe[k]) - P(t, gj.ankle[k]);
+      tiptoe_frames += y < kTiptoeHeight && -foot.y > steep * norm(foot);
       if (P(t, gj.toe[k]).y < 0.03) {
         cs.push_back(std::hypot(v.x, v.z) * 100);
         ++contact_frames;
@@ -214,6 +217,7 @@ GaitMeasures gait_measure(const Skeleton& sk, const Vec3* p, int T, double fps, 
   m.contact_share = double(contact_frames) / (2.0 * T);
   m.scuff = fast_frames ? 100.0 * scuff_frames / fast_frames : 0.0;
   m.hover = 100.0 * hover_frames / (2.0 * T);
+  m.tiptoe = 100.0 * tiptoe_frames / (2.0 * T);
   double pen = 0;
   std::vector<double> above(T);
   for (int t = 0; t < T; ++t) {

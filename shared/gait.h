@@ -116,6 +116,11 @@ constexpr double kScuffHeight = 0.0025, kScuffSpeed = 1.0;
 // horizontally (m/s). The Bandai-Namco takes: 0-2.2 % of toe frames per
 // style (pooled over takes), the lift in place the cleanup had made 0.4-8 %.
 constexpr double kHoverLow = 0.02, kHoverHigh = 0.06, kHoverSpeed = 0.2;
+// A foot on tiptoe: the toe lower than this (m) with the foot (ankle to
+// toe) pointing more than kMaxFootPitch degrees down. The Bandai-Namco
+// takes' feet leave the floor at 43-60 degrees (median per style; p99
+// 50-72), in 0-3 % of toe frames steeper than 72 (mostly 0).
+constexpr double kTiptoeHeight = 0.01, kMaxFootPitch = 72;
 struct GaitMeasures {
   double speed = 0;          // m/s, the root's mean ground displacement over 1 s windows
   double cadence = 0;        // steps/s (0: no steps found)
@@ -131,6 +136,7 @@ struct GaitMeasures {
   double penetration = 0;    // cm: mean depth of the lowest toe below the floor
   double float_height = 0;   // cm: median height of the lower toe above the floor
   double scuff = 0;          // %: of the frames a toe moves faster than kScuffSpeed (horizontally), those it is lower than kScuffHeight (a swing dragging on the floor)
+  double tiptoe = 0;         // %: of the toe frames, those a toe is under kTiptoeHeight with its foot pitched past kMaxFootPitch
   double hover = 0;          // %: of the toe frames (both toes), those a toe is kHoverLow-kHoverHigh up moving slower than kHoverSpeed horizontally
   int spike_frames = 0;      // frames with a joint accelerating faster than 100 m/s^2
   double accel_p99 = 0;      // m/s^2 over all joints and frames

@@ -291,15 +291,17 @@ bool swing_clearance(const GaitJoints& gj, int side, const std::vector<uint8_t>&
 // real takes' p99s, the median over styles; the amount dilated and
 // triangle-averaged over +-fps/15 frames, so smooth, and faded out as the
 // toe speeds from kLiftSpeed to kScuffSpeed, so a swing is not lowered onto
-// the floor), by turning the foot about the toe (heel up, as at toe-off).
-// mg eval, default model: toe hover (gait.h) within the style's real
-// takes' 72 -> 319 of 448 walks, toe float 442 -> 448, strides like real
-// 425 -> 426, the rest unchanged (style accuracy 86.9 %); wide model: hover
-// 502 of 672, float 508 -> 579, toes still 625 -> 662, contact speed 636 ->
-// 633, knee 653 -> 651. Rise and land 2.5 and 3: hover 259; 1.5 and 2:
-// 306. Without the speed fade (2.5, 3): contact speed 447, scuff 446
-// (active at 1.8 m/s on the circle). Pitching the foot about the ankle
-// instead (the toe swings back under it): contact speed 424, scuff 399.
+// the floor), by turning the foot about the toe (heel up, as at toe-off),
+// never past kMaxFootPitch (gait.h: beyond it the foot stands on tiptoe,
+// which real takes hardly do). mg eval, default model: toe hover (gait.h)
+// within the style's real takes' 70 -> 174 of 448 walks, tiptoe 70 -> 56,
+// toe float 442 -> 448, the rest unchanged (style accuracy 86.9 -> 87.2
+// %). Without the pitch bound: hover 319, but the foot left the floor at
+// 59-79 degrees (median per style; the lock's 51-74, the network's own
+// 42-66, real takes 43-60), standing on tiptoe; rise and land 2.5 and 3 (unbounded): hover 259; no
+// speed fade: contact speed 447, scuff 446 (active at 1.8 m/s on the
+// circle); pitching the foot about the ankle instead of the toe (the toe
+// swings back under it): contact speed 424, scuff 399.
 constexpr double kToeFloor = 0.005, kToeRise = 1.1, kToeLand = 2.0;
 void steep_toes(const GaitJoints& gj, int side, Vec3* positions, int T, int J, double fps) {
   auto P = [&](int f, int j) -> Vec3& { return positions[static_cast<size_t>(f) * J + j]; };
@@ -329,10 +331,18 @@ void steep_toes(const GaitJoints& gj, int side, Vec3* positions, int T, int J, d
     // The toe lowered in place, the ankle onto the sphere about it nearest
     // where it was (the foot turning about the toe), the knee by IK; where
     // the leg cannot reach, the toe stays the bone's length from the ankle.
-    const Vec3 t = P(f, toe) - Vec3{0, dy, 0}, a = P(f, ankle);
-    const double len = norm(P(f, toe) - a);
-    two_bone_ik(P(f, gj.hip[side]), &P(f, gj.knee[side]), &P(f, ankle), t + unitv(a - t) * len);
-    P(f, toe) = P(f, ankle) + unitv(t - P(f, ankle)) * len;
+    // No steeper than kMaxFootPitch: the lowering halved until the foot is
+    // (up to 5 times; else the frame is left as it was).
+    const Vec3 a = P(f, ankle), k0 = P(f, gj.knee[side]), t0 = P(f, toe);
+    const double len = norm(t0 - a), most = len * std::sin(kMaxFootPitch * kPi / 180);
+    for (int it = 0; it < 6; ++it) {
+      const Vec3 t = t0 - Vec3{0, dy * std::ldexp(1.0, -it), 0};
+      P(f, gj.knee[side]) = k0, P(f, ankle) = a;
+      two_bone_ik(P(f, gj.hip[side]), &P(f, gj.knee[side]), &P(f, ankle), t + unitv(a - t) * len);
+      P(f, toe) = P(f, ankle) + unitv(t - P(f, ankle)) * len;
+      if (P(f, ankle).y - P(f, toe).y <= most) break;
+      if (it == 5) P(f, gj.knee[side]) = k0, P(f, ankle) = a, P(f, toe) = t0;
+    }
   }
 }
 

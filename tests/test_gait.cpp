@@ -172,6 +172,20 @@ TEST_CASE("gait: measures see sliding, spikes and loops", "[gait]") {
   INFO("toe hover: planted " << a.hover << " %, raised " << up.hover << " %");
   CHECK(a.hover < 1);
   CHECK(up.hover > 100 * a.toe_still - 10);
+  // A foot standing on its toe (pointing straight down) is on tiptoe; the
+  // stick walk's feet, 34 degrees down, are not.
+  std::vector<mg::Vec3> tiptoe = planted;
+  for (int f = 0; f < T; ++f)
+    for (const char* side : {"Left", "Right"}) {
+      const size_t base = static_cast<size_t>(f) * s.size();
+      mg::Vec3& toe = tiptoe[base + s.find(std::string(side) + "Toe")];
+      if (toe.y < 0.015) toe.y = 0.005;  // the stance toe (at 1 cm) onto the floor
+      tiptoe[base + s.find(std::string(side) + "Foot")] = toe + mg::Vec3{0, 0.14, 0};
+    }
+  const mg::GaitMeasures tt = mg::gait_measure(s, tiptoe.data(), T, fps, 16);
+  INFO("tiptoe: planted " << a.tiptoe << " %, on tiptoe " << tt.tiptoe << " %");
+  CHECK(a.tiptoe == 0);
+  CHECK(tt.tiptoe > 100 * a.toe_still - 10);
   // A period of 32 frames repeats at 32, not at 16 (half a cycle mirrors the legs).
   CHECK(a.repetition > 5);
   CHECK(mg::gait_measure(s, planted.data(), T, fps, 32).repetition < 0.5);

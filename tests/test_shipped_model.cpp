@@ -360,10 +360,11 @@ TEST_CASE("shipped model: fast walks keep their swinging toes off the floor", "[
 
 // The cleanup lifted feet straight up and lowered them in place (its lock
 // holds a lifting toe's ground position): mg eval's toe hover, the share of
-// toe frames a toe is 2-6 cm up moving slower than 20 cm/s, was 6.1 % for
-// sad on the line at its natural speed, 2.4 % for old, 3.7 % for normal at
-// 0.6 m/s (real takes: at most 1.2, 0.7, 0.0); the foot now turns about the
-// toe as it leaves and meets the floor (walk.cpp, steep_toes): 1.4, 0.3, 0.
+// toe frames a toe is 2-6 cm up moving slower than 20 cm/s, was 9.1 % for
+// childish on the line at 1.8 m/s, 9.7 % for sad at 1.4, 7.0 % for proud at
+// 1.4 (real takes: at most 0, 1.2, 0.3); the foot now turns about the toe
+// as it leaves and meets the floor, no steeper than a real foot (walk.cpp,
+// steep_toes): 1.3, 3.3, 2.0.
 TEST_CASE("shipped model: feet leave and meet the floor moving, not in place", "[shipped][gait]") {
   const mg::Model& m = shipped().model;
   mg::Walker walker;
@@ -371,7 +372,7 @@ TEST_CASE("shipped model: feet leave and meet the floor moving, not in place", "
   const struct {
     const char* style;
     double speed, most;  // speed 0: natural; most: the hover allowed, %
-  } walks[] = {{"sad", 0, 2.0}, {"old", 0, 0.75}, {"normal", 0.6, 0.5}};
+  } walks[] = {{"childish", 1.8, 3.0}, {"sad", 1.4, 5.0}, {"proud", 1.4, 3.5}};
   for (const auto& k : walks) {
     std::vector<float> mix;
     REQUIRE(mg::style_parse(m, k.style, &mix).ok());
