@@ -119,7 +119,8 @@ constexpr double kHoverLow = 0.02, kHoverHigh = 0.06, kHoverSpeed = 0.2;
 // A foot on tiptoe: the toe lower than this (m) with the foot (ankle to
 // toe) pointing more than kMaxFootPitch degrees down. The Bandai-Namco
 // takes' feet leave the floor at 43-60 degrees (median per style; p99
-// 50-72), in 0-3 % of toe frames steeper than 72 (mostly 0).
+// 50-72); steeper than 72 in 0-2.4 % of toe frames (the median take per
+// style; the largest take 4.7 %, most styles 0).
 constexpr double kTiptoeHeight = 0.01, kMaxFootPitch = 72;
 struct GaitMeasures {
   double speed = 0;          // m/s, the root's mean ground displacement over 1 s windows
