@@ -203,10 +203,11 @@ void retime_swing(const GaitJoints& gj, int side, Vec3* positions, int J, double
   for (int k = 1; k < n; ++k) P(a + k, knee) = kn[k], P(a + k, ankle) = an[k], P(a + k, toe) = to[k];
 }
 
-// need dilated over +-r frames (max) and then triangle-averaged over as
-// many: never below need, and smooth.
-std::vector<double> dilate_smooth(const std::vector<double>& need, int r) {
-  const int T = static_cast<int>(need.size());
+// need (one value per frame at fps) dilated over +-r frames (max), r =
+// fps / 15 (one generated frame), then triangle-averaged over as many:
+// never below need, and smooth.
+std::vector<double> dilate_smooth(const std::vector<double>& need, double fps) {
+  const int T = static_cast<int>(need.size()), r = std::max(1, static_cast<int>(std::lround(fps / 15)));
   std::vector<double> wide(T, 0.0), out(T, 0.0);
   for (int f = 0; f < T; ++f)
     for (int k = std::max(f - r, 0); k <= std::min(f + r, T - 1); ++k) wide[f] = std::max(wide[f], need[k]);
@@ -244,7 +245,7 @@ bool swing_clearance(const GaitJoints& gj, int side, const std::vector<uint8_t>&
     const double x = std::clamp((std::hypot(v.x, v.z) - kLiftSpeed) / kLiftSpeed, 0.0, 1.0);
     need[f] = std::max(0.0, clear * x * x * (3 - 2 * x) - P(f, toe).y);
   }
-  const std::vector<double> lift = dilate_smooth(need, std::max(1, static_cast<int>(std::lround(fps / 15))));
+  const std::vector<double> lift = dilate_smooth(need, fps);
   // Each run of lifted frames by raise_toe (a knee near straight, as at the
   // end of a swing, keeps its extension: lifting the leg always cost the
   // wide model 7 walks of knee range), or by lifting the leg where the pitch
@@ -321,7 +322,7 @@ void steep_toes(const GaitJoints& gj, int side, Vec3* positions, int T, int J, d
     if (next[f] >= 0) cap = std::min(cap, kToeLand * (travel[next[f]] - travel[f]));
     down[f] = std::max(0.0, y - std::max(cap, kToeFloor));
   }
-  const std::vector<double> lower = dilate_smooth(down, std::max(1, static_cast<int>(std::lround(fps / 15))));
+  const std::vector<double> lower = dilate_smooth(down, fps);
   for (int f = 0; f < T; ++f) {
     const int a0 = std::max(f - 1, 0), a1 = std::min(f + 1, T - 1);
     const double v = (travel[a1] - travel[a0]) * fps / std::max(a1 - a0, 1);
