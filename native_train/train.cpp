@@ -101,6 +101,10 @@ Status run_config_parse(const std::string& text, RunConfig* out) {
     MG_TRY(read_num(t, "fake_target", &c.fake_target, -10, 10));
     MG_TRY(read_num(t, "smooth_sigma", &c.smooth_sigma, 0, 1000));
     MG_TRY(read_num(t, "w_foot", &c.w_foot, 0, 1e4));
+    if (t.contains("foot_stance")) {
+      if (!t["foot_stance"].is_boolean()) return Status::error("train 'foot_stance' must be true or false");
+      c.foot_stance = t["foot_stance"].get<bool>();
+    }
     if (t.contains("smooth_twice")) {
       if (!t["smooth_twice"].is_boolean()) return Status::error("train 'smooth_twice' must be true or false");
       c.smooth_twice = t["smooth_twice"].get<bool>();
@@ -290,6 +294,31 @@ void train_take_spreads(const TrainData& td, const Skeleton& sk, double fps, std
   }
 }
 
+std::vector<float> train_stance_table(const TrainData& td, const Skeleton& sk, double fps, int S) {
+  const GaitJoints gj = gait_joints(sk);
+  const int J = td.num_joints;
+  std::vector<double> down(static_cast<size_t>(S) * 2 * kStanceBins, 0.0), all(down.size(), 0.0);
+  for (const TrainData::Entry& e : td.entries) {
+    if (e.style >= S || e.factor != 1.0 || e.steps < 3 || !gj.ok) continue;
+    for (int f = 1; f + 1 < e.frames; ++f) {
+      const float* ph = &e.phase[static_cast<size_t>(f) * kPhaseFeatures];
+      double a = std::atan2(ph[0], ph[1]) / (2 * kPi);
+      a -= std::floor(a);
+      const int bin = std::min(static_cast<int>(a * kStanceBins), kStanceBins - 1);
+      for (int k = 0; k < 2; ++k) {
+        const int toe = gj.toe[k];
+        const Vec3 v = (e.world[static_cast<size_t>(f + 1) * J + toe] - e.world[static_cast<size_t>(f - 1) * J + toe]) * (fps / 2);
+        const size_t i = (static_cast<size_t>(e.style) * 2 + k) * kStanceBins + bin;
+        all[i] += 1;
+        down[i] += e.world[static_cast<size_t>(f) * J + toe].y < kStanceToeHeight && std::hypot(v.x, v.z) < kToeStillSpeed;
+      }
+    }
+  }
+  std::vector<float> out(down.size(), 0.f);
+  for (size_t i = 0; i < out.size(); ++i) out[i] = all[i] > 0 ? static_cast<float>(down[i] / all[i]) : 0.f;
+  return out;
+}
+
 void train_data_add_test(const Dataset& d, const TrainConfig& tc, int window, TrainData* td) {
   TrainData test = train_data_build(d, tc, window, true);
   for (TrainData::Entry& e : test.entries) td->entries.push_back(std::move(e));
@@ -429,33 +458,61 @@ std::pair<torch::Tensor, torch::Tensor> shape_losses(const torch::Tensor& pose_n
   return {curve_cm, bone_pct};
 }
 
-// Ground speed (m/s) of the toes, weighted by closeness to the floor (1 below
-// 3 cm, 0 above 5; weights detached). Poses are in the path frame, so a toe's
-// world displacement over a frame, seen from frame t, is (0, v_t) + R(w_t)
-// l_{t+1} - l_t, with v, w the path's speed and yaw rate (feature rows 0, 1)
-// and R(a) the path frame's rotation (path_to_world).
+// The world ground speed (m/s) of a toe over each pair of frames, [B, T-1].
+// Poses are in the path frame, so a toe's world displacement over a frame,
+// seen from frame t, is (0, v_t) + R(w_t) l_{t+1} - l_t, with v, w the
+// path's speed and yaw rate (feature rows 0, 1) and R(a) the path frame's
+// rotation (path_to_world).
+torch::Tensor toe_ground_speed(const torch::Tensor& toe, const torch::Tensor& feat, double fps) {
+  const int64_t T = toe.size(2);
+  auto v = feat.select(1, 0).slice(1, 0, T - 1) / 10, w = feat.select(1, 1).slice(1, 0, T - 1) / 10;  // [B, T-1]
+  auto x0 = toe.select(1, 0).slice(1, 0, T - 1), z0 = toe.select(1, 2).slice(1, 0, T - 1);
+  auto x1 = toe.select(1, 0).slice(1, 1, T), z1 = toe.select(1, 2).slice(1, 1, T);
+  auto c = torch::cos(w), s = torch::sin(w);
+  auto dx = x1 * c + z1 * s - x0, dz = -x1 * s + z1 * c + v - z0;
+  return torch::sqrt(dx * dx + dz * dz + 1e-8) * fps;
+}
+
+// kStanceHeight: metres per second of foot loss per metre a planted toe is
+// above 1 cm.
+constexpr double kStanceHeight = 5;
+
+}  // namespace
+
 torch::Tensor foot_loss(const torch::Tensor& pose_norm, const torch::Tensor& feat, const torch::Tensor& mean, const torch::Tensor& std,
-                        const Skeleton& sk, double fps) {
+                        const Skeleton& sk, double fps, const torch::Tensor& style, const torch::Tensor& stance) {
   auto p = pose_norm * std.view({1, -1, 1}) + mean.view({1, -1, 1});
   const int64_t B = p.size(0), T = p.size(2), J = sk.size();
   auto pj = p.view({B, J, 3, T});
-  auto v = feat.select(1, 0).slice(1, 0, T - 1) / 10, w = feat.select(1, 1).slice(1, 0, T - 1) / 10;  // [B, T-1]
   GaitJoints gj = gait_joints(sk);
   torch::Tensor total = torch::zeros({});
   if (!gj.ok) return total;
+  torch::Tensor bin;
+  if (stance.defined()) {
+    const int64_t bins = stance.size(2);
+    auto a = torch::atan2(feat.select(1, kPathFeatures), feat.select(1, kPathFeatures + 1)).slice(1, 0, T - 1) / (2 * kPi);  // cycles
+    bin = torch::remainder(torch::floor((a - torch::floor(a)) * bins), bins).to(torch::kLong) + style.view({B, 1}) * (2 * bins);
+  }
   for (int k = 0; k < 2; ++k) {
     auto toe = pj.select(1, gj.toe[k]);  // [B, 3, T]
-    auto x0 = toe.select(1, 0).slice(1, 0, T - 1), z0 = toe.select(1, 2).slice(1, 0, T - 1);
-    auto x1 = toe.select(1, 0).slice(1, 1, T), z1 = toe.select(1, 2).slice(1, 1, T);
-    auto c = torch::cos(w), s = torch::sin(w);
-    auto dx = x1 * c + z1 * s - x0, dz = -x1 * s + z1 * c + v - z0;
-    auto sp = torch::sqrt(dx * dx + dz * dz + 1e-8) * fps;
+    auto sp = toe_ground_speed(toe, feat, fps);
     auto y = (toe.select(1, 1).slice(1, 0, T - 1) + toe.select(1, 1).slice(1, 1, T)) / 2;
-    auto wt = torch::clamp((0.05 - y.detach()) / 0.02, 0.0, 1.0);
-    total = total + (wt * sp).sum() / (wt.sum() + 1e-6) / 2;
+    if (!stance.defined()) {
+      auto wt = torch::clamp((0.05 - y.detach()) / 0.02, 0.0, 1.0);
+      total = total + (wt * sp).sum() / (wt.sum() + 1e-6) / 2;
+      continue;
+    }
+    auto wt = stance.flatten().index({(bin + k * stance.size(2)).flatten()}).view({B, T - 1});
+    total = total + (wt * (sp + kStanceHeight * torch::relu(y - 0.01))).sum() / (wt.sum() + 1e-6) / 2;
+    auto foot = pj.select(1, gj.ankle[k]) - toe;  // [B, 3, T]
+    auto pitch = foot.select(1, 1) / torch::sqrt((foot * foot).sum(1) + 1e-8);
+    auto low = torch::clamp((0.02 - toe.select(1, 1).detach()) / 0.01, 0.0, 1.0);
+    total = total + (low * torch::relu(pitch - std::sin(kMaxFootPitch * kPi / 180))).mean();
   }
   return total;
 }
+
+namespace {
 
 std::string losses_csv(long long it, double secs, const Losses& l) {
   char buf[512];
@@ -541,7 +598,7 @@ Losses train_step(RunState& st, torch::optim::Adam& opt_g, torch::optim::Adam& o
       auto [lg_curve, lg_bone] = shape_losses(fake, st.pos_mean, st.pos_std, st.skeleton, lengths, tc.curve_pool);
       auto lg = tc.w_adv * lg_adv + tc.w_style * lg_style + tc.w_curve * lg_curve + tc.w_bone * lg_bone;
       if (tc.w_foot > 0) {
-        auto lf = foot_loss(fake, cond.feat, st.pos_mean, st.pos_std, st.skeleton, st.fps);
+        auto lf = foot_loss(fake, cond.feat, st.pos_mean, st.pos_std, st.skeleton, st.fps, style_fake, st.stance);
         lg = lg + tc.w_foot * lf;
         l.g_foot = lf.item<double>();
       }
@@ -870,8 +927,21 @@ Status train_run_impl(const TrainOptions& o) {
     captured.speed_factors = {1.0};
     TrainData takes = train_data_build(data, captured, 2 * mc.time_multiple(), false);
     train_gait_stats(takes, static_cast<int>(data.styles.size()), data.fps, &t.st.gait, &t.st.gait_exponent);
+    const int S = static_cast<int>(data.styles.size());
+    std::vector<float> table = train_stance_table(takes, data.skeleton, data.fps, S);  // training takes only
     train_data_add_test(data, captured, 2 * mc.time_multiple(), &takes);
     train_take_spreads(takes, data.skeleton, data.fps, &t.st.gait);
+    if (tc.foot_stance) {
+      if (!mc.phase) return Status::error("train 'foot_stance' needs a model with a gait phase ('phase': true)");
+      t.st.stance = torch::from_blob(table.data(), {S, 2, kStanceBins}, torch::kFloat).clone();
+      if (!o.quiet && writer)
+        for (int s = 0; s < S; ++s)
+          for (int k = 0; k < 2; ++k) {
+            std::fprintf(stderr, "train: planted %s %s:", data.styles[s].c_str(), k ? "right" : "left");
+            for (int b = 0; b < kStanceBins; ++b) std::fprintf(stderr, " %2.0f", 100 * table[(s * 2 + k) * kStanceBins + b]);
+            std::fprintf(stderr, "\n");
+          }
+    }
   }
   t.st.style_sources = dataset_style_sources(data);
   if (!o.quiet && writer && mc.phase) {

@@ -46,6 +46,11 @@ struct TrainConfig {
   // Komura 2016: the generated toe's ground speed, weighted by how close it
   // is to the floor (metres per second). 0: off.
   double w_foot = 0;
+  // The foot loss weights each toe by how surely its style's real takes have
+  // that foot planted at the frame's phase (train_stance_table) instead of
+  // by its height, and adds a term against feet on tiptoe (train.cpp,
+  // foot_loss). Needs ModelConfig::phase.
+  bool foot_stance = false;
   double smooth_sigma = 6;  // frames: turns captured root paths into drawn-like paths
   bool smooth_twice = false;  // twicing (path_smooth): turns keep their radius
   int curve_pool = 8;       // frames: the curve loss compares the root's drift, not its sway
@@ -101,6 +106,7 @@ struct RunState {
   std::vector<GaitStyle> gait;
   double gait_exponent = 0.5;
   std::vector<std::string> style_sources;  // per style: its sources and labels there (may be empty)
+  torch::Tensor stance;  // [S, 2, kStanceBins] with TrainConfig::foot_stance (not saved: made from the data)
 };
 Status run_load(const std::string& run_dir, RunState* out);
 
@@ -138,6 +144,26 @@ void train_gait_stats(const TrainData& td, int num_styles, double fps, std::vect
 // (GaitStyle's spread: log cadence, 5 % for a style with one take; lean_sd,
 // swing_sd: 0 for one take; step_sd).
 void train_take_spreads(const TrainData& td, const Skeleton& skeleton, double fps, std::vector<GaitStyle>* gait);
+// Per style, foot and phase bin (kStanceBins per cycle), [S][2][bins]: the
+// share of td's captured-rate frames that foot is planted in (its toe
+// under kStanceToeHeight, slower than kToeStillSpeed). What the foot loss
+// with TrainConfig::foot_stance weights each toe by.
+constexpr int kStanceBins = 20;
+constexpr double kStanceToeHeight = 0.02;
+std::vector<float> train_stance_table(const TrainData& td, const Skeleton& skeleton, double fps, int num_styles);
+// The foot loss (m/s) of generated poses (normalised by mean, std; [B, 3J,
+// T]) under their generator inputs feat ([B, rows, T]). Without a stance
+// table: the toes' ground speed, weighted by closeness to the floor (1
+// below 3 cm, 0 above 5; weights detached), after Holden, Saito, Komura
+// 2016; that also slows a toe lifting off or landing, which the network
+// learnt as feet raised and lowered in place. With one (stance, [S, 2,
+// kStanceBins], for styles style [B]): each toe's ground speed plus 5 x its
+// height above 1 cm, weighted by how surely its style's real takes have
+// that foot planted at the frame's phase; plus, where a toe is within 2 cm
+// of the floor, how far the sine of its foot's pitch passes sin 72 degrees
+// (kMaxFootPitch: a foot on tiptoe).
+torch::Tensor foot_loss(const torch::Tensor& pose_norm, const torch::Tensor& feat, const torch::Tensor& mean, const torch::Tensor& std,
+                        const Skeleton& skeleton, double fps, const torch::Tensor& style = {}, const torch::Tensor& stance = {});
 // Appends the test split's entries to td (the take spreads come from every
 // take: a style with two takes has one in each split).
 void train_data_add_test(const Dataset& d, const TrainConfig& tc, int window, TrainData* td);

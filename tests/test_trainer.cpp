@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <functional>
 
+#include "curve.h"
 #include "dataset.h"
 #include "distributed.h"
 #include "export.h"
@@ -596,4 +597,56 @@ TEST_CASE("trainer: batch sizes outside [1, 4096] are refused before anything is
   REQUIRE(cfg.find("\"seed\": 3") != std::string::npos);
   cfg.replace(cfg.find("\"seed\": 3"), 9, "\"seed\": 1e300");
   CHECK_THAT(mg::run_config_parse(cfg, &rc).message(), Catch::Contains("'seed'"));
+}
+
+// The stance-weighted foot loss (TrainConfig::foot_stance) on the two real
+// takes: their phase says which foot is down, their planted toes barely
+// move; the same takes with the toes dragged along with the body, or the
+// feet stood on tiptoe, cost far more.
+TEST_CASE("trainer: stance table from real takes; the foot loss sees dragged and tiptoe feet", "[trainer]") {
+  std::string bytes;
+  REQUIRE(mg::file_read(tiny_dataset(), &bytes, mg::kMaxTextBytes).ok());
+  mg::Dataset d;
+  REQUIRE(mg::dataset_parse(bytes, &d).ok());
+  mg::TrainConfig tc;
+  tc.speed_factors = {1.0};
+  const mg::TrainData td = mg::train_data_build(d, tc, 16, false);
+  const int S = static_cast<int>(d.styles.size()), B = mg::kStanceBins;
+  const std::vector<float> table = mg::train_stance_table(td, d.skeleton, d.fps, S);
+  REQUIRE(table.size() == static_cast<size_t>(S * 2 * B));
+  for (int s = 0; s < S; ++s)
+    for (int b : {2, 3, 4}) {  // a fifth of a cycle after each foot is furthest ahead, it is down and the other up
+      INFO(d.styles[s] << " bin " << b);
+      CHECK(table[(s * 2 + 0) * B + b] > 0.9f);
+      CHECK(table[(s * 2 + 1) * B + b] < 0.1f);
+      CHECK(table[(s * 2 + 1) * B + b + B / 2] > 0.9f);
+      CHECK(table[(s * 2 + 0) * B + b + B / 2] < 0.1f);
+    }
+  auto stance = torch::from_blob(const_cast<float*>(table.data()), {S, 2, B}, torch::kFloat);
+  const mg::GaitJoints gj = mg::gait_joints(d.skeleton);
+  const int J = d.num_joints();
+  auto mean = torch::zeros({3 * J}), stdv = torch::ones({3 * J});
+  for (const mg::TrainData::Entry& e : td.entries) {
+    const int T = e.frames;
+    auto pose = torch::from_blob(const_cast<float*>(e.pose.data()), {T, 3 * J}).t().unsqueeze(0).clone();
+    auto feat = torch::cat({torch::from_blob(const_cast<float*>(e.feat.data()), {T, mg::kPathFeatures}).t(),
+                            torch::from_blob(const_cast<float*>(e.phase.data()), {T, mg::kPhaseFeatures}).t()}, 0).unsqueeze(0);
+    auto style = torch::full({1}, e.style, torch::kLong);
+    const double real = mg::foot_loss(pose, feat, mean, stdv, d.skeleton, d.fps, style, stance).item<double>();
+    auto dragged = pose.clone(), tiptoe = pose.clone();
+    for (int k = 0; k < 2; ++k) {
+      const int toe = gj.toe[k], ankle = gj.ankle[k];
+      dragged.slice(1, 3 * toe, 3 * toe + 3).copy_(pose.slice(1, 3 * toe, 3 * toe + 3).select(2, 0).unsqueeze(2).expand({1, 3, T}));
+      auto foot = pose.slice(1, 3 * ankle, 3 * ankle + 3) - pose.slice(1, 3 * toe, 3 * toe + 3);
+      auto up = torch::zeros_like(foot);
+      up.select(1, 1).copy_((foot * foot).sum(1).sqrt());
+      tiptoe.slice(1, 3 * ankle, 3 * ankle + 3).copy_(pose.slice(1, 3 * toe, 3 * toe + 3) + up);  // ankle straight above the toe
+    }
+    const double drag = mg::foot_loss(dragged, feat, mean, stdv, d.skeleton, d.fps, style, stance).item<double>();
+    const double point = mg::foot_loss(tiptoe, feat, mean, stdv, d.skeleton, d.fps, style, stance).item<double>();
+    INFO(d.styles[e.style] << ": real " << real << " dragged " << drag << " tiptoe " << point);
+    CHECK(real < 0.15);  // happy 0.09, sad 0.03
+    CHECK(drag > real + 0.3);
+    CHECK(point > real + 0.01);
+  }
 }
