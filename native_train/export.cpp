@@ -181,6 +181,7 @@ Status model_gait_restamp(const GaitRestampOptions& o) {
   } else {
     train_gait_stats(takes, static_cast<int>(data.styles.size()), data.fps, &gait, &exponent);
   }
+  if (rc.model.phase) train_stance_set(train_stance_table(takes, data.skeleton, data.fps, static_cast<int>(data.styles.size())), &gait);
   train_data_add_test(data, captured, window, &takes);
   train_take_spreads(takes, data.skeleton, data.fps, &gait);
   std::printf("gait of %s%s%s: cadence ~ speed^%.2f\n", o.data_path.c_str(), m.gait.empty() ? "" : " (speed, cadence as in ",

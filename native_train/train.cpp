@@ -294,6 +294,11 @@ void train_take_spreads(const TrainData& td, const Skeleton& sk, double fps, std
   }
 }
 
+void train_stance_set(const std::vector<float>& table, std::vector<GaitStyle>* gait) {
+  for (size_t s = 0; s < gait->size() && (s + 1) * 2 * kStanceBins <= table.size(); ++s)
+    (*gait)[s].stance.assign(table.begin() + s * 2 * kStanceBins, table.begin() + (s + 1) * 2 * kStanceBins);
+}
+
 std::vector<float> train_stance_table(const TrainData& td, const Skeleton& sk, double fps, int S) {
   const GaitJoints gj = gait_joints(sk);
   const int J = td.num_joints;
@@ -928,12 +933,13 @@ Status train_run_impl(const TrainOptions& o) {
     TrainData takes = train_data_build(data, captured, 2 * mc.time_multiple(), false);
     train_gait_stats(takes, static_cast<int>(data.styles.size()), data.fps, &t.st.gait, &t.st.gait_exponent);
     const int S = static_cast<int>(data.styles.size());
-    std::vector<float> table = train_stance_table(takes, data.skeleton, data.fps, S);  // training takes only
+    const std::vector<float> table = train_stance_table(takes, data.skeleton, data.fps, S);  // training takes only
+    if (mc.phase) train_stance_set(table, &t.st.gait);
     train_data_add_test(data, captured, 2 * mc.time_multiple(), &takes);
     train_take_spreads(takes, data.skeleton, data.fps, &t.st.gait);
     if (tc.foot_stance) {
       if (!mc.phase) return Status::error("train 'foot_stance' needs a model with a gait phase ('phase': true)");
-      t.st.stance = torch::from_blob(table.data(), {S, 2, kStanceBins}, torch::kFloat).clone();
+      t.st.stance = torch::tensor(table).view({S, 2, kStanceBins});
       if (!o.quiet && writer)
         for (int s = 0; s < S; ++s)
           for (int k = 0; k < 2; ++k) {

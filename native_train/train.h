@@ -147,10 +147,11 @@ void train_take_spreads(const TrainData& td, const Skeleton& skeleton, double fp
 // Per style, foot and phase bin (kStanceBins per cycle), [S][2][bins]: the
 // share of td's captured-rate frames that foot is planted in (its toe
 // under kStanceToeHeight, slower than kToeStillSpeed). What the foot loss
-// with TrainConfig::foot_stance weights each toe by.
-constexpr int kStanceBins = 20;
+// with TrainConfig::foot_stance weights each toe by, and (GaitStyle::stance,
+// train_stance_set) when the core's foot cleanup may lock a toe.
 constexpr double kStanceToeHeight = 0.02;
 std::vector<float> train_stance_table(const TrainData& td, const Skeleton& skeleton, double fps, int num_styles);
+void train_stance_set(const std::vector<float>& table, std::vector<GaitStyle>* gait);
 // The foot loss (m/s) of generated poses (normalised by mean, std; [B, 3J,
 // T]) under their generator inputs feat ([B, rows, T]). Without a stance
 // table: the toes' ground speed, weighted by closeness to the floor (1

@@ -99,6 +99,12 @@ void gait_phase_features(const double* phase, int T, float* out) {
   }
 }
 
+double gait_planted(const std::vector<float>& stance, int side, double phase) {
+  if (stance.size() != 2 * kStanceBins || !std::isfinite(phase)) return 1.0;
+  const int bin = std::clamp(static_cast<int>((phase - std::floor(phase)) * kStanceBins), 0, kStanceBins - 1);
+  return stance[static_cast<size_t>(side) * kStanceBins + bin];
+}
+
 double gait_cadence(const GaitStyle& g, double exponent, double v) {
   const double ref = std::max(g.speed, 0.05);
   return g.cadence * std::pow(std::clamp(v, 0.05, 5.0) / ref, exponent);

@@ -62,7 +62,15 @@ struct GaitStyle {
   double lean_sd = 0;    // degrees of forward lean
   double swing_sd = 0;   // log arm swing
   double step_sd = 0;    // step-to-step variation of its median take (GaitMeasures::step_cv; 0: not known)
+  // When each foot is planted: per foot (left, right) and phase bin
+  // (kStanceBins per cycle, bin 0 from phase 0), the share of the real
+  // takes' frames the foot is planted in (its toe under 2 cm, slower than
+  // kToeStillSpeed). Empty: not known.
+  std::vector<float> stance;
 };
+constexpr int kStanceBins = 20;
+// The share of stance (as GaitStyle::stance) for `side` at `phase` (cycles); 1 where stance is empty.
+double gait_planted(const std::vector<float>& stance, int side, double phase);
 double gait_cadence(const GaitStyle& g, double exponent, double v);
 
 // How a walk's phase is driven: a gait, the exponent, the starting phase,

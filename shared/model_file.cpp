@@ -71,18 +71,34 @@ Status model_gait_parse(const std::string& text, int styles, std::vector<GaitSty
       out[s].step_sd = ssd[s];
     }
   }
+  if (g.contains("stance")) {  // optional too: per style, 2 x kStanceBins shares
+    const json& st = g["stance"];
+    if (!st.is_array() || st.size() != static_cast<size_t>(styles)) return errorf("metadata gait 'stance' must be a list of %d lists", styles);
+    for (int s = 0; s < styles; ++s) {
+      std::vector<float> v;
+      MG_TRY(float_list(st[s], 2 * kStanceBins, "gait stance", &v, 1.0));
+      for (float x : v)
+        if (!(x >= 0)) return errorf("metadata gait stance of style %d holds a share below 0", s);
+      out[s].stance = std::move(v);
+    }
+  }
   *gait = std::move(out);
   *exponent = e;
   return Status();
 }
 
 std::string model_gait_format(const std::vector<GaitStyle>& gait, double exponent) {
-  json sp = json::array(), ca = json::array(), sd = json::array(), lsd = json::array(), wsd = json::array(), ssd = json::array();
+  json sp = json::array(), ca = json::array(), sd = json::array(), lsd = json::array(), wsd = json::array(), ssd = json::array(), st = json::array();
+  bool stance = !gait.empty();
   for (const GaitStyle& g : gait) {
     sp.push_back(g.speed), ca.push_back(g.cadence), sd.push_back(g.spread);
     lsd.push_back(g.lean_sd), wsd.push_back(g.swing_sd), ssd.push_back(g.step_sd);
+    st.push_back(g.stance);
+    stance &= g.stance.size() == 2 * kStanceBins;
   }
-  return json{{"exponent", exponent}, {"speed", sp}, {"cadence", ca}, {"spread", sd}, {"lean_sd", lsd}, {"swing_sd", wsd}, {"step_sd", ssd}}.dump();
+  json j = {{"exponent", exponent}, {"speed", sp}, {"cadence", ca}, {"spread", sd}, {"lean_sd", lsd}, {"swing_sd", wsd}, {"step_sd", ssd}};
+  if (stance) j["stance"] = st;
+  return j.dump();
 }
 
 Status model_load(const uint8_t* bytes, size_t size, Model* out) {

@@ -295,6 +295,17 @@ bool style_gait(const Model& m, const std::vector<float>& a, uint32_t seed, floa
   r.gait.spread = std::clamp(std::exp(g[2]), 0.0, 0.2);
   r.exponent = m.gait_exponent;
   r.max_step = style_max_step(m.gait);
+  // When each foot is planted: the mix's weighted shares (the styles' mean
+  // for a mix that sums to 0 or less), each within [0, 1].
+  if (std::all_of(m.gait.begin(), m.gait.end(), [](const GaitStyle& g) { return g.stance.size() == 2 * kStanceBins; })) {
+    r.gait.stance.assign(2 * kStanceBins, 0.f);
+    for (int s = 0; s < S; ++s) {
+      const double as = s < static_cast<int>(a.size()) && std::isfinite(a[s]) ? a[s] : 0.0;
+      const double k = sum > 1e-6 ? as / sum : 1.0 / S;
+      for (int i = 0; i < 2 * kStanceBins; ++i) r.gait.stance[i] += static_cast<float>(k * m.gait[s].stance[i]);
+    }
+    for (float& x : r.gait.stance) x = std::clamp(x, 0.f, 1.f);
+  }
   if (seed) {
     float n[2];
     style_noise(seed ^ 0x6A09E667u, 2, n);  // a stream apart from the seed's z

@@ -56,6 +56,11 @@ void leg_move(const GaitJoints& gj, int side, Vec3* P, Vec3 d) {
   P[gj.toe[side]] = P[gj.toe[side]] + (P[gj.ankle[side]] - old_ankle);
 }
 
+// A toe is locked only at phases where its style's real takes have that
+// foot planted in at least this share of their frames (GaitStyle::stance),
+// now or kStanceLead cycles later (a foot that lands early is locked).
+constexpr double kStanceGate = 0.25, kStanceLead = 0.1;
+
 // m/s: a locked toe slower than kToeStillSpeed is pulled onto the floor,
 // one faster than this (lifting off) keeps its height.
 constexpr double kLiftSpeed = 0.5;
@@ -451,7 +456,9 @@ void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w) {
   auto P = [&](int f, int j) -> Vec3& { return w->positions[static_cast<size_t>(f) * J + j]; };
   if (opt.foot_cleanup) ground_body(gj, w->positions.data(), T, J);
   // Planted: the toe near the floor and not swinging (a swinging toe that
-  // skims the floor moves at 2 m/s and more; a planted one that slides, far slower).
+  // skims the floor moves at 2 m/s and more; a planted one that slides, far
+  // slower), at a phase where the style's real takes have that foot planted
+  // in at least kStanceGate of their frames (where the model knows when).
   std::vector<uint8_t> planted[2];
   std::vector<double> speeds[2];             // m/s, horizontal
   std::vector<std::pair<int, int>> segs[2];  // contacts, [begin, end)
@@ -465,7 +472,9 @@ void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w) {
       int a = std::max(f - 1, 0), b = std::min(f + 1, T - 1);
       Vec3 v = (P(b, toe) - P(a, toe)) * (w->fps / std::max(b - a, 1));
       speed[f] = std::hypot(v.x, v.z);
-      c[f] = P(f, toe).y < opt.contact_height && speed[f] < opt.contact_speed;
+      const bool when = w->phase.size() != static_cast<size_t>(T) ||
+                        std::max(gait_planted(opt.gait.gait.stance, side, w->phase[f]), gait_planted(opt.gait.gait.stance, side, w->phase[f] + kStanceLead)) >= kStanceGate;
+      c[f] = P(f, toe).y < opt.contact_height && speed[f] < opt.contact_speed && when;
     }
     for (int f = 1; f + 1 < T; ++f)  // fill one-frame gaps, drop one-frame contacts
       if (!c[f] && c[f - 1] && c[f + 1]) c[f] = 1;
@@ -569,12 +578,14 @@ Status Walker::generate(const CurveSamples& curve, const float* w, const WalkOpt
     const int src = std::clamp(t - kLead, 0, T - 1);
     std::copy_n(&path_feat[static_cast<size_t>(src) * kPathFeatures], kPathFeatures, &feat[static_cast<size_t>(t) * R]);
   }
+  Walk wk;
   if (c.phase) {  // the gait phase over the extended path, at the cadence of each frame's speed
     std::vector<double> speed(TE), phase;
     for (int t = 0; t < TE; ++t) speed[t] = path_feat[static_cast<size_t>(std::clamp(t - kLead, 0, T - 1)) * kPathFeatures] / 10 * c.fps;
     gait_plan_phase(opt.gait, speed.data(), TE, c.fps, &phase);
     std::vector<float> pf(static_cast<size_t>(TE) * kPhaseFeatures);
     gait_phase_features(phase.data(), TE, pf.data());
+    wk.phase.assign(phase.begin() + kLead, phase.begin() + kLead + T);
     for (int t = 0; t < TE; ++t) std::copy_n(&pf[static_cast<size_t>(t) * kPhaseFeatures], kPhaseFeatures, &feat[static_cast<size_t>(t) * R + kPathFeatures]);
   }
 
@@ -620,7 +631,6 @@ Status Walker::generate(const CurveSamples& curve, const float* w, const WalkOpt
     }
   }
 
-  Walk wk;
   wk.frames = T;
   wk.joints = J;
   wk.fps = c.fps;

@@ -72,6 +72,7 @@ struct Walk {
   std::vector<Quat> globals;    // frames x J: world rotations of the rigid skeleton
   std::vector<Vec3> path;       // frames: the path point of each frame
   std::vector<uint8_t> contact; // frames x 2: left, right foot planted
+  std::vector<double> phase;    // frames: the gait phase (cycles) the network was driven with (empty: no phase input)
   bool cleaned = false;         // the foot cleanup ran (walk_resample then keeps fast swings off the floor too)
   std::vector<Vec3> rest;       // J: rest offsets (the model's mean pose)
   const Vec3& at(int f, int j) const { return positions[static_cast<size_t>(f) * joints + j]; }

@@ -128,6 +128,25 @@ TEST_CASE("model file: gait metadata is checked, and a phase model needs it", "[
     CHECK_FALSE(st.ok());
     CHECK(st.message().find("gait") != std::string::npos);
   }
+  // When each foot is planted (optional): 16 lists of 2 x kStanceBins shares in [0, 1].
+  const std::vector<double> shares(2 * mg::kStanceBins, 0.5);
+  auto stance = [&](const nlohmann::json& st) { return with_gait(good.substr(0, good.size() - 1) + ",\"stance\":" + st.dump() + "}"); };
+  std::string stance_ok = stance(std::vector<std::vector<double>>(16, shares));
+  REQUIRE(mg::model_load(reinterpret_cast<const uint8_t*>(stance_ok.data()), stance_ok.size(), &m).ok());
+  REQUIRE(m.gait[4].stance.size() == 2 * mg::kStanceBins);
+  CHECK(m.gait[4].stance[7] == Approx(0.5));
+  REQUIRE(mg::model_gait_parse(mg::model_gait_format(m.gait, m.gait_exponent), 16, &back, &e).ok());
+  CHECK(back[4].stance == m.gait[4].stance);
+  std::vector<double> high = shares, low = shares, nan_share = shares;
+  high[3] = 1.5, low[3] = -0.1;
+  for (const nlohmann::json& bad : {nlohmann::json(std::vector<std::vector<double>>(15, shares)), nlohmann::json(std::vector<std::vector<double>>(16, high)),
+                                    nlohmann::json(std::vector<std::vector<double>>(16, low)), nlohmann::json(std::vector<std::vector<double>>(16, std::vector<double>(3, 0.5))),
+                                    nlohmann::json("planted")}) {
+    mg::Status st = load(stance(bad));
+    INFO(bad.dump().substr(0, 80) << " -> " << st.message());
+    CHECK_FALSE(st.ok());
+    CHECK(st.message().find("stance") != std::string::npos);
+  }
   // A config with the phase input but no gait to drive it is refused (its
   // enc0 then also has the wrong shape; the gait check comes first).
   std::string phase = edit_header(b, [&](nlohmann::json& h) {
