@@ -101,6 +101,7 @@ Status run_config_parse(const std::string& text, RunConfig* out) {
     MG_TRY(read_num(t, "fake_target", &c.fake_target, -10, 10));
     MG_TRY(read_num(t, "smooth_sigma", &c.smooth_sigma, 0, 1000));
     MG_TRY(read_num(t, "w_foot", &c.w_foot, 0, 1e4));
+    MG_TRY(read_num(t, "w_tiptoe", &c.w_tiptoe, 0, 1e4));
     if (t.contains("foot_stance")) {
       if (!t["foot_stance"].is_boolean()) return Status::error("train 'foot_stance' must be true or false");
       c.foot_stance = t["foot_stance"].get<bool>();
@@ -481,11 +482,14 @@ torch::Tensor toe_ground_speed(const torch::Tensor& toe, const torch::Tensor& fe
 // kStanceHeight: metres per second of foot loss per metre a planted toe is
 // above 1 cm.
 constexpr double kStanceHeight = 5;
+// The share of real frames planted from which a phase bin counts in the
+// foot loss (weight 0 there, 1 at all frames planted).
+constexpr double kSurelyPlanted = 0.8;
 
 }  // namespace
 
 torch::Tensor foot_loss(const torch::Tensor& pose_norm, const torch::Tensor& feat, const torch::Tensor& mean, const torch::Tensor& std,
-                        const Skeleton& sk, double fps, const torch::Tensor& style, const torch::Tensor& stance) {
+                        const Skeleton& sk, double fps, const torch::Tensor& style, const torch::Tensor& stance, double w_tiptoe) {
   auto p = pose_norm * std.view({1, -1, 1}) + mean.view({1, -1, 1});
   const int64_t B = p.size(0), T = p.size(2), J = sk.size();
   auto pj = p.view({B, J, 3, T});
@@ -507,12 +511,16 @@ torch::Tensor foot_loss(const torch::Tensor& pose_norm, const torch::Tensor& fea
       total = total + (wt * sp).sum() / (wt.sum() + 1e-6) / 2;
       continue;
     }
-    auto wt = stance.flatten().index({(bin + k * stance.size(2)).flatten()}).view({B, T - 1});
+    // Only where the real takes are (almost) surely planted: at a stance's
+    // edges a third of them lift off or land, and weighting those frames by
+    // their share held lifting toes down (old's swing toe rose 2 cm, real 6-9).
+    auto share = stance.flatten().index({(bin + k * stance.size(2)).flatten()}).view({B, T - 1});
+    auto wt = torch::clamp((share - kSurelyPlanted) / (1 - kSurelyPlanted), 0.0, 1.0);
     total = total + (wt * (sp + kStanceHeight * torch::relu(y - 0.01))).sum() / (wt.sum() + 1e-6) / 2;
     auto foot = pj.select(1, gj.ankle[k]) - toe;  // [B, 3, T]
     auto pitch = foot.select(1, 1) / torch::sqrt((foot * foot).sum(1) + 1e-8);
     auto low = torch::clamp((0.02 - toe.select(1, 1).detach()) / 0.01, 0.0, 1.0);
-    total = total + (low * torch::relu(pitch - std::sin(kMaxFootPitch * kPi / 180))).mean();
+    total = total + w_tiptoe * (low * torch::relu(pitch - std::sin(kMaxFootPitch * kPi / 180))).mean();
   }
   return total;
 }
@@ -603,7 +611,7 @@ Losses train_step(RunState& st, torch::optim::Adam& opt_g, torch::optim::Adam& o
       auto [lg_curve, lg_bone] = shape_losses(fake, st.pos_mean, st.pos_std, st.skeleton, lengths, tc.curve_pool);
       auto lg = tc.w_adv * lg_adv + tc.w_style * lg_style + tc.w_curve * lg_curve + tc.w_bone * lg_bone;
       if (tc.w_foot > 0) {
-        auto lf = foot_loss(fake, cond.feat, st.pos_mean, st.pos_std, st.skeleton, st.fps, style_fake, st.stance);
+        auto lf = foot_loss(fake, cond.feat, st.pos_mean, st.pos_std, st.skeleton, st.fps, style_fake, st.stance, tc.w_tiptoe);
         lg = lg + tc.w_foot * lf;
         l.g_foot = lf.item<double>();
       }

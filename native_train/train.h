@@ -51,6 +51,7 @@ struct TrainConfig {
   // by its height, and adds a term against feet on tiptoe (train.cpp,
   // foot_loss). Needs ModelConfig::phase.
   bool foot_stance = false;
+  double w_tiptoe = 1;  // with foot_stance: the weight of the tiptoe term within the foot loss
   double smooth_sigma = 6;  // frames: turns captured root paths into drawn-like paths
   bool smooth_twice = false;  // twicing (path_smooth): turns keep their radius
   int curve_pool = 8;       // frames: the curve loss compares the root's drift, not its sway
@@ -160,11 +161,13 @@ void train_stance_set(const std::vector<float>& table, std::vector<GaitStyle>* g
 // learnt as feet raised and lowered in place. With one (stance, [S, 2,
 // kStanceBins], for styles style [B]): each toe's ground speed plus 5 x its
 // height above 1 cm, weighted by how surely its style's real takes have
-// that foot planted at the frame's phase; plus, where a toe is within 2 cm
-// of the floor, how far the sine of its foot's pitch passes sin 72 degrees
-// (kMaxFootPitch: a foot on tiptoe).
+// that foot planted at the frame's phase (0 up to 80 % of their frames, 1
+// at all); plus w_tiptoe x, where a toe is
+// within 2 cm of the floor, how far the sine of its foot's pitch passes
+// sin 72 degrees (kMaxFootPitch: a foot on tiptoe).
 torch::Tensor foot_loss(const torch::Tensor& pose_norm, const torch::Tensor& feat, const torch::Tensor& mean, const torch::Tensor& std,
-                        const Skeleton& skeleton, double fps, const torch::Tensor& style = {}, const torch::Tensor& stance = {});
+                        const Skeleton& skeleton, double fps, const torch::Tensor& style = {}, const torch::Tensor& stance = {},
+                        double w_tiptoe = 1);
 // Appends the test split's entries to td (the take spreads come from every
 // take: a style with two takes has one in each split).
 void train_data_add_test(const Dataset& d, const TrainConfig& tc, int window, TrainData* td);
