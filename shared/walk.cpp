@@ -56,10 +56,18 @@ void leg_move(const GaitJoints& gj, int side, Vec3* P, Vec3 d) {
   P[gj.toe[side]] = P[gj.toe[side]] + (P[gj.ankle[side]] - old_ankle);
 }
 
-// A toe is locked only at phases where its style's real takes have that
-// foot planted in at least this share of their frames (GaitStyle::stance),
-// now or kStanceLead cycles later (a foot that lands early is locked).
-constexpr double kStanceGate = 0.25, kStanceLead = 0.1;
+// A toe rising faster than kStanceRise (m/s) is not locked at phases
+// where its style's real takes have that foot planted in less than
+// kStanceGate of their frames, now and kStanceLead cycles later (GaitStyle::
+// stance): the lock held such lifting toes in place, a foot raised straight
+// up. mg eval, default model retrained with the stance foot loss, against
+// no gate: toe hover 241 -> 270 of 448, strides 430 -> 433, scuff 446 ->
+// 447, tiptoe 222 -> 221, the rest equal. Gating every toe, rising or not:
+// hover 309 and tiptoe 263, but contact speed 448 -> 441 (the network's
+// late feet slide unlocked: active's corners at 1.8 m/s 15.5 cm/s); a rise
+// of 0.05 / 0.15 / 0.3 / 0.6 m/s: contact 444 / 444 / 447 / 448, hover 312
+// / 310 / 296 / 252.
+constexpr double kStanceGate = 0.25, kStanceLead = 0.1, kStanceRise = 0.45;
 
 // m/s: a locked toe slower than kToeStillSpeed is pulled onto the floor,
 // one faster than this (lifting off) keeps its height.
@@ -457,8 +465,7 @@ void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w) {
   if (opt.foot_cleanup) ground_body(gj, w->positions.data(), T, J);
   // Planted: the toe near the floor and not swinging (a swinging toe that
   // skims the floor moves at 2 m/s and more; a planted one that slides, far
-  // slower), at a phase where the style's real takes have that foot planted
-  // in at least kStanceGate of their frames (where the model knows when).
+  // slower), and not a toe lifting off out of phase (kStanceRise).
   std::vector<uint8_t> planted[2];
   std::vector<double> speeds[2];             // m/s, horizontal
   std::vector<std::pair<int, int>> segs[2];  // contacts, [begin, end)
@@ -472,7 +479,7 @@ void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w) {
       int a = std::max(f - 1, 0), b = std::min(f + 1, T - 1);
       Vec3 v = (P(b, toe) - P(a, toe)) * (w->fps / std::max(b - a, 1));
       speed[f] = std::hypot(v.x, v.z);
-      const bool when = w->phase.size() != static_cast<size_t>(T) ||
+      const bool when = w->phase.size() != static_cast<size_t>(T) || v.y <= kStanceRise ||
                         std::max(gait_planted(opt.gait.gait.stance, side, w->phase[f]), gait_planted(opt.gait.gait.stance, side, w->phase[f] + kStanceLead)) >= kStanceGate;
       c[f] = P(f, toe).y < opt.contact_height && speed[f] < opt.contact_speed && when;
     }

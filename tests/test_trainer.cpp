@@ -603,7 +603,7 @@ TEST_CASE("trainer: batch sizes outside [1, 4096] are refused before anything is
 // takes: their phase says which foot is down, their planted toes barely
 // move; the same takes with the toes dragged along with the body, or the
 // feet stood on tiptoe, cost far more.
-TEST_CASE("trainer: stance table from real takes; the foot loss sees dragged and tiptoe feet", "[trainer]") {
+TEST_CASE("trainer: stance table from real takes, and the foot loss sees dragged and tiptoe feet", "[trainer]") {
   std::string bytes;
   REQUIRE(mg::file_read(tiny_dataset(), &bytes, mg::kMaxTextBytes).ok());
   mg::Dataset d;

@@ -253,35 +253,46 @@ TEST_CASE("walk: foot cleanup plants a sliding foot", "[walk]") {
 }
 
 // Where the model knows when its style's feet are planted (GaitStyle::stance)
-// and the walk its phase, a toe low and slow at a phase the real takes have
-// that foot in the air is not locked (a lock there held a lifting toe in
-// place: a foot raised straight up); a little before its stance it is.
-TEST_CASE("walk: foot cleanup locks a toe only at phases its style plants that foot", "[walk]") {
+// and the walk its phase, a toe low and slow but rising fast at a phase the
+// real takes have that foot in the air is not locked (a lock there held a
+// lifting toe in place: a foot raised straight up); one that stays low is.
+TEST_CASE("walk: foot cleanup lets go of a toe lifting off at a phase its style has that foot up", "[walk]") {
   const mg::Skeleton s = canonical_skeleton();
   mg::Walk w;
   w.frames = 20;
   w.joints = s.size();
-  w.fps = 15;
+  w.fps = 60;
   w.positions.assign(static_cast<size_t>(w.frames) * w.joints, mg::Vec3{0, 1, 0});
   const int hip = s.find("LeftUpLeg"), knee = s.find("LeftLeg"), ank = s.find("LeftFoot"), toe = s.find("LeftToe");
-  for (int f = 0; f < w.frames; ++f) {
-    const double x = 0.02 * f;  // sliding 30 cm/s on the floor throughout
-    w.positions[f * w.joints + hip] = {0.1, 0.9, 0};
-    w.positions[f * w.joints + knee] = {0.1 + x / 2, 0.5, 0.15};
-    w.positions[f * w.joints + ank] = {0.1 + x, 0.1, 0};
-    w.positions[f * w.joints + toe] = {0.1 + x, 0.02, 0.12};
-    w.phase.push_back(f / 20.0);  // one cycle
-  }
+  auto leg = [&](mg::Walk* v, bool lift) {
+    for (int f = 0; f < v->frames; ++f) {
+      const double x = 0.005 * f, y = 0.01 + (lift && f >= 10 ? 0.012 * (f - 9) : 0.0);  // 30 cm/s along, then 72 cm/s up
+      v->positions[f * v->joints + hip] = {0.1, 0.9, 0};
+      v->positions[f * v->joints + knee] = {0.1 + x / 2, 0.5, 0.15};
+      v->positions[f * v->joints + ank] = {0.1 + x, 0.1 + y, 0};
+      v->positions[f * v->joints + toe] = {0.1 + x, y, 0.12};
+      v->positions[f * v->joints + s.find("RightToe")] = {-0.1, 0, 0.12};  // on the floor: the body is not lowered
+    }
+  };
+  for (int f = 0; f < w.frames; ++f) w.phase.push_back(f / 20.0);  // one cycle
   mg::WalkOptions o;
   o.gait.gait.stance.assign(2 * mg::kStanceBins, 0.f);
   for (int b = 0; b < mg::kStanceBins / 2; ++b) o.gait.gait.stance[b] = 1.f;  // left foot planted in the first half cycle
-  mg::Walk gated = w;
-  mg::walk_foot_cleanup(s, o, &gated);
-  for (int f : {2, 5, 8, 19}) CHECK(gated.contact[2 * f] == 1);        // stance, and 0.1 cycles before it
-  for (int f : {11, 13, 15, 17}) CHECK(gated.contact[2 * f] == 0);     // swing
-  w.phase.clear();  // no phase: the toe alone decides
-  mg::walk_foot_cleanup(s, o, &w);
-  for (int f : {2, 5, 8, 11, 13, 15, 17, 19}) CHECK(w.contact[2 * f] == 1);
+  mg::Walk lifting = w, low = w, unphased = w;
+  leg(&lifting, true);
+  leg(&low, false);
+  leg(&unphased, true);
+  unphased.phase.clear();
+  mg::walk_foot_cleanup(s, o, &lifting);
+  mg::walk_foot_cleanup(s, o, &low);
+  mg::walk_foot_cleanup(s, o, &unphased);
+  for (int f : {2, 5, 8}) CHECK(lifting.contact[2 * f] == 1);  // stance
+  for (int f : {10, 11}) {
+    INFO("frame " << f);
+    CHECK(lifting.contact[2 * f] == 0);   // swing, rising: let go
+    CHECK(low.contact[2 * f] == 1);       // swing but not rising: the toe alone decides
+    CHECK(unphased.contact[2 * f] == 1);  // no phase: likewise
+  }
 }
 
 // A still toe the network holds 4 cm up is planted on the floor (to half a
