@@ -1,5 +1,6 @@
 #include <catch2/catch.hpp>
 #include <atomic>
+#include <functional>
 #include <cmath>
 #include <cstdlib>
 #include <new>
@@ -52,6 +53,28 @@ Loaded load(const std::string& rel) {
   INFO(st.message());
   REQUIRE(st.ok());
   return l;
+}
+
+// A synthetic walk: the left leg's hip at (0.1, 0.9, 0), its ankle and toe
+// slid along x by x(f) with the toe y(f) up (the knee bent halfway, so the
+// ankle can reach the floor), the right toe on the floor where other_down,
+// every other joint 1 m up.
+mg::Walk sliding_leg(const mg::Skeleton& s, int frames, double fps, const std::function<double(int)>& x, const std::function<double(int)>& y,
+                     bool other_down) {
+  mg::Walk w;
+  w.frames = frames;
+  w.joints = s.size();
+  w.fps = fps;
+  w.positions.assign(static_cast<size_t>(w.frames) * w.joints, mg::Vec3{0, 1, 0});
+  const int hip = s.find("LeftUpLeg"), knee = s.find("LeftLeg"), ank = s.find("LeftFoot"), toe = s.find("LeftToe");
+  for (int f = 0; f < w.frames; ++f) {
+    w.positions[f * w.joints + hip] = {0.1, 0.9, 0};
+    w.positions[f * w.joints + knee] = {0.1 + x(f) / 2, 0.5, 0.15};
+    w.positions[f * w.joints + ank] = {0.1 + x(f), 0.08 + y(f), 0};
+    w.positions[f * w.joints + toe] = {0.1 + x(f), y(f), 0.12};
+    if (other_down) w.positions[f * w.joints + s.find("RightToe")] = {-0.1, 0, 0.12};
+  }
+  return w;
 }
 
 mg::CurveSamples circle(double r, int points, double speed = 1.3) {
@@ -215,19 +238,8 @@ mg::Skeleton canonical_skeleton() {
 TEST_CASE("walk: foot cleanup plants a sliding foot", "[walk]") {
   const mg::Skeleton s = canonical_skeleton();
   // A synthetic leg: the toe slides 2 cm per frame at floor height.
-  mg::Walk w;
-  w.frames = 12;
-  w.joints = s.size();
-  w.fps = 15;
-  w.positions.assign(static_cast<size_t>(w.frames) * w.joints, mg::Vec3{0, 1, 0});
-  int hip = s.find("LeftUpLeg"), knee = s.find("LeftLeg"), ank = s.find("LeftFoot"), toe = s.find("LeftToe");
-  for (int f = 0; f < w.frames; ++f) {
-    double x = 0.02 * f;
-    w.positions[f * w.joints + hip] = {0.1, 0.9, 0};
-    w.positions[f * w.joints + knee] = {0.1 + x / 2, 0.5, 0.15};  // bent: the ankle can reach the floor
-    w.positions[f * w.joints + ank] = {0.1 + x, 0.1, 0};
-    w.positions[f * w.joints + toe] = {0.1 + x, 0.02, 0.12};
-  }
+  mg::Walk w = sliding_leg(s, 12, 15, [](int f) { return 0.02 * f; }, [](int) { return 0.02; }, false);
+  const int hip = s.find("LeftUpLeg"), knee = s.find("LeftLeg"), toe = s.find("LeftToe");
   const mg::Walk raw = w;
   mg::WalkOptions o;
   o.lock_residual = 0;  // locked still
@@ -258,30 +270,15 @@ TEST_CASE("walk: foot cleanup plants a sliding foot", "[walk]") {
 // lifting toe in place: a foot raised straight up); one that stays low is.
 TEST_CASE("walk: foot cleanup lets go of a toe lifting off at a phase its style has that foot up", "[walk]") {
   const mg::Skeleton s = canonical_skeleton();
-  mg::Walk w;
-  w.frames = 20;
-  w.joints = s.size();
-  w.fps = 60;
-  w.positions.assign(static_cast<size_t>(w.frames) * w.joints, mg::Vec3{0, 1, 0});
-  const int hip = s.find("LeftUpLeg"), knee = s.find("LeftLeg"), ank = s.find("LeftFoot"), toe = s.find("LeftToe");
-  auto leg = [&](mg::Walk* v, bool lift) {
-    for (int f = 0; f < v->frames; ++f) {
-      const double x = 0.005 * f, y = 0.01 + (lift && f >= 10 ? 0.012 * (f - 9) : 0.0);  // 30 cm/s along, then 72 cm/s up
-      v->positions[f * v->joints + hip] = {0.1, 0.9, 0};
-      v->positions[f * v->joints + knee] = {0.1 + x / 2, 0.5, 0.15};
-      v->positions[f * v->joints + ank] = {0.1 + x, 0.1 + y, 0};
-      v->positions[f * v->joints + toe] = {0.1 + x, y, 0.12};
-      v->positions[f * v->joints + s.find("RightToe")] = {-0.1, 0, 0.12};  // on the floor: the body is not lowered
-    }
+  auto leg = [&](bool lift) {  // 30 cm/s along, then 72 cm/s up
+    mg::Walk w = sliding_leg(s, 20, 60, [](int f) { return 0.005 * f; }, [lift](int f) { return 0.01 + (lift && f >= 10 ? 0.012 * (f - 9) : 0.0); }, true);
+    for (int f = 0; f < w.frames; ++f) w.phase.push_back(f / 20.0);  // one cycle
+    return w;
   };
-  for (int f = 0; f < w.frames; ++f) w.phase.push_back(f / 20.0);  // one cycle
   mg::WalkOptions o;
   o.gait.gait.stance.assign(2 * mg::kStanceBins, 0.f);
   for (int b = 0; b < mg::kStanceBins / 2; ++b) o.gait.gait.stance[b] = 1.f;  // left foot planted in the first half cycle
-  mg::Walk lifting = w, low = w, unphased = w;
-  leg(&lifting, true);
-  leg(&low, false);
-  leg(&unphased, true);
+  mg::Walk lifting = leg(true), low = leg(false), unphased = leg(true);
   unphased.phase.clear();
   mg::walk_foot_cleanup(s, o, &lifting);
   mg::walk_foot_cleanup(s, o, &low);
