@@ -308,9 +308,7 @@ std::vector<float> train_stance_table(const TrainData& td, const Skeleton& sk, d
     if (e.style >= S || e.factor != 1.0 || e.steps < 3 || !gj.ok) continue;
     for (int f = 1; f + 1 < e.frames; ++f) {
       const float* ph = &e.phase[static_cast<size_t>(f) * kPhaseFeatures];
-      double a = std::atan2(ph[0], ph[1]) / (2 * kPi);
-      a -= std::floor(a);
-      const int bin = std::min(static_cast<int>(a * kStanceBins), kStanceBins - 1);
+      const int bin = gait_stance_bin(std::atan2(ph[0], ph[1]) / (2 * kPi));
       for (int k = 0; k < 2; ++k) {
         const int toe = gj.toe[k];
         const Vec3 v = (e.world[static_cast<size_t>(f + 1) * J + toe] - e.world[static_cast<size_t>(f - 1) * J + toe]) * (fps / 2);
@@ -941,8 +939,11 @@ Status train_run_impl(const TrainOptions& o) {
     TrainData takes = train_data_build(data, captured, 2 * mc.time_multiple(), false);
     train_gait_stats(takes, static_cast<int>(data.styles.size()), data.fps, &t.st.gait, &t.st.gait_exponent);
     const int S = static_cast<int>(data.styles.size());
-    const std::vector<float> table = train_stance_table(takes, data.skeleton, data.fps, S);  // training takes only
-    if (mc.phase) train_stance_set(table, &t.st.gait);
+    std::vector<float> table;  // training takes only
+    if (mc.phase) {
+      table = train_stance_table(takes, data.skeleton, data.fps, S);
+      train_stance_set(table, &t.st.gait);
+    }
     train_data_add_test(data, captured, 2 * mc.time_multiple(), &takes);
     train_take_spreads(takes, data.skeleton, data.fps, &t.st.gait);
     if (tc.foot_stance) {

@@ -99,10 +99,11 @@ void gait_phase_features(const double* phase, int T, float* out) {
   }
 }
 
+int gait_stance_bin(double phase) { return std::clamp(static_cast<int>((phase - std::floor(phase)) * kStanceBins), 0, kStanceBins - 1); }
+
 double gait_planted(const std::vector<float>& stance, int side, double phase) {
   if (stance.size() != 2 * kStanceBins || !std::isfinite(phase)) return 1.0;
-  const int bin = std::clamp(static_cast<int>((phase - std::floor(phase)) * kStanceBins), 0, kStanceBins - 1);
-  return stance[static_cast<size_t>(side) * kStanceBins + bin];
+  return stance[static_cast<size_t>(side) * kStanceBins + gait_stance_bin(phase)];
 }
 
 double gait_cadence(const GaitStyle& g, double exponent, double v) {

@@ -66,9 +66,11 @@ struct GaitStyle {
   // (kStanceBins per cycle, bin 0 from phase 0), the share of the real
   // takes' frames the foot is planted in (its toe under 2 cm, slower than
   // kToeStillSpeed). Empty: not known.
-  std::vector<float> stance;
+  std::vector<float> stance = {};
 };
 constexpr int kStanceBins = 20;
+// The stance bin (0 .. kStanceBins - 1) of a phase (cycles, finite).
+int gait_stance_bin(double phase);
 // The share of stance (as GaitStyle::stance) for `side` at `phase` (cycles); 1 where stance is empty.
 double gait_planted(const std::vector<float>& stance, int side, double phase);
 double gait_cadence(const GaitStyle& g, double exponent, double v);
