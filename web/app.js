@@ -496,6 +496,7 @@ function changed() {
   writeUrl();
   if (!pending) { pending = true; requestAnimationFrame(regenerate); }
 }
+const defaultPath = () => flat(presets['figure eight']());
 // s: the link's state as decoded once by openLink (null when it could not
 // be, decodeError saying why).
 function readUrl(s, decodeError) {
@@ -506,13 +507,14 @@ function readUrl(s, decodeError) {
   // A model this page does not have: said, and the walk made with the one it has.
   const missing = s.model !== modelId && !modelIds.includes(s.model) ? `This link names model '${s.model}', which this page does not have (it has ${modelIds.join(', ')}); using '${modelId}'. ` : '';
   if (!setWeightsFromText(s.style)) return note(`${missing}This link's style could not be used (${mg.lastError()}); showing the default walk instead.`);
-  if (s.path.length < 4) return note(`${missing}This link has no path; showing the default walk instead.`);
-  if (missing) note(missing.trim());
-  Object.assign(state, { path: Array.from(s.path), speed: s.speed, seed: s.seed, strength: s.strength });
+  // A link without a path (a shared style mix): its style, speed and seed on the default path.
+  const noPath = s.path.length < 4;
+  if (noPath || missing) note(`${missing}${noPath ? 'This link has no path; walking its style on the figure eight.' : ''}`.trim());
+  Object.assign(state, { path: noPath ? defaultPath() : Array.from(s.path), speed: s.speed, seed: s.seed, strength: s.strength });
   return true;
 }
 function useDefault() {
-  Object.assign(state, { path: flat(presets['figure eight']()), speed: 0, seed: 1, strength: 1 });
+  Object.assign(state, { path: defaultPath(), speed: 0, seed: 1, strength: 1 });
   setWeightsFromText(styles.includes('normal') ? 'normal' : styles[0]);
 }
 // Shows what the link holds (at start and on every hashchange). A link that

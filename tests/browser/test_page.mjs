@@ -169,6 +169,26 @@ test('hostile URLs show a message and a working default page', async () => {
   }
 });
 
+// A shared style mix without a path walked the default style (normal,
+// seed 1): the link's style and seed were dropped.
+test('a link with a style and no path walks that style on the default path', async () => {
+  const { page: ref } = await openPage(browser, srv.url);
+  const def = await ref.evaluate(() => ({ path: window.__mg.state.path.slice(), pos: Array.from(window.__mg.positions) }));
+  await ref.close();
+  const { page, errors } = await openPage(browser, srv.url + '#v=1&s=sad&seed=3');
+  assert.match(await page.locator('#message').textContent(), /no path; walking its style/);
+  const got = await page.evaluate(() => ({ style: window.__mg.state.style, seed: window.__mg.state.seed, path: window.__mg.state.path.slice(),
+    pos: Array.from(window.__mg.positions), hash: location.hash }));
+  assert.equal(got.style, 'sad');
+  assert.equal(got.seed, 3);
+  assert.deepEqual(got.path, def.path);
+  assert.notDeepEqual(got.pos, def.pos);
+  assert.match(got.hash, /s=sad/);
+  assert.match(got.hash, /&p=/);
+  assert.deepEqual(errors, []);
+  await page.close();
+});
+
 // Issue 14 (13): a readable link whose walk cannot be made (3 km at 5 m/s,
 // past the frame limit) showed the error and no skeleton; a bad link opened
 // by hashchange said "showing the default walk instead" while the previous
