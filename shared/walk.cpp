@@ -360,6 +360,62 @@ void steep_toes(const GaitJoints& gj, int side, Vec3* positions, int T, int J, d
   }
 }
 
+// No foot on tiptoe: where a toe within kTiptoeHeight of the floor has its
+// foot pitched past kFlatPitch (under gait.h's kMaxFootPitch), the foot
+// turns about the ankle to kFlatPitch (fading out as the toe rises from 1
+// to 2 kTiptoeHeight): the toe leaves the floor a little earlier, forward
+// and up. The network stood on tiptoe in 0.1-1 % of its toe frames
+// (default model, drawn walks at 30 fps), real takes of most styles never.
+// A run of turned frames whose toe would then accelerate past kFlatAccel
+// (m/s^2; real takes' p99 over all joints 14-51), and more than before, is
+// left as it was (a fast swing skimming the floor: angry on the corners).
+// It runs at the generated rate and again on the export's spline.
+// mg eval, default model: tiptoe bar 221 -> 445 of 448 walks, toe hover 270
+// -> 263, scuff 447 -> 446, walks passing every bar in the styles with >= 20
+// s of data 67 -> 168 of 280, the bars unchanged; wide: tiptoe 221
+// -> 604 of 672, hover 320 -> 306, contact speed 635 -> 632, strides 577 ->
+// 583. The turn dilated and smoothed over +-fps/15 frames: default contact
+// speed 448 -> 446 (active, the toe moved forward over more frames); no
+// accel guard: a spike (angry); about the toe (ankle lowered by IK): 45
+// walks with a spike.
+constexpr double kFlatPitch = 70, kFlatAccel = 60;
+bool flat_tiptoes(const GaitJoints& gj, int side, Vec3* positions, int T, int J, double fps) {
+  auto P = [&](int f, int j) -> Vec3& { return positions[static_cast<size_t>(f) * J + j]; };
+  const int toe = gj.toe[side], ankle = gj.ankle[side];
+  auto pitch = [&](int f) {
+    const Vec3 d = P(f, toe) - P(f, ankle);
+    return std::atan2(-d.y, std::hypot(d.x, d.z)) * 180 / kPi;
+  };
+  std::vector<double> turn(T, 0.0);  // degrees
+  for (int f = 0; f < T; ++f) {
+    const double x = std::clamp(2 - P(f, toe).y / kTiptoeHeight, 0.0, 1.0);
+    turn[f] = std::max(0.0, pitch(f) - kFlatPitch) * x * x * (3 - 2 * x);
+  }
+  bool moved = false;
+  std::vector<Vec3> saved;
+  for (int a = 0; a < T;) {
+    if (turn[a] <= 1e-9) { ++a; continue; }
+    int b = a;
+    while (b < T && turn[b] > 1e-9) ++b;
+    const int lo = std::max(a - 2, 0), hi = std::min(b + 1, T - 1);
+    const double before = peak_accel(positions, J, fps, lo, hi, {toe});
+    saved.clear();
+    for (int f = a; f < b; ++f) {
+      saved.push_back(P(f, toe));
+      const Vec3 d = P(f, toe) - P(f, ankle);
+      const double h = std::hypot(d.x, d.z), r = (pitch(f) - turn[f]) * kPi / 180;
+      if (h > 1e-9) P(f, toe) = P(f, ankle) + Vec3{d.x / h * std::cos(r), -std::sin(r), d.z / h * std::cos(r)} * norm(d);
+    }
+    const double after = peak_accel(positions, J, fps, lo, hi, {toe});
+    if (after > kFlatAccel && after > before)
+      for (int f = a; f < b; ++f) P(f, toe) = saved[f - a];
+    else
+      moved = true;
+    a = b;
+  }
+  return moved;
+}
+
 // One side's ("Left", "Right") arm chain: upper arm, forearm, hand (-1 where absent).
 struct ArmJoints {
   int arm, fore, hand;
@@ -547,6 +603,7 @@ void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w) {
       if (norm(d) >= 1e-9) leg_move(gj, side, &P(f, 0), d);
     }
     steep_toes(gj, side, w->positions.data(), T, J, w->fps);
+    flat_tiptoes(gj, side, w->positions.data(), T, J, w->fps);
     swing_clearance(gj, side, planted[side], w->positions.data(), T, J, w->fps, kSwingClearance);  // planted: the contacts' frames
     for (size_t i = 0; i + 1 < seg.size(); ++i) retime_swing(gj, side, w->positions.data(), J, w->fps, seg[i].second - 1, seg[i + 1].first);
   }
@@ -743,6 +800,7 @@ Status walk_resample(const Walk& w, const Skeleton& s, double out_fps, WalkFrame
             c[f] = w.contact[static_cast<size_t>(a) * 2 + side] || w.contact[static_cast<size_t>(b) * 2 + side];
           }
           moved |= swing_clearance(gj, side, c, r.positions.data(), r.frames, J, out_fps, kSwingClearance / 2);
+          moved |= flat_tiptoes(gj, side, r.positions.data(), r.frames, J, out_fps);
         }
       moved |= feet_above_floor(gj, r.positions.data(), r.frames, J);
       if (moved) rigid(r.positions);

@@ -384,3 +384,22 @@ TEST_CASE("shipped model: feet leave and meet the floor moving, not in place", "
     CHECK(d.g30.spike_frames == 0);
   }
 }
+
+// The network stands a foot on tiptoe at push-off (toe on the floor, foot
+// pitched past 72 degrees): active, sad and musical on the line did in
+// 1.1-2.3 % of toe frames, their real takes' median in 0-0.5 %.
+TEST_CASE("shipped model: no foot on tiptoe", "[shipped][gait]") {
+  const mg::Model& m = shipped().model;
+  mg::Walker walker;
+  REQUIRE(walker.init(m).ok());
+  for (const char* style : {"active", "sad", "musical"}) {
+    std::vector<float> mix;
+    REQUIRE(mg::style_parse(m, style, &mix).ok());
+    mg::DrawnWalk d;
+    REQUIRE(mg::drawn_walk(m, walker, drawn_path("line"), mg::StyleSpec{mix}, 0, 1, &d).ok());
+    INFO(style << " on the line at " << d.speed << " m/s: tiptoe " << d.g30.tiptoe << " %, contact toe speed " << d.g30.contact_speed << " cm/s");
+    CHECK(d.g30.tiptoe == 0);
+    CHECK(d.g30.contact_speed <= 15.0);
+    CHECK(d.g30.spike_frames == 0);
+  }
+}

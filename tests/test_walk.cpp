@@ -292,6 +292,36 @@ TEST_CASE("walk: foot cleanup lets go of a toe lifting off at a phase its style 
   }
 }
 
+// A planted toe whose ankle stands almost straight above it (the foot
+// pitched 80 degrees down: on tiptoe, which real takes hardly do) has its
+// foot turned flatter, the toe leaving the floor, its bone length kept;
+// a foot at 34 degrees is left as it is.
+TEST_CASE("walk: foot cleanup takes a planted foot off tiptoe", "[walk]") {
+  const mg::Skeleton s = canonical_skeleton();
+  const int ank = s.find("LeftFoot"), toe = s.find("LeftToe");
+  auto pitch = [&](const mg::Walk& w, int f) {
+    const mg::Vec3 d = w.positions[f * w.joints + toe] - w.positions[f * w.joints + ank];
+    return std::atan2(-d.y, std::hypot(d.x, d.z)) * 180 / mg::kPi;
+  };
+  for (bool steep : {true, false}) {
+    INFO((steep ? "steep" : "flat") << " foot");
+    mg::Walk w = sliding_leg(s, 12, 15, [](int) { return 0.0; }, [](int) { return 0.0; }, true);
+    if (steep)
+      for (int f = 0; f < w.frames; ++f) w.positions[f * w.joints + ank] = {0.1, 0.12, 0.1};
+    const double before = pitch(w, 3), len = mg::norm(w.positions[toe] - w.positions[ank]);
+    mg::walk_foot_cleanup(s, mg::WalkOptions(), &w);
+    for (int f = 0; f < w.frames; ++f) {
+      INFO("frame " << f);
+      const double y = w.positions[f * w.joints + toe].y;
+      CHECK(y >= 0);
+      if (y < mg::kTiptoeHeight) CHECK(pitch(w, f) <= mg::kMaxFootPitch);
+      CHECK(mg::norm(w.positions[f * w.joints + toe] - w.positions[f * w.joints + ank]) == Approx(len).margin(1e-9));
+      if (!steep) CHECK(pitch(w, f) == Approx(before).margin(0.5));
+    }
+    if (steep) CHECK(before > 80);
+  }
+}
+
 // A still toe the network holds 4 cm up is planted on the floor (to half a
 // millimetre: at 1.25 mm, 19 slow walks floated over their real takes); one that
 // moves like a lifting toe (0.6 m/s, still under the contact speed) keeps
