@@ -146,6 +146,11 @@ void gait_plan_phase(const GaitStyle& g, double exponent, const double* speed, i
   gait_plan_phase(p, speed, T, fps, phase);
 }
 
+double foot_pitch(Vec3 ankle, Vec3 toe) {
+  const Vec3 d = toe - ankle;
+  return std::atan2(-d.y, std::hypot(d.x, d.z)) * 180 / kPi;
+}
+
 GaitMeasures gait_measure(const Skeleton& sk, const Vec3* p, int T, double fps, int lag) {
   GaitMeasures m;
   const int J = sk.size();
@@ -190,7 +195,6 @@ GaitMeasures gait_measure(const Skeleton& sk, const Vec3* p, int T, double fps, 
   std::vector<double> lowest(T);
   for (int t = 0; t < T; ++t) lowest[t] = std::min(P(t, gj.toe[0]).y, P(t, gj.toe[1]).y);
   int contact_frames = 0, fast_frames = 0, scuff_frames = 0, hover_frames = 0, tiptoe_frames = 0;
-  const double steep = std::sin(kMaxFootPitch * kPi / 180);
   for (int k = 0; k < 2; ++k) {
     std::vector<double> flex(T), fore(T), cs;
     int still_n = 0;
@@ -205,8 +209,7 @@ GaitMeasures gait_measure(const Skeleton& sk, const Vec3* p, int T, double fps, 
       if (std::hypot(v.x, v.z) > kScuffSpeed) ++fast_frames, scuff_frames += P(t, gj.toe[k]).y < kScuffHeight;
       const double y = P(t, gj.toe[k]).y;
       hover_frames += y > kHoverLow && y < kHoverHigh && std::hypot(v.x, v.z) < kHoverSpeed;
-      const Vec3 foot = P(t, gj.toe[k]) - P(t, gj.ankle[k]);
-      tiptoe_frames += y < kTiptoeHeight && -foot.y > steep * norm(foot);
+      tiptoe_frames += y < kTiptoeHeight && foot_pitch(P(t, gj.ankle[k]), P(t, gj.toe[k])) > kMaxFootPitch;
       if (P(t, gj.toe[k]).y < 0.03) {
         cs.push_back(std::hypot(v.x, v.z) * 100);
         ++contact_frames;

@@ -132,6 +132,8 @@ constexpr double kHoverLow = 0.02, kHoverHigh = 0.06, kHoverSpeed = 0.2;
 // 50-72); steeper than 72 in 0-2.4 % of toe frames (the median take per
 // style; the largest take 4.7 %, most styles 0).
 constexpr double kTiptoeHeight = 0.01, kMaxFootPitch = 72;
+// Degrees the foot (ankle to toe) points below the horizontal (negative: up).
+double foot_pitch(Vec3 ankle, Vec3 toe);
 struct GaitMeasures {
   double speed = 0;          // m/s, the root's mean ground displacement over 1 s windows
   double cadence = 0;        // steps/s (0: no steps found)

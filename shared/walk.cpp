@@ -232,6 +232,19 @@ std::vector<double> dilate_smooth(const std::vector<double>& need, double fps) {
   return out;
 }
 
+// Calls f(a, b) for each run [a, b) of frames where v is above zero.
+template <class F>
+void for_each_run(const std::vector<double>& v, F f) {
+  const int T = static_cast<int>(v.size());
+  for (int a = 0; a < T;) {
+    if (v[a] <= 1e-9) { ++a; continue; }
+    int b = a;
+    while (b < T && v[b] > 1e-9) ++b;
+    f(a, b);
+    a = b;
+  }
+}
+
 // A swinging toe keeps off the floor: in the Bandai-Namco takes a toe
 // moving faster than 1 m/s is at least 1.0-1.5 cm up in 95 % of frames (0.2-
 // 0.9 cm in 99 %; lower than kScuffHeight in 0.4 %), while the network's
@@ -267,10 +280,7 @@ bool swing_clearance(const GaitJoints& gj, int side, const std::vector<uint8_t>&
   // at 135 m/s^2 at 30 fps).
   bool moved = false;
   std::vector<Vec3> saved;
-  for (int a = 0; a < T;) {
-    if (lift[a] <= 1e-9) { ++a; continue; }
-    int b = a;
-    while (b < T && lift[b] > 1e-9) ++b;
+  for_each_run(lift, [&](int a, int b) {
     const int lo = std::max(a - 1, 0), hi = std::min(b, T - 1);
     const double before = peak_accel(positions, J, fps, lo, hi, {knee, ankle, toe});
     saved.clear();
@@ -289,8 +299,7 @@ bool swing_clearance(const GaitJoints& gj, int side, const std::vector<uint8_t>&
       if (peak_accel(positions, J, fps, lo, hi, {knee, ankle, toe}) >= pitched) restore(), pitch();
     }
     moved = true;
-    a = b;
-  }
+  });
   return moved;
 }
 
@@ -348,13 +357,13 @@ void steep_toes(const GaitJoints& gj, int side, Vec3* positions, int T, int J, d
     // No steeper than kMaxFootPitch: the lowering halved until the foot is
     // (up to 5 times; else the frame is left as it was).
     const Vec3 a = P(f, ankle), k0 = P(f, gj.knee[side]), t0 = P(f, toe);
-    const double len = norm(t0 - a), most = len * std::sin(kMaxFootPitch * kPi / 180);
+    const double len = norm(t0 - a);
     for (int it = 0; it < 6; ++it) {
       const Vec3 t = t0 - Vec3{0, dy * std::ldexp(1.0, -it), 0};
       P(f, gj.knee[side]) = k0, P(f, ankle) = a;
       two_bone_ik(P(f, gj.hip[side]), &P(f, gj.knee[side]), &P(f, ankle), t + unitv(a - t) * len);
       P(f, toe) = P(f, ankle) + unitv(t - P(f, ankle)) * len;
-      if (P(f, ankle).y - P(f, toe).y <= most) break;
+      if (foot_pitch(P(f, ankle), P(f, toe)) <= kMaxFootPitch) break;
       if (it == 5) P(f, gj.knee[side]) = k0, P(f, ankle) = a, P(f, toe) = t0;
     }
   }
@@ -382,10 +391,7 @@ constexpr double kFlatPitch = 70, kFlatAccel = 60;
 bool flat_tiptoes(const GaitJoints& gj, int side, Vec3* positions, int T, int J, double fps) {
   auto P = [&](int f, int j) -> Vec3& { return positions[static_cast<size_t>(f) * J + j]; };
   const int toe = gj.toe[side], ankle = gj.ankle[side];
-  auto pitch = [&](int f) {
-    const Vec3 d = P(f, toe) - P(f, ankle);
-    return std::atan2(-d.y, std::hypot(d.x, d.z)) * 180 / kPi;
-  };
+  auto pitch = [&](int f) { return foot_pitch(P(f, ankle), P(f, toe)); };
   std::vector<double> turn(T, 0.0);  // degrees
   for (int f = 0; f < T; ++f) {
     const double x = std::clamp(2 - P(f, toe).y / kTiptoeHeight, 0.0, 1.0);
@@ -393,10 +399,7 @@ bool flat_tiptoes(const GaitJoints& gj, int side, Vec3* positions, int T, int J,
   }
   bool moved = false;
   std::vector<Vec3> saved;
-  for (int a = 0; a < T;) {
-    if (turn[a] <= 1e-9) { ++a; continue; }
-    int b = a;
-    while (b < T && turn[b] > 1e-9) ++b;
+  for_each_run(turn, [&](int a, int b) {
     const int lo = std::max(a - 2, 0), hi = std::min(b + 1, T - 1);
     const double before = peak_accel(positions, J, fps, lo, hi, {toe});
     saved.clear();
@@ -411,8 +414,7 @@ bool flat_tiptoes(const GaitJoints& gj, int side, Vec3* positions, int T, int J,
       for (int f = a; f < b; ++f) P(f, toe) = saved[f - a];
     else
       moved = true;
-    a = b;
-  }
+  });
   return moved;
 }
 

@@ -299,10 +299,7 @@ TEST_CASE("walk: foot cleanup lets go of a toe lifting off at a phase its style 
 TEST_CASE("walk: foot cleanup takes a planted foot off tiptoe", "[walk]") {
   const mg::Skeleton s = canonical_skeleton();
   const int ank = s.find("LeftFoot"), toe = s.find("LeftToe");
-  auto pitch = [&](const mg::Walk& w, int f) {
-    const mg::Vec3 d = w.positions[f * w.joints + toe] - w.positions[f * w.joints + ank];
-    return std::atan2(-d.y, std::hypot(d.x, d.z)) * 180 / mg::kPi;
-  };
+  auto pitch = [&](const mg::Walk& w, int f) { return mg::foot_pitch(w.positions[f * w.joints + ank], w.positions[f * w.joints + toe]); };
   for (bool steep : {true, false}) {
     INFO((steep ? "steep" : "flat") << " foot");
     mg::Walk w = sliding_leg(s, 12, 15, [](int) { return 0.0; }, [](int) { return 0.0; }, true);
