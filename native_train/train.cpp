@@ -271,7 +271,7 @@ void train_take_spreads(const TrainData& td, const Skeleton& sk, double fps, std
   const int S = static_cast<int>(gait->size());
   // (log speed, log cadence), (log speed, lean in degrees), (log speed, log arm swing)
   StyleGroups cadence(S), lean(S), swing(S);
-  std::vector<std::vector<double>> step_cv(S);
+  std::vector<std::vector<double>> step_cv(S), swing_heights(S);
   for (const TrainData::Entry& e : td.entries) {
     double v = 0, cad = 0;
     if (e.style >= S || !take_gait(e, fps, &v, &cad)) continue;
@@ -280,6 +280,7 @@ void train_take_spreads(const TrainData& td, const Skeleton& sk, double fps, std
     lean[e.style].push_back({std::log(v), g.lean});
     swing[e.style].push_back({std::log(v), std::log(std::max(g.arm_swing, 1.0))});
     if (std::isfinite(g.step_cv)) step_cv[e.style].push_back(g.step_cv);
+    gait_swing_heights(sk, e.world.data(), e.frames, fps, &swing_heights[e.style]);
   }
   // Slopes fitted within styles over these takes, as mg eval puts takes at one speed.
   const std::vector<double> cadence_sd = within_style_sd(cadence, within_style_slope(cadence, 0.2, 1.0, 0.5)),
@@ -292,6 +293,9 @@ void train_take_spreads(const TrainData& td, const Skeleton& sk, double fps, std
     (*gait)[s].swing_sd = std::isfinite(swing_sd[s]) ? std::min(swing_sd[s], 3.0) : 0;
     // The median take's (one stumbling take is not the style's walk).
     (*gait)[s].step_sd = step_cv[s].empty() ? 0 : std::min(0.2, median(step_cv[s]));
+    std::vector<double>& h = swing_heights[s];  // its 5th percentile
+    if (!h.empty()) std::nth_element(h.begin(), h.begin() + h.size() / 20, h.end());
+    (*gait)[s].swing_clear = h.empty() ? 0 : std::clamp(h[h.size() / 20], 0.0, 0.2);
   }
 }
 

@@ -151,6 +151,18 @@ double foot_pitch(Vec3 ankle, Vec3 toe) {
   return std::atan2(-d.y, std::hypot(d.x, d.z)) * 180 / kPi;
 }
 
+void gait_swing_heights(const Skeleton& sk, const Vec3* p, int T, double fps, std::vector<double>* heights) {
+  const int J = sk.size();
+  GaitJoints gj = gait_joints(sk);
+  if (T < 2 || !gj.ok) return;
+  for (int k = 0; k < 2; ++k)
+    for (int t = 0; t < T; ++t) {
+      const int a0 = std::max(t - 1, 0), a1 = std::min(t + 1, T - 1), toe = gj.toe[k];
+      const Vec3 v = (p[static_cast<size_t>(a1) * J + toe] - p[static_cast<size_t>(a0) * J + toe]) * (fps / (a1 - a0));
+      if (std::hypot(v.x, v.z) > kScuffSpeed) heights->push_back(p[static_cast<size_t>(t) * J + toe].y);
+    }
+}
+
 GaitMeasures gait_measure(const Skeleton& sk, const Vec3* p, int T, double fps, int lag) {
   GaitMeasures m;
   const int J = sk.size();

@@ -62,6 +62,9 @@ struct GaitStyle {
   double lean_sd = 0;    // degrees of forward lean
   double swing_sd = 0;   // log arm swing
   double step_sd = 0;    // step-to-step variation of its median take (GaitMeasures::step_cv; 0: not known)
+  // m: how high its swinging toes stay, the 5th percentile of the takes'
+  // toe height while a toe moves faster than kScuffSpeed (0: not known).
+  double swing_clear = 0;
   // When each foot is planted: per foot (left, right) and phase bin
   // (kStanceBins per cycle, bin 0 from phase 0), the share of the real
   // takes' frames the foot is planted in (its toe under 2 cm, slower than
@@ -163,5 +166,8 @@ struct GaitMeasures {
   double lean = 0;           // degrees: mean forward lean of root -> neck
 };
 GaitMeasures gait_measure(const Skeleton& s, const Vec3* positions, int frames, double fps, int repeat_lag);
+// Appends to heights each frame's toe height (m, both toes) where that toe
+// moves faster than kScuffSpeed horizontally (GaitStyle::swing_clear).
+void gait_swing_heights(const Skeleton& s, const Vec3* positions, int frames, double fps, std::vector<double>* heights);
 
 }  // namespace mg

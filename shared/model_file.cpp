@@ -71,6 +71,14 @@ Status model_gait_parse(const std::string& text, int styles, std::vector<GaitSty
       out[s].step_sd = ssd[s];
     }
   }
+  if (g.contains("swing_clear")) {  // optional too
+    std::vector<float> sc;
+    MG_TRY(float_list(g["swing_clear"], styles, "gait swing_clear", &sc));
+    for (int s = 0; s < styles; ++s) {
+      if (!(sc[s] >= 0 && sc[s] <= 0.2)) return errorf("metadata gait of style %d is out of range (swing_clear %g m)", s, sc[s]);
+      out[s].swing_clear = sc[s];
+    }
+  }
   if (g.contains("stance")) {  // optional too: per style, 2 x kStanceBins shares
     const json& st = g["stance"];
     if (!st.is_array() || st.size() != static_cast<size_t>(styles)) return errorf("metadata gait 'stance' must be a list of %d lists", styles);
@@ -88,15 +96,15 @@ Status model_gait_parse(const std::string& text, int styles, std::vector<GaitSty
 }
 
 std::string model_gait_format(const std::vector<GaitStyle>& gait, double exponent) {
-  json sp = json::array(), ca = json::array(), sd = json::array(), lsd = json::array(), wsd = json::array(), ssd = json::array(), st = json::array();
+  json sp = json::array(), ca = json::array(), sd = json::array(), lsd = json::array(), wsd = json::array(), ssd = json::array(), sc = json::array(), st = json::array();
   bool stance = !gait.empty();
   for (const GaitStyle& g : gait) {
     sp.push_back(g.speed), ca.push_back(g.cadence), sd.push_back(g.spread);
-    lsd.push_back(g.lean_sd), wsd.push_back(g.swing_sd), ssd.push_back(g.step_sd);
+    lsd.push_back(g.lean_sd), wsd.push_back(g.swing_sd), ssd.push_back(g.step_sd), sc.push_back(g.swing_clear);
     st.push_back(g.stance);
     stance &= g.stance.size() == 2 * kStanceBins;
   }
-  json j = {{"exponent", exponent}, {"speed", sp}, {"cadence", ca}, {"spread", sd}, {"lean_sd", lsd}, {"swing_sd", wsd}, {"step_sd", ssd}};
+  json j = {{"exponent", exponent}, {"speed", sp}, {"cadence", ca}, {"spread", sd}, {"lean_sd", lsd}, {"swing_sd", wsd}, {"step_sd", ssd}, {"swing_clear", sc}};
   if (stance) j["stance"] = st;
   return j.dump();
 }

@@ -258,7 +258,14 @@ void for_each_run(const std::vector<double>& v, F f) {
 // kSwingClearance at the generated rate, half of it again after
 // resampling: mg eval, toe scuff at 30 fps 4.2 -> 0.002 % (wide: 6.4 ->
 // 0.02 %), walks within their style's real scuff 207 -> 446 of 448; the
-// full clearance after resampling too: one walk with a spike.
+// full clearance after resampling too: one walk with a spike. A style
+// whose real swings stay higher (GaitStyle::swing_clear, the 5th percentile
+// of its takes' fast toes: 0.4-3.4 cm in the Bandai-Namco styles) is held
+// to that instead: the network's active, feminine, giant, masculine,
+// musical, proud and youthful skimmed the floor (of their toe frames faster
+// than 2 m/s, 30-39 % under 3 cm; real 3-28 %). mg eval, default model:
+// scuff 446 -> 447 and tiptoe 445 -> 446 of 448 walks, drawn-path style
+// accuracy 93.4 -> 94.1 %, the rest unchanged.
 constexpr double kSwingClearance = 0.01;
 bool swing_clearance(const GaitJoints& gj, int side, const std::vector<uint8_t>& contact, Vec3* positions, int T, int J, double fps, double clear) {
   auto P = [&](int f, int j) -> Vec3& { return positions[static_cast<size_t>(f) * J + j]; };
@@ -557,6 +564,7 @@ void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w) {
   }
   if (!opt.foot_cleanup) return;
   w->cleaned = true;
+  w->swing_clear = std::max(kSwingClearance, opt.gait.gait.swing_clear);
   for (int side = 0; side < 2; ++side) {
     const int toe = gj.toe[side];
     const std::vector<double>& speed = speeds[side];
@@ -606,7 +614,7 @@ void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w) {
     }
     steep_toes(gj, side, w->positions.data(), T, J, w->fps);
     flat_tiptoes(gj, side, w->positions.data(), T, J, w->fps);
-    swing_clearance(gj, side, planted[side], w->positions.data(), T, J, w->fps, kSwingClearance);  // planted: the contacts' frames
+    swing_clearance(gj, side, planted[side], w->positions.data(), T, J, w->fps, w->swing_clear);  // planted: the contacts' frames
     for (size_t i = 0; i + 1 < seg.size(); ++i) retime_swing(gj, side, w->positions.data(), J, w->fps, seg[i].second - 1, seg[i + 1].first);
   }
   ease_arms(s, w->positions.data(), T, J, w->fps);
@@ -801,7 +809,7 @@ Status walk_resample(const Walk& w, const Skeleton& s, double out_fps, WalkFrame
             const int a = std::min(static_cast<int>(src), n - 1), b = std::min(a + 1, n - 1);
             c[f] = w.contact[static_cast<size_t>(a) * 2 + side] || w.contact[static_cast<size_t>(b) * 2 + side];
           }
-          moved |= swing_clearance(gj, side, c, r.positions.data(), r.frames, J, out_fps, kSwingClearance / 2);
+          moved |= swing_clearance(gj, side, c, r.positions.data(), r.frames, J, out_fps, w.swing_clear / 2);
           moved |= flat_tiptoes(gj, side, r.positions.data(), r.frames, J, out_fps);
         }
       moved |= feet_above_floor(gj, r.positions.data(), r.frames, J);

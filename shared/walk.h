@@ -74,6 +74,7 @@ struct Walk {
   std::vector<uint8_t> contact; // frames x 2: left, right foot planted
   std::vector<double> phase;    // frames: the gait phase (cycles) the network was driven with (empty: no phase input)
   bool cleaned = false;         // the foot cleanup ran (walk_resample then keeps fast swings off the floor too)
+  double swing_clear = 0.01;    // m: with cleaned, how high the cleanup kept fast swinging toes
   std::vector<Vec3> rest;       // J: rest offsets (the model's mean pose)
   const Vec3& at(int f, int j) const { return positions[static_cast<size_t>(f) * joints + j]; }
 };

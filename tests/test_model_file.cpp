@@ -114,6 +114,22 @@ TEST_CASE("model file: gait metadata is checked, and a phase model needs it", "[
   REQUIRE(mg::model_load(reinterpret_cast<const uint8_t*>(steps_ok.data()), steps_ok.size(), &m).ok());
   CHECK(m.gait[2].step_sd == Approx(0.2));
   CHECK_FALSE(load(with_gait(good.substr(0, good.size() - 1) + ",\"step_sd\":" + nlohmann::json(std::vector<double>(16, 0.9)).dump() + "}")).ok());
+  // How high swinging toes stay (optional): metres in [0, 0.2], kept by the round trip.
+  CHECK(m.gait[2].swing_clear == 0);
+  std::string clear_ok = with_gait(good.substr(0, good.size() - 1) + ",\"swing_clear\":" + nlohmann::json(std::vector<double>(16, 0.03)).dump() + "}");
+  REQUIRE(mg::model_load(reinterpret_cast<const uint8_t*>(clear_ok.data()), clear_ok.size(), &m).ok());
+  CHECK(m.gait[4].swing_clear == Approx(0.03));
+  for (double bad : {-0.01, 0.5, 1e300}) {
+    mg::Status st = load(with_gait(good.substr(0, good.size() - 1) + ",\"swing_clear\":" + nlohmann::json(std::vector<double>(16, bad)).dump() + "}"));
+    INFO(bad << " -> " << st.message());
+    CHECK(st.message().find("swing_clear") != std::string::npos);
+  }
+  {
+    std::vector<mg::GaitStyle> back;
+    double e = 0;
+    REQUIRE(mg::model_gait_parse(mg::model_gait_format(m.gait, m.gait_exponent), 16, &back, &e).ok());
+    CHECK(back[4].swing_clear == Approx(0.03));
+  }
   REQUIRE(mg::model_load(reinterpret_cast<const uint8_t*>(spread_ok.data()), spread_ok.size(), &m).ok());
   std::vector<mg::GaitStyle> back;
   double e = 0;

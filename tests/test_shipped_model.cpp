@@ -358,6 +358,39 @@ TEST_CASE("shipped model: fast walks keep their swinging toes off the floor", "[
   }
 }
 
+// The network's swinging toes skimmed the floor in styles whose real swings
+// stay higher (active on the line at its natural speed: of the 30 fps frames
+// a toe moves faster than 1 m/s, the lowest 5 % under 0.9 cm; its takes' 2.9
+// cm). The model stores each style's real figure (GaitStyle::swing_clear)
+// and the cleanup keeps fast toes that high at the generated rate (half of
+// it again on the export's spline, whose frames between lie lower: 1.9-2.4
+// cm at 30 fps for these three).
+TEST_CASE("shipped model: swinging toes clear the floor as high as the style's real ones", "[shipped][gait]") {
+  const mg::Model& m = shipped().model;
+  mg::Walker walker;
+  REQUIRE(walker.init(m).ok());
+  for (const char* style : {"active", "feminine", "youthful"}) {
+    std::vector<float> mix;
+    REQUIRE(mg::style_parse(m, style, &mix).ok());
+    const int s = static_cast<int>(std::max_element(mix.begin(), mix.end()) - mix.begin());
+    const double real = m.gait[s].swing_clear;
+    CHECK(real >= 0.02);  // the metadata holds it (2.8-2.9 cm)
+    mg::DrawnWalk d;
+    REQUIRE(mg::drawn_walk(m, walker, drawn_path("line"), mg::StyleSpec{mix}, 0, 1, &d).ok());
+    mg::WalkFrames f30;
+    REQUIRE(mg::walk_resample(d.walk, m.skeleton, 30, &f30).ok());
+    std::vector<double> h;
+    mg::gait_swing_heights(m.skeleton, f30.positions.data(), f30.frames, 30, &h);
+    REQUIRE(h.size() > 20);
+    std::sort(h.begin(), h.end());
+    INFO(style << ": fast toes' 5th percentile height " << 100 * h[h.size() / 20] << " cm, real " << 100 * real << " cm; contact toe speed "
+               << d.g30.contact_speed << " cm/s, " << d.g30.spike_frames << " spike frames");
+    CHECK(h[h.size() / 20] >= 0.6 * real);
+    CHECK(d.g30.contact_speed <= 15.0);
+    CHECK(d.g30.spike_frames == 0);
+  }
+}
+
 // The cleanup lifted feet straight up and lowered them in place (its lock
 // holds a lifting toe's ground position): mg eval's toe hover, the share of
 // toe frames a toe is 2-6 cm up moving slower than 20 cm/s, was 9.1 % for
