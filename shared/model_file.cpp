@@ -63,22 +63,19 @@ Status model_gait_parse(const std::string& text, int styles, std::vector<GaitSty
       out[s].swing_sd = wsd[s];
     }
   }
-  if (g.contains("step_sd")) {  // optional too
-    std::vector<float> ssd;
-    MG_TRY(float_list(g["step_sd"], styles, "gait step_sd", &ssd));
+  // Optional too: one number per style in [lo, hi].
+  auto per_style = [&](const char* key, double lo, double hi, const char* unit, double GaitStyle::*field) -> Status {
+    if (!g.contains(key)) return Status();
+    std::vector<float> v;
+    MG_TRY(float_list(g[key], styles, ("gait " + std::string(key)).c_str(), &v));
     for (int s = 0; s < styles; ++s) {
-      if (!(ssd[s] >= 0 && ssd[s] <= 0.5)) return errorf("metadata gait of style %d is out of range (step_sd %g)", s, ssd[s]);
-      out[s].step_sd = ssd[s];
+      if (!(v[s] >= lo && v[s] <= hi)) return errorf("metadata gait of style %d is out of range (%s %g%s)", s, key, v[s], unit);
+      out[s].*field = v[s];
     }
-  }
-  if (g.contains("swing_clear")) {  // optional too
-    std::vector<float> sc;
-    MG_TRY(float_list(g["swing_clear"], styles, "gait swing_clear", &sc));
-    for (int s = 0; s < styles; ++s) {
-      if (!(sc[s] >= 0 && sc[s] <= 0.2)) return errorf("metadata gait of style %d is out of range (swing_clear %g m)", s, sc[s]);
-      out[s].swing_clear = sc[s];
-    }
-  }
+    return Status();
+  };
+  MG_TRY(per_style("step_sd", 0, 0.5, "", &GaitStyle::step_sd));
+  MG_TRY(per_style("swing_clear", 0, 0.2, " m", &GaitStyle::swing_clear));
   if (g.contains("stance")) {  // optional too: per style, 2 x kStanceBins shares
     const json& st = g["stance"];
     if (!st.is_array() || st.size() != static_cast<size_t>(styles)) return errorf("metadata gait 'stance' must be a list of %d lists", styles);
