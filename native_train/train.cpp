@@ -102,6 +102,7 @@ Status run_config_parse(const std::string& text, RunConfig* out) {
     MG_TRY(read_num(t, "smooth_sigma", &c.smooth_sigma, 0, 1000));
     MG_TRY(read_num(t, "w_foot", &c.w_foot, 0, 1e4));
     MG_TRY(read_num(t, "w_tiptoe", &c.w_tiptoe, 0, 1e4));
+    MG_TRY(read_num(t, "w_hover", &c.w_hover, 0, 1e4));
     if (t.contains("foot_stance")) {
       if (!t["foot_stance"].is_boolean()) return Status::error("train 'foot_stance' must be true or false");
       c.foot_stance = t["foot_stance"].get<bool>();
@@ -491,7 +492,8 @@ constexpr double kSurelyPlanted = 0.8;
 }  // namespace
 
 torch::Tensor foot_loss(const torch::Tensor& pose_norm, const torch::Tensor& feat, const torch::Tensor& mean, const torch::Tensor& std,
-                        const Skeleton& sk, double fps, const torch::Tensor& style, const torch::Tensor& stance, double w_tiptoe) {
+                        const Skeleton& sk, double fps, const torch::Tensor& style, const torch::Tensor& stance, double w_tiptoe,
+                        double w_hover) {
   auto p = pose_norm * std.view({1, -1, 1}) + mean.view({1, -1, 1});
   const int64_t B = p.size(0), T = p.size(2), J = sk.size();
   auto pj = p.view({B, J, 3, T});
@@ -523,6 +525,11 @@ torch::Tensor foot_loss(const torch::Tensor& pose_norm, const torch::Tensor& fea
     auto pitch = foot.select(1, 1) / torch::sqrt((foot * foot).sum(1) + 1e-8);
     auto low = torch::clamp((0.02 - toe.select(1, 1).detach()) / 0.01, 0.0, 1.0);
     total = total + w_tiptoe * (low * torch::relu(pitch - std::sin(kMaxFootPitch * kPi / 180))).mean();
+    if (w_hover > 0) {
+      auto yd = y.detach();
+      auto band = torch::clamp((yd - kHoverLow + 0.01) / 0.01, 0.0, 1.0) * torch::clamp((kHoverHigh + 0.01 - yd) / 0.01, 0.0, 1.0);
+      total = total + w_hover * (band * torch::relu(kHoverSpeed - sp)).mean();
+    }
   }
   return total;
 }
@@ -613,7 +620,7 @@ Losses train_step(RunState& st, torch::optim::Adam& opt_g, torch::optim::Adam& o
       auto [lg_curve, lg_bone] = shape_losses(fake, st.pos_mean, st.pos_std, st.skeleton, lengths, tc.curve_pool);
       auto lg = tc.w_adv * lg_adv + tc.w_style * lg_style + tc.w_curve * lg_curve + tc.w_bone * lg_bone;
       if (tc.w_foot > 0) {
-        auto lf = foot_loss(fake, cond.feat, st.pos_mean, st.pos_std, st.skeleton, st.fps, style_fake, st.stance, tc.w_tiptoe);
+        auto lf = foot_loss(fake, cond.feat, st.pos_mean, st.pos_std, st.skeleton, st.fps, style_fake, st.stance, tc.w_tiptoe, tc.w_hover);
         lg = lg + tc.w_foot * lf;
         l.g_foot = lf.item<double>();
       }

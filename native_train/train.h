@@ -52,6 +52,7 @@ struct TrainConfig {
   // foot_loss). Needs ModelConfig::phase.
   bool foot_stance = false;
   double w_tiptoe = 1;  // with foot_stance: the weight of the tiptoe term within the foot loss
+  double w_hover = 0;   // with foot_stance: the weight of the hover term (a foot raised or lowered in place)
   double smooth_sigma = 6;  // frames: turns captured root paths into drawn-like paths
   bool smooth_twice = false;  // twicing (path_smooth): turns keep their radius
   int curve_pool = 8;       // frames: the curve loss compares the root's drift, not its sway
@@ -164,10 +165,13 @@ void train_stance_set(const std::vector<float>& table, std::vector<GaitStyle>* g
 // that foot planted at the frame's phase (0 up to 80 % of their frames, 1
 // at all); plus w_tiptoe x, where a toe is
 // within 2 cm of the floor, how far the sine of its foot's pitch passes
-// sin 72 degrees (kMaxFootPitch: a foot on tiptoe).
+// sin 72 degrees (kMaxFootPitch: a foot on tiptoe); plus w_hover x, where a
+// toe is kHoverLow-kHoverHigh up (gait.h; fading over 1 cm past either
+// edge, weights detached), how far its ground speed falls short of
+// kHoverSpeed (a foot raised or lowered in place).
 torch::Tensor foot_loss(const torch::Tensor& pose_norm, const torch::Tensor& feat, const torch::Tensor& mean, const torch::Tensor& std,
                         const Skeleton& skeleton, double fps, const torch::Tensor& style = {}, const torch::Tensor& stance = {},
-                        double w_tiptoe = 1);
+                        double w_tiptoe = 1, double w_hover = 0);
 // Appends the test split's entries to td (the take spreads come from every
 // take: a style with two takes has one in each split).
 void train_data_add_test(const Dataset& d, const TrainConfig& tc, int window, TrainData* td);

@@ -648,5 +648,20 @@ TEST_CASE("trainer: stance table from real takes, and the foot loss sees dragged
     CHECK(real < 0.15);  // happy 0.09, sad 0.03
     CHECK(drag > real + 0.3);
     CHECK(point > real + 0.01);
+    // The hover term: a planted toe raised 4 cm (still on the ground plane)
+    // costs it; the real walk, which lifts and lands its toes moving, hardly.
+    auto raised = pose.clone();
+    for (int k = 0; k < 2; ++k) {
+      auto y = raised.select(1, 3 * gj.toe[k] + 1);
+      y.copy_(torch::where(y < 0.02, y + 0.04, y));
+    }
+    auto hover = [&](const torch::Tensor& p) {
+      return mg::foot_loss(p, feat, mean, stdv, d.skeleton, d.fps, style, stance, 1, 30).item<double>() -
+             mg::foot_loss(p, feat, mean, stdv, d.skeleton, d.fps, style, stance, 1, 0).item<double>();
+    };
+    const double h_real = hover(pose), h_raised = hover(raised);
+    INFO("hover term: real " << h_real << ", toes raised in place " << h_raised);
+    CHECK(h_real < 0.3);  // happy 0.13 (its takes hover in 1.1 % of toe frames)
+    CHECK(h_raised > 10 * std::max(h_real, 0.01));
   }
 }
