@@ -265,8 +265,7 @@ void for_each_run(const std::vector<double>& v, F f) {
 // musical, proud and youthful skimmed the floor (of their toe frames faster
 // than 2 m/s, 30-39 % under 3 cm; real 3-28 %). mg eval, default model:
 // scuff 446 -> 447 and tiptoe 445 -> 446 of 448 walks, drawn-path style
-// accuracy 93.4 -> 94.1 %, the rest unchanged.
-constexpr double kSwingClearance = 0.01;
+// accuracy 93.4 -> 94.1 %, the rest unchanged. (kSwingClearance: walk.h.)
 bool swing_clearance(const GaitJoints& gj, int side, const std::vector<uint8_t>& contact, Vec3* positions, int T, int J, double fps, double clear) {
   auto P = [&](int f, int j) -> Vec3& { return positions[static_cast<size_t>(f) * J + j]; };
   const int knee = gj.knee[side], ankle = gj.ankle[side], toe = gj.toe[side];

@@ -63,6 +63,9 @@ struct WalkOptions {
   std::vector<float> fine_w, fine_track;
 };
 
+// m: the least height the cleanup keeps a swinging toe at (walk.cpp, swing_clearance).
+constexpr double kSwingClearance = 0.01;
+
 struct Walk {
   int frames = 0;
   int joints = 0;
@@ -74,7 +77,7 @@ struct Walk {
   std::vector<uint8_t> contact; // frames x 2: left, right foot planted
   std::vector<double> phase;    // frames: the gait phase (cycles) the network was driven with (empty: no phase input)
   bool cleaned = false;         // the foot cleanup ran (walk_resample then keeps fast swings off the floor too)
-  double swing_clear = 0.01;    // m: with cleaned, how high the cleanup kept fast swinging toes
+  double swing_clear = kSwingClearance;  // m: with cleaned, how high the cleanup kept fast swinging toes
   std::vector<Vec3> rest;       // J: rest offsets (the model's mean pose)
   const Vec3& at(int f, int j) const { return positions[static_cast<size_t>(f) * joints + j]; }
 };
