@@ -206,7 +206,7 @@ GaitMeasures gait_measure(const Skeleton& sk, const Vec3* p, int T, double fps, 
   double knee = 0, still = 0, swing = 0, cspeed = 0;
   std::vector<double> lowest(T);
   for (int t = 0; t < T; ++t) lowest[t] = std::min(P(t, gj.toe[0]).y, P(t, gj.toe[1]).y);
-  int contact_frames = 0, fast_frames = 0, scuff_frames = 0, hover_frames = 0, tiptoe_frames = 0;
+  int contact_frames = 0, hover_frames = 0, tiptoe_frames = 0;
   for (int k = 0; k < 2; ++k) {
     std::vector<double> flex(T), fore(T), cs;
     int still_n = 0;
@@ -218,7 +218,6 @@ GaitMeasures gait_measure(const Skeleton& sk, const Vec3* p, int T, double fps, 
       const int a0 = std::max(t - 1, 0), a1 = std::min(t + 1, T - 1);
       Vec3 v = (P(a1, gj.toe[k]) - P(a0, gj.toe[k])) * (fps / (a1 - a0));
       if (norm(v) < kToeStillSpeed) ++still_n;
-      if (std::hypot(v.x, v.z) > kScuffSpeed) ++fast_frames, scuff_frames += P(t, gj.toe[k]).y < kScuffHeight;
       const double y = P(t, gj.toe[k]).y;
       hover_frames += y > kHoverLow && y < kHoverHigh && std::hypot(v.x, v.z) < kHoverSpeed;
       tiptoe_frames += y < kTiptoeHeight && foot_pitch(P(t, gj.ankle[k]), P(t, gj.toe[k])) > kMaxFootPitch;
@@ -237,7 +236,9 @@ GaitMeasures gait_measure(const Skeleton& sk, const Vec3* p, int T, double fps, 
   m.arm_swing = swing;
   m.contact_speed = cspeed;
   m.contact_share = double(contact_frames) / (2.0 * T);
-  m.scuff = fast_frames ? 100.0 * scuff_frames / fast_frames : 0.0;
+  std::vector<double> fast;  // the heights of toes faster than kScuffSpeed
+  gait_swing_heights(sk, p, T, fps, &fast);
+  m.scuff = fast.empty() ? 0.0 : 100.0 * std::count_if(fast.begin(), fast.end(), [](double y) { return y < kScuffHeight; }) / fast.size();
   m.hover = 100.0 * hover_frames / (2.0 * T);
   m.tiptoe = 100.0 * tiptoe_frames / (2.0 * T);
   double pen = 0;
