@@ -364,6 +364,12 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
   std::vector<std::array<int, kBars>> style_miss(S);  // per style, walks missing each bar
   std::vector<int> style_walks(S, 0), style_all(S, 0);
   for (auto& misses : style_miss) misses.fill(0);
+  // Every walk's figures, its bounds and the bars it misses (walks.csv).
+  std::string csv =
+      "style,path,speed_mps,natural,seed,repetition_cm,cadence,real_cadence,knee_deg,real_knee_deg,toe_still_pct,real_toe_still_pct,"
+      "contact_speed_cms,spike_frames,accel_p99_30fps,accel_p99_15fps,closest_repetition_cm,real_closest_repetition_cm,penetration_cm,"
+      "real_penetration_max_cm,float_cm,real_float_max_cm,real_knee_median_deg,scuff_pct,real_scuff_max_pct,hover_pct,real_hover_max_pct,"
+      "tiptoe_pct,real_tiptoe_max_pct,misses\n";
   for (const Row& r : rows) {
     const GaitMeasures &g = r.w.g15, &g30 = r.w.g30;
     const int s = r.style;
@@ -383,7 +389,19 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
     }
     ++style_walks[s];
     style_all[s] += all_ok;
+    std::string miss;
+    for (int b = 0; b < kBars; ++b)
+      if (!ok[b]) miss += (miss.empty() ? "" : " ") + std::to_string(b + 1);
+    const double fig[] = {g.repetition, g30.cadence, real_cadence_at(s, r.speed), g30.knee_range, real_knee_at(s, r.speed),
+                          100 * g30.toe_still, real_still_at(s, r.speed), g30.contact_speed, double(g30.spike_frames), g30.accel_p99,
+                          g.accel_p99, g.closest_repetition, real[s].crep.median(), g30.penetration, real[s].pen.max(),
+                          g30.float_height, real[s].flt.max(), real[s].knee.median(), g30.scuff, real[s].scuff.max(),
+                          g30.hover, real[s].hover.max(), g30.tiptoe, real[s].tiptoe.max()};
+    csv += d.styles[s] + "," + r.path + "," + fmt(r.speed, 2) + "," + (r.natural ? "1" : "0") + "," + std::to_string(r.seed);
+    for (double x : fig) csv += "," + fmt(x, 3);
+    csv += "," + miss + "\n";
   }
+  MG_TRY(file_write_atomic(out + "/walks.csv", csv));
 
   std::string r;
   r += "## Walks on drawn paths (what a user sees)\n\n";
@@ -402,6 +420,7 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
        "The last bar, in brackets, holds every speed to the style's own median range.\n\n";
   r += "| bar (from the issue) | walks that pass |\n|---|---|\n";
   for (int b = 0; b < kBars; ++b) r += "| " + std::to_string(b + 1) + ". " + bars[b].what + " | " + std::to_string(bars[b].pass) + " / " + std::to_string(bars[b].n) + " |\n";
+  r += "\nEvery walk's figures, the bounds it is held to and the bars it misses: `walks.csv` in this folder.\n";
   {  // per style, with its seconds of data (the wide model's issue holds every style with at least 20 s to every bar)
     std::vector<double> seconds(S, 0.0);
     for (const Clip& c : d.clips) seconds[c.style] += c.frames / d.fps;
@@ -986,7 +1005,7 @@ Status eval_run(const EvalOptions& o) {
               real.acc(), gen.acc(), shuf.acc(), gen.traj / std::max(1, gen.n), gen.bone / std::max(1, gen.n), gen.skate / std::max(1, gen.n),
               gen.skate_clean / std::max(1, gen.n), real.skate / std::max(1, real.n));
   std::printf("%s\n", drawn_summary.c_str());
-  std::printf("eval: wrote %s/README.md, confusion.png, pca.png, cadence_speed.png, filmstrips.png, layer_mix.png\n", o.out.c_str());
+  std::printf("eval: wrote %s/README.md, walks.csv, confusion.png, pca.png, cadence_speed.png, filmstrips.png, layer_mix.png\n", o.out.c_str());
   return Status();
 }
 
