@@ -174,7 +174,7 @@ void ground_body(const GaitJoints& gj, Vec3* positions, int frames, int J) {
 // (default model, threshold 60 -> 40): strides 410 -> 418, walks passing
 // every bar in the styles with >= 20 s of data 243 -> 249 of 280, drawn-
 // path style accuracy 89.1 -> 88.4 %, the rest unchanged.
-constexpr double kSwingAccel = 40;
+constexpr double kSwingAccel = 40, kLiftAccel = 80;
 
 // The largest acceleration (m/s^2) of `joints` inside frames a..b.
 double peak_accel(const Vec3* positions, int J, double fps, int a, int b, std::initializer_list<int> joints) {
@@ -283,26 +283,42 @@ bool swing_clearance(const GaitJoints& gj, int side, const std::vector<uint8_t>&
   // wide model 7 walks of knee range), or by lifting the leg where the pitch
   // would accelerate the leg past kSwingAccel, faster than before and than
   // the lift does (pitching always: angry at 1.9 m/s on the corners, a toe
-  // at 135 m/s^2 at 30 fps).
+  // at 135 m/s^2 at 30 fps). A run whose calmer way still accelerates the
+  // leg past kLiftAccel, and faster than before, is lifted a quarter less
+  // each time, or not at all: the wide model's active (clearance 2.7 cm)
+  // had a toe at 104 m/s^2 at 30 fps where the export's half clearance
+  // pitched a swing that dipped to 1.3 cm. mg eval: the default model
+  // unchanged; the wide model with its stance and clearance metadata,
+  // spike-free walks 662 -> 664 of 672, strides 577 -> 580, scuff 658 -> 654.
   bool moved = false;
   std::vector<Vec3> saved;
   for_each_run(lift, [&](int a, int b) {
-    const int lo = std::max(a - 1, 0), hi = std::min(b, T - 1);
+    const int lo = std::max(a - 2, 0), hi = std::min(b + 1, T - 1);  // the frames whose acceleration the lift moves: a - 1 .. b
     const double before = peak_accel(positions, J, fps, lo, hi, {knee, ankle, toe});
     saved.clear();
     for (int f = a; f < b; ++f) saved.insert(saved.end(), {P(f, knee), P(f, ankle), P(f, toe)});
     auto restore = [&] {
       for (int f = a; f < b; ++f) P(f, knee) = saved[3 * (f - a)], P(f, ankle) = saved[3 * (f - a) + 1], P(f, toe) = saved[3 * (f - a) + 2];
     };
-    auto pitch = [&] {
-      for (int f = a; f < b; ++f) raise_toe(gj, side, &P(f, 0), P(f, toe).y + lift[f]);
+    auto pitch = [&](double scale) {
+      for (int f = a; f < b; ++f) raise_toe(gj, side, &P(f, 0), P(f, toe).y + scale * lift[f]);
     };
-    pitch();
-    const double pitched = peak_accel(positions, J, fps, lo, hi, {knee, ankle, toe});
-    if (pitched > kSwingAccel && pitched > before) {
+    auto raise = [&](double scale) {  // the calmer of the two ways; the peak it leaves
+      pitch(scale);
+      const double pitched = peak_accel(positions, J, fps, lo, hi, {knee, ankle, toe});
+      if (pitched <= kSwingAccel || pitched <= before) return pitched;
       restore();
-      for (int f = a; f < b; ++f) leg_move(gj, side, &P(f, 0), Vec3{0, lift[f], 0});
-      if (peak_accel(positions, J, fps, lo, hi, {knee, ankle, toe}) >= pitched) restore(), pitch();
+      for (int f = a; f < b; ++f) leg_move(gj, side, &P(f, 0), Vec3{0, scale * lift[f], 0});
+      const double lifted = peak_accel(positions, J, fps, lo, hi, {knee, ankle, toe});
+      if (lifted < pitched) return lifted;
+      restore(), pitch(scale);
+      return pitched;
+    };
+    // A lift that would accelerate the leg past kLiftAccel, faster than
+    // before, goes a quarter less high each time, or not at all.
+    for (double scale = 1; raise(scale) > std::max(kLiftAccel, before); scale -= 0.25) {
+      restore();
+      if (scale <= 0.25) return;
     }
     moved = true;
   });
