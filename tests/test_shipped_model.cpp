@@ -286,20 +286,24 @@ TEST_CASE("shipped model: strides and seeds vary like real steps and takes", "[s
 // ankle was pitched out of the floor frame by frame, jerking past 100 m/s^2
 // (1 frame each): a bent knee now lifts the leg instead.
 TEST_CASE("shipped model: fast swings without a spike (skimming the floor or ending in a snap)", "[shipped][walk]") {
-  const mg::Model& m = shipped().model;
-  mg::Walker walker;
-  REQUIRE(walker.init(m).ok());
-  // The last two: a fast swing that snapped forward at its end, and a short
-  // one the toe locks' blends sharpened (re-timed).
-  for (const auto& [style, p, speed, seed] : {std::tuple<const char*, const char*, double, uint32_t>{"active", "circle", 1.8, 1},
-                                              {"active", "corners", 0, 1},
-                                              {"normal", "line", 1.8, 1},
-                                              {"angry", "corners", 0, 1}}) {
+  // The default model's last two: a fast swing that snapped forward at its
+  // end, and a short one the toe locks' blends sharpened (re-timed). The
+  // wide model's: a swing whose export-rate clearance lift, pitched or
+  // lifted, would have spiked (lowered instead).
+  for (const auto& [model, style, p, speed, seed] :
+       {std::tuple<const char*, const char*, const char*, double, uint32_t>{"default", "active", "circle", 1.8, 1},
+        {"default", "active", "corners", 0, 1},
+        {"default", "normal", "line", 1.8, 1},
+        {"default", "angry", "corners", 0, 1},
+        {"wide", "active", "circle", 0, 2}}) {
+    const mg::Model& m = shipped(model).model;
+    mg::Walker walker;
+    REQUIRE(walker.init(m).ok());
     std::vector<float> mix;
     REQUIRE(mg::style_parse(m, style, &mix).ok());
     mg::DrawnWalk d;
     REQUIRE(mg::drawn_walk(m, walker, drawn_path(p), mg::StyleSpec{mix}, speed, seed, &d).ok());
-    INFO(style << ", " << p << " at " << d.speed << " m/s, seed " << seed);
+    INFO(model << ": " << style << ", " << p << " at " << d.speed << " m/s, seed " << seed);
     CHECK(d.g30.spike_frames == 0);
     CHECK(d.g30.penetration < 0.005);  // cm: never into the floor either
   }
