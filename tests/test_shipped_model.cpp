@@ -51,6 +51,22 @@ const Retarget& bandai() {
   }
   return r;
 }
+// A shipped model's walker, for mg eval's drawn walks (speed 0: the style's natural speed).
+struct DrawnWalks {
+  const mg::Model& m;
+  mg::Walker walker;
+  explicit DrawnWalks(const std::string& model = "default") : m(shipped(model).model) { REQUIRE(walker.init(m).ok()); }
+  std::vector<float> mix(const std::string& style) const {
+    std::vector<float> x;
+    REQUIRE(mg::style_parse(m, style, &x).ok());
+    return x;
+  }
+  mg::DrawnWalk walk(const std::string& style, const std::string& path, double speed, uint32_t seed = 1) {
+    mg::DrawnWalk d;
+    REQUIRE(mg::drawn_walk(m, walker, drawn_path(path), mg::StyleSpec{mix(style)}, speed, seed, &d).ok());
+    return d;
+  }
+};
 }  // namespace
 
 TEST_CASE("shipped model: metadata says what it is, its licence and its styles' sources", "[shipped]") {
@@ -296,13 +312,7 @@ TEST_CASE("shipped model: fast swings without a spike (skimming the floor or end
         {"default", "normal", "line", 1.8, 1},
         {"default", "angry", "corners", 0, 1},
         {"wide", "active", "circle", 0, 2}}) {
-    const mg::Model& m = shipped(model).model;
-    mg::Walker walker;
-    REQUIRE(walker.init(m).ok());
-    std::vector<float> mix;
-    REQUIRE(mg::style_parse(m, style, &mix).ok());
-    mg::DrawnWalk d;
-    REQUIRE(mg::drawn_walk(m, walker, drawn_path(p), mg::StyleSpec{mix}, speed, seed, &d).ok());
+    const mg::DrawnWalk d = DrawnWalks(model).walk(style, p, speed, seed);
     INFO(model << ": " << style << ", " << p << " at " << d.speed << " m/s, seed " << seed);
     CHECK(d.g30.spike_frames == 0);
     CHECK(d.g30.penetration < 0.005);  // cm: never into the floor either
@@ -310,18 +320,12 @@ TEST_CASE("shipped model: fast swings without a spike (skimming the floor or end
 }
 
 TEST_CASE("shipped model: a slow style walked fast plants its feet: steps no longer than the data's", "[shipped][gait]") {
-  const mg::Model& m = shipped().model;
-  mg::Walker walker;
-  REQUIRE(walker.init(m).ok());
-  const mg::DrawnPath line = drawn_path("line");
+  DrawnWalks walks;
   for (const char* style : {"sad", "proud", "not-confident"}) {
-    std::vector<float> mix;
-    REQUIRE(mg::style_parse(m, style, &mix).ok());
     mg::GaitPlan plan;
-    REQUIRE(mg::style_gait(m, mix, 1, 1.0f, &plan));
+    REQUIRE(mg::style_gait(walks.m, walks.mix(style), 1, 1.0f, &plan));
     for (double v : {1.4, 1.8}) {
-      mg::DrawnWalk d;
-      REQUIRE(mg::drawn_walk(m, walker, line, mg::StyleSpec{mix}, v, 1, &d).ok());
+      const mg::DrawnWalk d = walks.walk(style, "line", v);
       // Unbounded, the plan stepped 1.0 m (sad) and the network held both toes
       // up: the lower toe's median height was 0.94 and 1.19 cm (real takes
       // 0.01-0.06). Bounded, the support toe still slid 1-3 cm up while the
@@ -342,18 +346,13 @@ TEST_CASE("shipped model: a slow style walked fast plants its feet: steps no lon
 // in which a toe moves faster than 1 m/s; the real takes 0.4 %); the
 // cleanup now keeps a fast toe off the floor (walk.cpp, swing_clearance).
 TEST_CASE("shipped model: fast walks keep their swinging toes off the floor", "[shipped][gait]") {
-  const mg::Model& m = shipped().model;
-  mg::Walker walker;
-  REQUIRE(walker.init(m).ok());
+  DrawnWalks walks;
   const struct {
     const char *style, *path;
     double speed;  // 0: natural
-  } walks[] = {{"angry", "corners", 0}, {"active", "circle", 1.8}, {"happy", "circle", 1.8}, {"normal", "line", 1.8}};
-  for (const auto& k : walks) {
-    std::vector<float> mix;
-    REQUIRE(mg::style_parse(m, k.style, &mix).ok());
-    mg::DrawnWalk d;
-    REQUIRE(mg::drawn_walk(m, walker, drawn_path(k.path), mg::StyleSpec{mix}, k.speed, 1, &d).ok());
+  } cases[] = {{"angry", "corners", 0}, {"active", "circle", 1.8}, {"happy", "circle", 1.8}, {"normal", "line", 1.8}};
+  for (const auto& k : cases) {
+    const mg::DrawnWalk d = walks.walk(k.style, k.path, k.speed);
     INFO(k.style << " on the " << k.path << " at " << d.speed << " m/s: toe scuff " << d.g30.scuff << " %, contact toe speed " << d.g30.contact_speed
                  << " cm/s, " << d.g30.spike_frames << " spike frames");
     CHECK(d.g30.scuff <= 0.4);
@@ -370,17 +369,14 @@ TEST_CASE("shipped model: fast walks keep their swinging toes off the floor", "[
 // it again on the export's spline, whose frames between lie lower: 1.9-2.4
 // cm at 30 fps for these three).
 TEST_CASE("shipped model: swinging toes clear the floor as high as the style's real ones", "[shipped][gait]") {
-  const mg::Model& m = shipped().model;
-  mg::Walker walker;
-  REQUIRE(walker.init(m).ok());
+  DrawnWalks walks;
+  const mg::Model& m = walks.m;
   for (const char* style : {"active", "feminine", "youthful"}) {
-    std::vector<float> mix;
-    REQUIRE(mg::style_parse(m, style, &mix).ok());
+    const std::vector<float> mix = walks.mix(style);
     const int s = static_cast<int>(std::max_element(mix.begin(), mix.end()) - mix.begin());
     const double real = m.gait[s].swing_clear;
     CHECK(real >= 0.02);  // the metadata holds it (2.8-2.9 cm)
-    mg::DrawnWalk d;
-    REQUIRE(mg::drawn_walk(m, walker, drawn_path("line"), mg::StyleSpec{mix}, 0, 1, &d).ok());
+    const mg::DrawnWalk d = walks.walk(style, "line", 0);
     mg::WalkFrames f30;
     REQUIRE(mg::walk_resample(d.walk, m.skeleton, 30, &f30).ok());
     std::vector<double> h;
@@ -403,18 +399,13 @@ TEST_CASE("shipped model: swinging toes clear the floor as high as the style's r
 // as it leaves and meets the floor, no steeper than a real foot (walk.cpp,
 // steep_toes): 1.3, 3.3, 2.0.
 TEST_CASE("shipped model: feet leave and meet the floor moving, not in place", "[shipped][gait]") {
-  const mg::Model& m = shipped().model;
-  mg::Walker walker;
-  REQUIRE(walker.init(m).ok());
+  DrawnWalks walks;
   const struct {
     const char* style;
     double speed, most;  // speed 0: natural; most: the hover allowed, %
-  } walks[] = {{"childish", 1.8, 3.0}, {"sad", 1.4, 5.0}, {"proud", 1.4, 3.5}};
-  for (const auto& k : walks) {
-    std::vector<float> mix;
-    REQUIRE(mg::style_parse(m, k.style, &mix).ok());
-    mg::DrawnWalk d;
-    REQUIRE(mg::drawn_walk(m, walker, drawn_path("line"), mg::StyleSpec{mix}, k.speed, 1, &d).ok());
+  } cases[] = {{"childish", 1.8, 3.0}, {"sad", 1.4, 5.0}, {"proud", 1.4, 3.5}};
+  for (const auto& k : cases) {
+    const mg::DrawnWalk d = walks.walk(k.style, "line", k.speed);
     INFO(k.style << " on the line at " << d.speed << " m/s: toe hover " << d.g30.hover << " %, contact toe speed " << d.g30.contact_speed << " cm/s");
     CHECK(d.g30.hover <= k.most);
     CHECK(d.g30.contact_speed <= 15.0);
@@ -426,14 +417,9 @@ TEST_CASE("shipped model: feet leave and meet the floor moving, not in place", "
 // pitched past 72 degrees): active, sad and musical on the line did in
 // 1.1-2.3 % of toe frames, their real takes' median in 0-0.5 %.
 TEST_CASE("shipped model: no foot on tiptoe", "[shipped][gait]") {
-  const mg::Model& m = shipped().model;
-  mg::Walker walker;
-  REQUIRE(walker.init(m).ok());
+  DrawnWalks walks;
   for (const char* style : {"active", "sad", "musical"}) {
-    std::vector<float> mix;
-    REQUIRE(mg::style_parse(m, style, &mix).ok());
-    mg::DrawnWalk d;
-    REQUIRE(mg::drawn_walk(m, walker, drawn_path("line"), mg::StyleSpec{mix}, 0, 1, &d).ok());
+    const mg::DrawnWalk d = walks.walk(style, "line", 0);
     INFO(style << " on the line at " << d.speed << " m/s: tiptoe " << d.g30.tiptoe << " %, contact toe speed " << d.g30.contact_speed << " cm/s");
     CHECK(d.g30.tiptoe == 0);
     CHECK(d.g30.contact_speed <= 15.0);
