@@ -364,12 +364,7 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
   std::vector<std::array<int, kBars>> style_miss(S);  // per style, walks missing each bar
   std::vector<int> style_walks(S, 0), style_all(S, 0);
   for (auto& misses : style_miss) misses.fill(0);
-  // Every walk's figures, its bounds and the bars it misses (walks.csv).
-  std::string csv =
-      "style,path,speed_mps,natural,seed,repetition_cm,cadence,real_cadence,knee_deg,real_knee_deg,toe_still_pct,real_toe_still_pct,"
-      "contact_speed_cms,spike_frames,accel_p99_30fps,accel_p99_15fps,closest_repetition_cm,real_closest_repetition_cm,penetration_cm,"
-      "real_penetration_max_cm,float_cm,real_float_max_cm,real_knee_median_deg,scuff_pct,real_scuff_max_pct,hover_pct,real_hover_max_pct,"
-      "tiptoe_pct,real_tiptoe_max_pct,misses\n";
+  std::string csv;  // every walk's figures, its bounds and the bars it misses (walks.csv)
   for (const Row& r : rows) {
     const GaitMeasures &g = r.w.g15, &g30 = r.w.g30;
     const int s = r.style;
@@ -392,13 +387,37 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
     std::string miss;
     for (int b = 0; b < kBars; ++b)
       if (!ok[b]) miss += (miss.empty() ? "" : " ") + std::to_string(b + 1);
-    const double fig[] = {g.repetition, g30.cadence, real_cadence_at(s, r.speed), g30.knee_range, real_knee_at(s, r.speed),
-                          100 * g30.toe_still, real_still_at(s, r.speed), g30.contact_speed, double(g30.spike_frames), g30.accel_p99,
-                          g.accel_p99, g.closest_repetition, real[s].crep.median(), g30.penetration, real[s].pen.max(),
-                          g30.float_height, real[s].flt.max(), real[s].knee.median(), g30.scuff, real[s].scuff.max(),
-                          g30.hover, real[s].hover.max(), g30.tiptoe, real[s].tiptoe.max()};
+    const std::pair<const char*, double> fig[] = {{"repetition_cm", g.repetition},
+                                                  {"cadence", g30.cadence},
+                                                  {"real_cadence", real_cadence_at(s, r.speed)},
+                                                  {"knee_deg", g30.knee_range},
+                                                  {"real_knee_deg", real_knee_at(s, r.speed)},
+                                                  {"toe_still_pct", 100 * g30.toe_still},
+                                                  {"real_toe_still_pct", real_still_at(s, r.speed)},
+                                                  {"contact_speed_cms", g30.contact_speed},
+                                                  {"spike_frames", double(g30.spike_frames)},
+                                                  {"accel_p99_30fps", g30.accel_p99},
+                                                  {"accel_p99_15fps", g.accel_p99},
+                                                  {"closest_repetition_cm", g.closest_repetition},
+                                                  {"real_closest_repetition_cm", real[s].crep.median()},
+                                                  {"penetration_cm", g30.penetration},
+                                                  {"real_penetration_max_cm", real[s].pen.max()},
+                                                  {"float_cm", g30.float_height},
+                                                  {"real_float_max_cm", real[s].flt.max()},
+                                                  {"real_knee_median_deg", real[s].knee.median()},
+                                                  {"scuff_pct", g30.scuff},
+                                                  {"real_scuff_max_pct", real[s].scuff.max()},
+                                                  {"hover_pct", g30.hover},
+                                                  {"real_hover_max_pct", real[s].hover.max()},
+                                                  {"tiptoe_pct", g30.tiptoe},
+                                                  {"real_tiptoe_max_pct", real[s].tiptoe.max()}};
+    if (csv.empty()) {
+      csv = "style,path,speed_mps,natural,seed";
+      for (const auto& f : fig) csv += std::string(",") + f.first;
+      csv += ",misses\n";
+    }
     csv += d.styles[s] + "," + r.path + "," + fmt(r.speed, 2) + "," + (r.natural ? "1" : "0") + "," + std::to_string(r.seed);
-    for (double x : fig) csv += "," + fmt(x, 3);
+    for (const auto& f : fig) csv += "," + fmt(f.second, 3);
     csv += "," + miss + "\n";
   }
   MG_TRY(file_write_atomic(out + "/walks.csv", csv));

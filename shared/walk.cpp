@@ -314,8 +314,6 @@ bool swing_clearance(const GaitJoints& gj, int side, const std::vector<uint8_t>&
       restore(), pitch(scale);
       return pitched;
     };
-    // A lift that would accelerate the leg past kLiftAccel, faster than
-    // before, goes a quarter less high each time, or not at all.
     for (double scale = 1; raise(scale) > std::max(kLiftAccel, before); scale -= 0.25) {
       restore();
       if (scale <= 0.25) return;
