@@ -284,7 +284,8 @@ bool swing_clearance(const GaitJoints& gj, int side, const std::vector<uint8_t>&
   // would accelerate the leg past kSwingAccel, faster than before and than
   // the lift does (pitching always: angry at 1.9 m/s on the corners, a toe
   // at 135 m/s^2 at 30 fps). A run whose calmer way still accelerates the
-  // leg past kLiftAccel, and faster than before, is lifted a quarter less
+  // leg past kLiftAccel (a margin under the 100 m/s^2 of a spike frame),
+  // and faster than before, is lifted a quarter less
   // each time, or not at all: the wide model's active (clearance 2.7 cm)
   // had a toe at 104 m/s^2 at 30 fps where the export's half clearance
   // pitched a swing that dipped to 1.3 cm. mg eval: the default model
