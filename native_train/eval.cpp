@@ -368,8 +368,9 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
   for (const Row& r : rows) {
     const GaitMeasures &g = r.w.g15, &g30 = r.w.g30;
     const int s = r.style;
-    const bool ok[] = {g.repetition >= 2, g30.steps >= 4 && std::fabs(g30.cadence / real_cadence_at(s, r.speed) - 1) <= 0.25,
-                       g30.knee_range >= 0.7 * real_knee_at(s, r.speed), 100 * g30.toe_still >= 0.6 * real_still_at(s, r.speed),
+    const double cadence_at = real_cadence_at(s, r.speed), knee_at = real_knee_at(s, r.speed), still_at = real_still_at(s, r.speed);
+    const bool ok[] = {g.repetition >= 2, g30.steps >= 4 && std::fabs(g30.cadence / cadence_at - 1) <= 0.25,
+                       g30.knee_range >= 0.7 * knee_at, 100 * g30.toe_still >= 0.6 * still_at,
                        g30.contact_speed <= 15, g30.spike_frames == 0, g30.accel_p99 <= 1.3 * g.accel_p99,
                        g.closest_repetition >= 0.7 * real[s].crep.median(), g30.penetration <= real[s].pen.max(),
                        g30.float_height <= real[s].flt.max(), g30.knee_range >= 0.7 * real[s].knee.median(),
@@ -389,11 +390,11 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
       if (!ok[b]) miss += (miss.empty() ? "" : " ") + std::to_string(b + 1);
     const std::pair<const char*, double> fig[] = {{"repetition_cm", g.repetition},
                                                   {"cadence", g30.cadence},
-                                                  {"real_cadence", real_cadence_at(s, r.speed)},
+                                                  {"real_cadence", cadence_at},
                                                   {"knee_deg", g30.knee_range},
-                                                  {"real_knee_deg", real_knee_at(s, r.speed)},
+                                                  {"real_knee_deg", knee_at},
                                                   {"toe_still_pct", 100 * g30.toe_still},
-                                                  {"real_toe_still_pct", real_still_at(s, r.speed)},
+                                                  {"real_toe_still_pct", still_at},
                                                   {"contact_speed_cms", g30.contact_speed},
                                                   {"spike_frames", double(g30.spike_frames)},
                                                   {"accel_p99_30fps", g30.accel_p99},
