@@ -272,7 +272,7 @@ void train_take_spreads(const TrainData& td, const Skeleton& sk, double fps, std
   const int S = static_cast<int>(gait->size());
   // (log speed, log cadence), (log speed, lean in degrees), (log speed, log arm swing)
   StyleGroups cadence(S), lean(S), swing(S);
-  std::vector<std::vector<double>> step_cv(S), swing_heights(S);
+  std::vector<std::vector<double>> step_cv(S), swing_heights(S), mid_swings(S);
   for (const TrainData::Entry& e : td.entries) {
     double v = 0, cad = 0;
     if (e.style >= S || !take_gait(e, fps, &v, &cad)) continue;
@@ -282,6 +282,7 @@ void train_take_spreads(const TrainData& td, const Skeleton& sk, double fps, std
     swing[e.style].push_back({std::log(v), std::log(std::max(g.arm_swing, 1.0))});
     if (std::isfinite(g.step_cv)) step_cv[e.style].push_back(g.step_cv);
     gait_swing_heights(sk, e.world.data(), e.frames, fps, &swing_heights[e.style]);
+    gait_swing_heights(sk, e.world.data(), e.frames, fps, &mid_swings[e.style], kSwingFast);
   }
   // Slopes fitted within styles over these takes, as mg eval puts takes at one speed.
   const std::vector<double> cadence_sd = within_style_sd(cadence, within_style_slope(cadence, 0.2, 1.0, 0.5)),
@@ -297,6 +298,9 @@ void train_take_spreads(const TrainData& td, const Skeleton& sk, double fps, std
     std::vector<double>& h = swing_heights[s];  // its 5th percentile
     if (!h.empty()) std::nth_element(h.begin(), h.begin() + h.size() / 20, h.end());
     (*gait)[s].swing_clear = h.empty() ? 0 : std::clamp(h[h.size() / 20], 0.0, 0.2);
+    std::vector<double>& mid = mid_swings[s];  // its lower quartile (GaitMeasures::swing_height)
+    if (!mid.empty()) std::nth_element(mid.begin(), mid.begin() + mid.size() / 4, mid.end());
+    (*gait)[s].swing_height = mid.empty() ? 0 : std::clamp(mid[mid.size() / 4], 0.0, 0.3);
   }
 }
 

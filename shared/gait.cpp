@@ -151,7 +151,7 @@ double foot_pitch(Vec3 ankle, Vec3 toe) {
   return std::atan2(-d.y, std::hypot(d.x, d.z)) * 180 / kPi;
 }
 
-void gait_swing_heights(const Skeleton& sk, const Vec3* p, int T, double fps, std::vector<double>* heights) {
+void gait_swing_heights(const Skeleton& sk, const Vec3* p, int T, double fps, std::vector<double>* heights, double min_speed) {
   const int J = sk.size();
   GaitJoints gj = gait_joints(sk);
   if (T < 2 || !gj.ok) return;
@@ -159,7 +159,7 @@ void gait_swing_heights(const Skeleton& sk, const Vec3* p, int T, double fps, st
     for (int t = 0; t < T; ++t) {
       const int a0 = std::max(t - 1, 0), a1 = std::min(t + 1, T - 1), toe = gj.toe[k];
       const Vec3 v = (p[static_cast<size_t>(a1) * J + toe] - p[static_cast<size_t>(a0) * J + toe]) * (fps / (a1 - a0));
-      if (std::hypot(v.x, v.z) > kScuffSpeed) heights->push_back(p[static_cast<size_t>(t) * J + toe].y);
+      if (std::hypot(v.x, v.z) > min_speed) heights->push_back(p[static_cast<size_t>(t) * J + toe].y);
     }
 }
 
@@ -239,6 +239,9 @@ GaitMeasures gait_measure(const Skeleton& sk, const Vec3* p, int T, double fps, 
   std::vector<double> fast;  // the heights of toes faster than kScuffSpeed
   gait_swing_heights(sk, p, T, fps, &fast);
   m.scuff = fast.empty() ? 0.0 : 100.0 * std::count_if(fast.begin(), fast.end(), [](double y) { return y < kScuffHeight; }) / fast.size();
+  std::vector<double> mid;
+  gait_swing_heights(sk, p, T, fps, &mid, kSwingFast);
+  m.swing_height = mid.empty() ? NAN : 100 * percentile(mid, 0.25);
   m.hover = 100.0 * hover_frames / (2.0 * T);
   m.tiptoe = 100.0 * tiptoe_frames / (2.0 * T);
   double pen = 0;

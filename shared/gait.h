@@ -65,6 +65,9 @@ struct GaitStyle {
   // m: how high its swinging toes stay, the 5th percentile of the takes'
   // toe height while a toe moves faster than kScuffSpeed (0: not known).
   double swing_clear = 0;
+  // m: how high its swings go, GaitMeasures::swing_height of its takes
+  // pooled (0: not known).
+  double swing_height = 0;
   // When each foot is planted: per foot (left, right) and phase bin
   // (kStanceBins per cycle, bin 0 from phase 0), the share of the real
   // takes' frames the foot is planted in (its toe under 2 cm, slower than
@@ -125,6 +128,8 @@ constexpr double kRepeatMinSeconds = 0.25, kRepeatMaxSeconds = 2.7;
 // A swinging toe on the floor: the Bandai-Namco takes' toes are lower than
 // this in 0.4 % of the frames they move faster than this (m, m/s).
 constexpr double kScuffHeight = 0.0025, kScuffSpeed = 1.0;
+// m/s: a toe in mid-swing (GaitMeasures::swing_height).
+constexpr double kSwingFast = 2.0;
 // A foot raised in place: a toe this high (m) moving slower than this
 // horizontally (m/s). The Bandai-Namco takes: 0-2.2 % of toe frames per
 // style (pooled over takes), the lift in place the cleanup had made 0.4-8 %.
@@ -151,6 +156,7 @@ struct GaitMeasures {
   double contact_share = 0;  // share of frames a toe is within 3 cm of the floor
   double penetration = 0;    // cm: mean depth of the lowest toe below the floor
   double float_height = 0;   // cm: median height of the lower toe above the floor
+  double swing_height = 0;   // cm: the lower quartile of the toes' height while they move faster than kSwingFast (how high swings go; NaN: none)
   double scuff = 0;          // %: of the frames a toe moves faster than kScuffSpeed (horizontally), those it is lower than kScuffHeight (a swing dragging on the floor)
   double tiptoe = 0;         // %: of the toe frames, those a toe is under kTiptoeHeight with its foot pitched past kMaxFootPitch
   double hover = 0;          // %: of the toe frames (both toes), those a toe is kHoverLow-kHoverHigh up moving slower than kHoverSpeed horizontally
@@ -167,7 +173,7 @@ struct GaitMeasures {
 };
 GaitMeasures gait_measure(const Skeleton& s, const Vec3* positions, int frames, double fps, int repeat_lag);
 // Appends to heights each frame's toe height (m, both toes) where that toe
-// moves faster than kScuffSpeed horizontally (GaitStyle::swing_clear).
-void gait_swing_heights(const Skeleton& s, const Vec3* positions, int frames, double fps, std::vector<double>* heights);
+// moves faster than min_speed horizontally (GaitStyle::swing_clear).
+void gait_swing_heights(const Skeleton& s, const Vec3* positions, int frames, double fps, std::vector<double>* heights, double min_speed = kScuffSpeed);
 
 }  // namespace mg

@@ -216,20 +216,27 @@ void retime_swing(const GaitJoints& gj, int side, Vec3* positions, int J, double
   for (int k = 1; k < n; ++k) P(a + k, knee) = kn[k], P(a + k, ankle) = an[k], P(a + k, toe) = to[k];
 }
 
-// need (one value per frame at fps) dilated over +-r frames (max), r =
-// fps / 15 (one generated frame), then triangle-averaged over as many:
-// never below need, and smooth.
-std::vector<double> dilate_smooth(const std::vector<double>& need, double fps) {
-  const int T = static_cast<int>(need.size()), r = std::max(1, static_cast<int>(std::lround(fps / 15)));
-  std::vector<double> wide(T, 0.0), out(T, 0.0);
-  for (int f = 0; f < T; ++f)
-    for (int k = std::max(f - r, 0); k <= std::min(f + r, T - 1); ++k) wide[f] = std::max(wide[f], need[k]);
+// v (one value per frame at fps) averaged over a triangle of +-r frames, r
+// = fps / 15 (one generated frame).
+std::vector<double> triangle_smooth(const std::vector<double>& v, double fps) {
+  const int T = static_cast<int>(v.size()), r = std::max(1, static_cast<int>(std::lround(fps / 15)));
+  std::vector<double> out(T, 0.0);
   for (int f = 0; f < T; ++f) {
     double sum = 0, wsum = 0;
-    for (int k = std::max(f - r, 0); k <= std::min(f + r, T - 1); ++k) sum += (r + 1 - std::abs(k - f)) * wide[k], wsum += r + 1 - std::abs(k - f);
+    for (int k = std::max(f - r, 0); k <= std::min(f + r, T - 1); ++k) sum += (r + 1 - std::abs(k - f)) * v[k], wsum += r + 1 - std::abs(k - f);
     out[f] = sum / wsum;
   }
   return out;
+}
+
+// need dilated over +-r frames (max), then triangle-averaged over as many:
+// never below need, and smooth.
+std::vector<double> dilate_smooth(const std::vector<double>& need, double fps) {
+  const int T = static_cast<int>(need.size()), r = std::max(1, static_cast<int>(std::lround(fps / 15)));
+  std::vector<double> wide(T, 0.0);
+  for (int f = 0; f < T; ++f)
+    for (int k = std::max(f - r, 0); k <= std::min(f + r, T - 1); ++k) wide[f] = std::max(wide[f], need[k]);
+  return triangle_smooth(wide, fps);
 }
 
 // Calls f(a, b) for each run [a, b) of frames where v is above zero.
@@ -243,6 +250,43 @@ void for_each_run(const std::vector<double>& v, F f) {
     f(a, b);
     a = b;
   }
+}
+
+// Swings as high as the style's: the network's swings stayed lower than its
+// style's real ones (of the toe frames faster than kSwingFast, under 3 cm:
+// active 19 %, real 3; feminine 26, real 7; youthful 25, real 8; default
+// model, drawn walks at natural speed), a foot skimming the floor. The
+// raise of a foot is its style's real swing height (GaitStyle::swing_height)
+// less its own (GaitMeasures::swing_height over its frames outside
+// contacts), within 0 .. kMaxSwingRaise; 0 with fewer than kMinSwingFrames
+// such frames. swing_clearance adds it to every fast toe, faded in from
+// kScuffSpeed to kSwingFast and out below kLiftSpeed, so lift-off and
+// landing keep their heights; at the generated rate and again after
+// resampling (the spline and the re-timing left the swing 1 cm under
+// the target at 30 fps). mg eval, default model: swing height within the
+// style's real takes 206 -> 443 of 448 walks, toes under 3 cm 1 % (active),
+// 4 % (feminine), 7 % (youthful); knee range 446 -> 447, strides 433 ->
+// 432, scuff 447 -> 446, hover 263 -> 262, style accuracy 94.1 -> 94.4 %;
+// wide: swing height 305 -> 605 of 672, contact speed 634 -> 639, knee
+// range 657 -> 662, strides 580 -> 584, hover 363 -> 354, tiptoe 613 ->
+// 617, accuracy 67.3 -> 66.2 %. Dilated like the clearance: hover 263 ->
+// 223 (lifting toes next to a contact); measured before the locks: the
+// cleanup lowered the swings after it; a cap of 3 cm: marching (real
+// 24.5 cm) 15 walks fewer.
+constexpr double kMaxSwingRaise = 0.05;
+constexpr int kMinSwingFrames = 8;
+double swing_raise(const GaitJoints& gj, int side, const std::vector<uint8_t>& contact, const Vec3* positions, int T, int J, double fps, double target) {
+  if (!(target > 0)) return 0;
+  auto P = [&](int f) { return positions[static_cast<size_t>(f) * J + gj.toe[side]]; };
+  std::vector<double> h;
+  for (int f = 0; f < T; ++f) {
+    const int a = std::max(f - 1, 0), b = std::min(f + 1, T - 1);
+    const Vec3 v = (P(b) - P(a)) * (fps / std::max(b - a, 1));
+    if (!contact[f] && std::hypot(v.x, v.z) > kSwingFast) h.push_back(P(f).y);
+  }
+  if (static_cast<int>(h.size()) < kMinSwingFrames) return 0;
+  std::nth_element(h.begin(), h.begin() + h.size() / 4, h.end());
+  return std::clamp(target - h[h.size() / 4], 0.0, kMaxSwingRaise);
 }
 
 // A swinging toe keeps off the floor: in the Bandai-Namco takes a toe
@@ -266,18 +310,23 @@ void for_each_run(const std::vector<double>& v, F f) {
 // than 2 m/s, 30-39 % under 3 cm; real 3-28 %). mg eval, default model:
 // scuff 446 -> 447 and tiptoe 445 -> 446 of 448 walks, drawn-path style
 // accuracy 93.4 -> 94.1 %, the rest unchanged. (kSwingClearance: walk.h.)
-bool swing_clearance(const GaitJoints& gj, int side, const std::vector<uint8_t>& contact, Vec3* positions, int T, int J, double fps, double clear) {
+// Then each fast toe is raised by `raise` (see swing_raise) the same way.
+bool swing_clearance(const GaitJoints& gj, int side, const std::vector<uint8_t>& contact, Vec3* positions, int T, int J, double fps, double clear,
+                     double raise) {
   auto P = [&](int f, int j) -> Vec3& { return positions[static_cast<size_t>(f) * J + j]; };
   const int knee = gj.knee[side], ankle = gj.ankle[side], toe = gj.toe[side];
-  std::vector<double> need(T, 0.0);
+  auto smooth = [](double x) { x = std::clamp(x, 0.0, 1.0); return x * x * (3 - 2 * x); };
+  std::vector<double> need(T, 0.0), up(T, 0.0), lifting(T, 0.0);
   for (int f = 0; f < T; ++f) {
     if (contact[f]) continue;
     const int a = std::max(f - 1, 0), b = std::min(f + 1, T - 1);
     const Vec3 v = (P(b, toe) - P(a, toe)) * (fps / std::max(b - a, 1));
-    const double x = std::clamp((std::hypot(v.x, v.z) - kLiftSpeed) / kLiftSpeed, 0.0, 1.0);
-    need[f] = std::max(0.0, clear * x * x * (3 - 2 * x) - P(f, toe).y);
+    const double speed = std::hypot(v.x, v.z);
+    lifting[f] = smooth((speed - kLiftSpeed) / kLiftSpeed);
+    need[f] = std::max(0.0, clear * lifting[f] - P(f, toe).y);
+    up[f] = raise * smooth((speed - kScuffSpeed) / (kSwingFast - kScuffSpeed));
   }
-  const std::vector<double> lift = dilate_smooth(need, fps);
+  const std::vector<double> clearance = dilate_smooth(need, fps);
   // Each run of lifted frames by raise_toe (a knee near straight, as at the
   // end of a swing, keeps its extension: lifting the leg always cost the
   // wide model 7 walks of knee range), or by lifting the leg where the pitch
@@ -293,34 +342,44 @@ bool swing_clearance(const GaitJoints& gj, int side, const std::vector<uint8_t>&
   // spike-free walks 662 -> 664 of 672, strides 577 -> 580, scuff 658 -> 654.
   bool moved = false;
   std::vector<Vec3> saved;
-  for_each_run(lift, [&](int a, int b) {
-    const int lo = std::max(a - 2, 0), hi = std::min(b + 1, T - 1);  // the frames whose acceleration the lift moves: a - 1 .. b
-    const double before = peak_accel(positions, J, fps, lo, hi, {knee, ankle, toe});
-    saved.clear();
-    for (int f = a; f < b; ++f) saved.insert(saved.end(), {P(f, knee), P(f, ankle), P(f, toe)});
-    auto restore = [&] {
-      for (int f = a; f < b; ++f) P(f, knee) = saved[3 * (f - a)], P(f, ankle) = saved[3 * (f - a) + 1], P(f, toe) = saved[3 * (f - a) + 2];
-    };
-    auto pitch = [&](double scale) {
-      for (int f = a; f < b; ++f) raise_toe(gj, side, &P(f, 0), P(f, toe).y + scale * lift[f]);
-    };
-    auto raise = [&](double scale) {  // the calmer of the two ways; the peak it leaves
-      pitch(scale);
-      const double pitched = peak_accel(positions, J, fps, lo, hi, {knee, ankle, toe});
-      if (pitched <= kSwingAccel || pitched <= before) return pitched;
-      restore();
-      for (int f = a; f < b; ++f) leg_move(gj, side, &P(f, 0), Vec3{0, scale * lift[f], 0});
-      const double lifted = peak_accel(positions, J, fps, lo, hi, {knee, ankle, toe});
-      if (lifted < pitched) return lifted;
-      restore(), pitch(scale);
-      return pitched;
-    };
-    for (double scale = 1; raise(scale) > std::max(kLiftAccel, before); scale -= 0.25) {
-      restore();
-      if (scale <= 0.25) return;
-    }
-    moved = true;
-  });
+  auto lift_runs = [&](const std::vector<double>& lift) {
+    for_each_run(lift, [&](int a, int b) {
+      const int lo = std::max(a - 2, 0), hi = std::min(b + 1, T - 1);  // the frames whose acceleration the lift moves: a - 1 .. b
+      const double before = peak_accel(positions, J, fps, lo, hi, {knee, ankle, toe});
+      saved.clear();
+      for (int f = a; f < b; ++f) saved.insert(saved.end(), {P(f, knee), P(f, ankle), P(f, toe)});
+      auto restore = [&] {
+        for (int f = a; f < b; ++f) P(f, knee) = saved[3 * (f - a)], P(f, ankle) = saved[3 * (f - a) + 1], P(f, toe) = saved[3 * (f - a) + 2];
+      };
+      auto pitch = [&](double scale) {
+        for (int f = a; f < b; ++f) raise_toe(gj, side, &P(f, 0), P(f, toe).y + scale * lift[f]);
+      };
+      auto calmer = [&](double scale) {  // the calmer of the two ways; the peak it leaves
+        pitch(scale);
+        const double pitched = peak_accel(positions, J, fps, lo, hi, {knee, ankle, toe});
+        if (pitched <= kSwingAccel || pitched <= before) return pitched;
+        restore();
+        for (int f = a; f < b; ++f) leg_move(gj, side, &P(f, 0), Vec3{0, scale * lift[f], 0});
+        const double lifted = peak_accel(positions, J, fps, lo, hi, {knee, ankle, toe});
+        if (lifted < pitched) return lifted;
+        restore(), pitch(scale);
+        return pitched;
+      };
+      for (double scale = 1; calmer(scale) > std::max(kLiftAccel, before); scale -= 0.25) {
+        restore();
+        if (scale <= 0.25) return;
+      }
+      moved = true;
+    });
+  };
+  std::vector<double> y0(T);
+  for (int f = 0; f < T; ++f) y0[f] = P(f, toe).y;
+  lift_runs(clearance);
+  if (raise > 0) {  // then the raise (swing_raise), on its own: what the clearance lifted counts
+    up = triangle_smooth(up, fps);
+    for (int f = 0; f < T; ++f) up[f] = std::max(0.0, y0[f] + up[f] * lifting[f] - P(f, toe).y);
+    lift_runs(up);
+  }
   return moved;
 }
 
@@ -579,6 +638,7 @@ void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w) {
   if (!opt.foot_cleanup) return;
   w->cleaned = true;
   w->swing_clear = std::max(kSwingClearance, opt.gait.gait.swing_clear);
+  w->swing_height = opt.gait.gait.swing_height;
   for (int side = 0; side < 2; ++side) {
     const int toe = gj.toe[side];
     const std::vector<double>& speed = speeds[side];
@@ -628,7 +688,8 @@ void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w) {
     }
     steep_toes(gj, side, w->positions.data(), T, J, w->fps);
     flat_tiptoes(gj, side, w->positions.data(), T, J, w->fps);
-    swing_clearance(gj, side, planted[side], w->positions.data(), T, J, w->fps, w->swing_clear);  // planted: the contacts' frames
+    const double raise = swing_raise(gj, side, planted[side], w->positions.data(), T, J, w->fps, w->swing_height);
+    swing_clearance(gj, side, planted[side], w->positions.data(), T, J, w->fps, w->swing_clear, raise);  // planted: the contacts' frames
     for (size_t i = 0; i + 1 < seg.size(); ++i) retime_swing(gj, side, w->positions.data(), J, w->fps, seg[i].second - 1, seg[i + 1].first);
   }
   ease_arms(s, w->positions.data(), T, J, w->fps);
@@ -823,7 +884,8 @@ Status walk_resample(const Walk& w, const Skeleton& s, double out_fps, WalkFrame
             const int a = std::min(static_cast<int>(src), n - 1), b = std::min(a + 1, n - 1);
             c[f] = w.contact[static_cast<size_t>(a) * 2 + side] || w.contact[static_cast<size_t>(b) * 2 + side];
           }
-          moved |= swing_clearance(gj, side, c, r.positions.data(), r.frames, J, out_fps, w.swing_clear / 2);
+          const double raise = swing_raise(gj, side, c, r.positions.data(), r.frames, J, out_fps, w.swing_height);
+          moved |= swing_clearance(gj, side, c, r.positions.data(), r.frames, J, out_fps, w.swing_clear / 2, raise);
           moved |= flat_tiptoes(gj, side, r.positions.data(), r.frames, J, out_fps);
         }
       moved |= feet_above_floor(gj, r.positions.data(), r.frames, J);

@@ -391,6 +391,28 @@ TEST_CASE("shipped model: swinging toes clear the floor as high as the style's r
   }
 }
 
+// The network's swings stayed lower than the style's real ones (a foot
+// skimming the floor): of the toe frames faster than 2 m/s, 19-26 % under 3
+// cm for active, feminine and youthful (real 3-8 %); the cleanup now raises
+// them to the style's swing height (walk.cpp, swing_raise).
+TEST_CASE("shipped model: swings go as high as the style's real ones", "[shipped][gait]") {
+  for (const char* model : {"default", "wide"}) {
+    DrawnWalks walks(model);
+    for (const char* style : {"active", "feminine", "youthful"})
+      for (const char* path : {"line", "circle"}) {
+        const std::vector<float> mix = walks.mix(style);
+        const int s = static_cast<int>(std::max_element(mix.begin(), mix.end()) - mix.begin());
+        const double real = 100 * walks.m.gait[s].swing_height;
+        CHECK(real >= 3);  // the metadata holds it (3.7-4.8 cm)
+        const mg::DrawnWalk d = walks.walk(style, path, 0);
+        INFO(model << " " << style << " on the " << path << ": swing height " << d.g30.swing_height << " cm, real " << real << " cm; "
+                   << d.g30.spike_frames << " spike frames, hover " << d.g30.hover << " %");
+        CHECK(d.g30.swing_height >= 0.95 * real);
+        CHECK(d.g30.spike_frames == 0);
+      }
+  }
+}
+
 // The cleanup lifted feet straight up and lowered them in place (its lock
 // holds a lifting toe's ground position): mg eval's toe hover, the share of
 // toe frames a toe is 2-6 cm up moving slower than 20 cm/s, was 9.1 % for
