@@ -173,7 +173,7 @@ struct Agg {
 };
 
 struct GaitAgg {
-  Agg speed, cadence, cadence_speed, knee, still, cspeed, spikes, acc, rep, crep, swing, lean, pen, flt, scuff, hover, tiptoe, lift;
+  Agg speed, cadence, cadence_speed, knee, still, cspeed, spikes, acc, rep, crep, swing, lean, pen, flt, scuff, hover, tiptoe, lift, ankle;
   void add(const GaitMeasures& g) {
     speed.add(g.speed);
     if (g.steps >= 4) cadence.add(g.cadence), cadence_speed.add(g.speed);  // cadence and the speed of the same takes
@@ -192,6 +192,7 @@ struct GaitAgg {
     hover.add(g.hover);
     tiptoe.add(g.tiptoe);
     lift.add(g.swing_height);  // NaN (no fast toe) left out
+    ankle.add(g.ankle_low);
   }
 };
 
@@ -362,7 +363,8 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
                 {"swinging toes off the floor: toe scuff at 30 fps <= the style's real takes' (largest)"},
                 {"feet leave and meet the floor moving: toe hover at 30 fps <= the style's real takes' (largest)"},
                 {"no foot on tiptoe: tiptoe share at 30 fps <= the style's real takes' (largest)"},
-                {"swings as high as real ones: swing height at 30 fps >= the style's real takes' (lowest)"}};
+                {"swings as high as real ones: swing height at 30 fps >= the style's real takes' (lowest)"},
+                {"heels above the floor: ankle height (1st percentile) at 30 fps >= the style's real takes' (lowest)"}};
   constexpr int kBars = sizeof(bars) / sizeof(bars[0]);
   std::vector<std::array<int, kBars>> style_miss(S);  // per style, walks missing each bar
   std::vector<int> style_walks(S, 0), style_all(S, 0);
@@ -378,7 +380,7 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
                        g.closest_repetition >= 0.7 * real[s].crep.median(), g30.penetration <= real[s].pen.max(),
                        g30.float_height <= real[s].flt.max(), g30.knee_range >= 0.7 * real[s].knee.median(),
                        g30.scuff <= real[s].scuff.max(), g30.hover <= real[s].hover.max(), g30.tiptoe <= real[s].tiptoe.max(),
-                       !(g30.swing_height < real[s].lift.min())};  // a walk without a fast toe has no swing to judge
+                       !(g30.swing_height < real[s].lift.min()), g30.ankle_low >= real[s].ankle.min()};  // a walk without a fast toe has no swing to judge
     static_assert(sizeof(ok) / sizeof(ok[0]) == kBars, "one test per bar");
     bool all_ok = true;
     for (int b = 0; b < kBars; ++b) {
@@ -417,7 +419,9 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
                                                   {"tiptoe_pct", g30.tiptoe},
                                                   {"real_tiptoe_max_pct", real[s].tiptoe.max()},
                                                   {"swing_height_cm", g30.swing_height},
-                                                  {"real_swing_height_min_cm", real[s].lift.min()}};
+                                                  {"real_swing_height_min_cm", real[s].lift.min()},
+                                                  {"ankle_low_cm", g30.ankle_low},
+                                                  {"real_ankle_low_min_cm", real[s].ankle.min()}};
     if (csv.empty()) {
       csv = "style,path,speed_mps,natural,seed";
       for (const auto& f : fig) csv += std::string(",") + f.first;
@@ -437,7 +441,7 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
   r += " m/s. Each walk is measured as exported at 30 fps (cleanup on), with the same code that measures the real clips (`shared/gait.h`): "
        "cadence from the fore-aft extremes of the feet, knee flexion range (p95 - p5), the share of frames a toe moves slower than 15 cm/s, "
        "the median horizontal toe speed while the toe is within 3 cm of the floor (height only: no speed gate), frames with a joint accelerating past 100 m/s^2, "
-       "the acceleration p99 at 30 fps and at the generated 15 fps, floor penetration (the mean depth of the lower toe below the floor) and toe float (the median height of the lower toe), toe scuff (of the frames a toe moves faster than " + fmt(kScuffSpeed, 0) + " m/s, the share it is within " + fmt(100 * kScuffHeight, 2) + " cm of the floor: a swing dragging along it), toe hover (the share of toe frames a toe is " + fmt(100 * kHoverLow, 0) + "-" + fmt(100 * kHoverHigh, 0) + " cm up moving slower than " + fmt(100 * kHoverSpeed, 0) + " cm/s horizontally: a foot lifted or lowered in place), tiptoe (the share of toe frames a toe is under " + fmt(100 * kTiptoeHeight, 0) + " cm with the foot, ankle to toe, pitched more than " + fmt(kMaxFootPitch, 0) + " degrees down), swing height (the lower quartile of a toe's height while it moves faster than " + fmt(kSwingFast, 0) + " m/s: how high swings go; a foot skimming the floor is low), and self-repetition: the median over frames of the largest root-relative joint move between t and t + " +
+       "the acceleration p99 at 30 fps and at the generated 15 fps, floor penetration (the mean depth of the lower toe below the floor) and toe float (the median height of the lower toe), toe scuff (of the frames a toe moves faster than " + fmt(kScuffSpeed, 0) + " m/s, the share it is within " + fmt(100 * kScuffHeight, 2) + " cm of the floor: a swing dragging along it), toe hover (the share of toe frames a toe is " + fmt(100 * kHoverLow, 0) + "-" + fmt(100 * kHoverHigh, 0) + " cm up moving slower than " + fmt(100 * kHoverSpeed, 0) + " cm/s horizontally: a foot lifted or lowered in place), tiptoe (the share of toe frames a toe is under " + fmt(100 * kTiptoeHeight, 0) + " cm with the foot, ankle to toe, pitched more than " + fmt(kMaxFootPitch, 0) + " degrees down), swing height (the lower quartile of a toe's height while it moves faster than " + fmt(kSwingFast, 0) + " m/s: how high swings go; a foot skimming the floor is low), ankle height (the 1st percentile of the ankles' height: a foot turned heel-down past flat, its heel through the floor, is low), and self-repetition: the median over frames of the largest root-relative joint move between t and t + " +
        std::to_string(lag) + " generated frames (the network's time multiple), and the closest self-repetition: the same at the lag between " + fmt(kRepeatMinSeconds, 2) + " and " + fmt(kRepeatMaxSeconds, 1) + " s where it is smallest (strides that are copies of each other give near 0; real strides never repeat exactly). Real clips: every Bandai-Namco take (train and test), as captured (at the dataset's " + fmt(d.fps, 0) + " fps). "
        "The real style's cadence at another speed is its median cadence times (v / its median speed)^" + fmt(beta, 2) +
        ", its knee flexion range its median range times (v / its median speed)^" + fmt(knee_beta, 2) +
@@ -472,8 +476,8 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
        std::to_string(total) + " walks).\n\n";
   auto cell = [](double gen, double real, int prec) { return fmt(gen, prec) + " / " + fmt(real, prec); };
   auto table = [&](const std::string& path, bool natural, const std::string& title) {
-    std::string t = "### " + title + "\n\nGenerated / real. Cadence in steps/s, knee in degrees, toe-still in %, contact toe speed in cm/s, acceleration p99 at 30 fps in m/s^2 (its ratio to the 15 fps figure), penetration and float in cm (real: the median take), toe scuff, hover and tiptoe in %, swing height in cm, repetition and closest self-repetition (at its lag) in cm, trajectory error in cm.\n\n"
-                    "| style | speed m/s | cadence | knee range | toe still | contact speed | spike frames | accel p99 (30/15) | penetration | float | scuff | hover | tiptoe | swing height | repetition | closest repetition | trajectory |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+    std::string t = "### " + title + "\n\nGenerated / real. Cadence in steps/s, knee in degrees, toe-still in %, contact toe speed in cm/s, acceleration p99 at 30 fps in m/s^2 (its ratio to the 15 fps figure), penetration and float in cm (real: the median take), toe scuff, hover and tiptoe in %, swing height and ankle height in cm, repetition and closest self-repetition (at its lag) in cm, trajectory error in cm.\n\n"
+                    "| style | speed m/s | cadence | knee range | toe still | contact speed | spike frames | accel p99 (30/15) | penetration | float | scuff | hover | tiptoe | swing height | ankle height | repetition | closest repetition | trajectory |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     for (int s = 0; s < S; ++s)
       for (const Row& w : rows) {
         if (w.style != s || w.path != path || w.natural != natural || w.seed != 1) continue;
@@ -481,7 +485,7 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
         t += "| " + d.styles[s] + " | " + fmt(w.speed, 2) + " | " + cell(g.cadence, real_cadence_at(s, w.speed), 2) + " | " + cell(g.knee_range, real_knee_at(s, w.speed), 0) +
              " | " + cell(100 * g.toe_still, real_still_at(s, w.speed), 0) + " | " + cell(g.contact_speed, real[s].cspeed.median(), 1) + " | " +
              std::to_string(g.spike_frames) + " | " + fmt(g.accel_p99, 1) + " (" + fmt(g.accel_p99 / std::max(g15.accel_p99, 1e-9), 2) + ") | " +
-             cell(g.penetration, real[s].pen.median(), 2) + " | " + cell(g.float_height, real[s].flt.median(), 2) + " | " + cell(g.scuff, real[s].scuff.median(), 2) + " | " + cell(g.hover, real[s].hover.median(), 2) + " | " + cell(g.tiptoe, real[s].tiptoe.median(), 2) + " | " + cell(g.swing_height, real[s].lift.median(), 1) + " | " + cell(g15.repetition, real[s].rep.median(), 1) + " | " + cell(g15.closest_repetition, real[s].crep.median(), 1) + " (" +
+             cell(g.penetration, real[s].pen.median(), 2) + " | " + cell(g.float_height, real[s].flt.median(), 2) + " | " + cell(g.scuff, real[s].scuff.median(), 2) + " | " + cell(g.hover, real[s].hover.median(), 2) + " | " + cell(g.tiptoe, real[s].tiptoe.median(), 2) + " | " + cell(g.swing_height, real[s].lift.median(), 1) + " | " + cell(g.ankle_low, real[s].ankle.median(), 1) + " | " + cell(g15.repetition, real[s].rep.median(), 1) + " | " + cell(g15.closest_repetition, real[s].crep.median(), 1) + " (" +
              fmt(g15.closest_lag, 2) + " s) | " + fmt(100 * w.w.trajectory_error, 1) + " |\n";
       }
     return t + "\n";
@@ -524,11 +528,11 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
     r += t + "\n";
   }
   {
-    std::string t = "### Real clips, per style (medians over takes)\n\n| style | takes | speed m/s | cadence | knee | toe still % | contact speed cm/s | accel p99 15 fps | penetration cm | float cm | scuff % (largest) | hover % (largest) | tiptoe % (largest) | swing height cm (lowest) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+    std::string t = "### Real clips, per style (medians over takes)\n\n| style | takes | speed m/s | cadence | knee | toe still % | contact speed cm/s | accel p99 15 fps | penetration cm | float cm | scuff % (largest) | hover % (largest) | tiptoe % (largest) | swing height cm (lowest) | ankle height cm (lowest) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     for (int s = 0; s < S; ++s)
       t += "| " + d.styles[s] + " | " + std::to_string(real[s].speed.v.size()) + " | " + fmt(real[s].speed.median(), 2) + " | " + fmt(real[s].cadence.median(), 2) + " | " +
            fmt(real[s].knee.median(), 0) + " | " + fmt(real[s].still.median(), 0) + " | " + fmt(real[s].cspeed.median(), 1) + " | " + fmt(real[s].acc.median(), 1) +
-           " | " + fmt(real[s].pen.median(), 2) + " | " + fmt(real[s].flt.median(), 1) + " | " + fmt(real[s].scuff.median(), 2) + " (" + fmt(real[s].scuff.max(), 2) + ") | " + fmt(real[s].hover.median(), 2) + " (" + fmt(real[s].hover.max(), 2) + ") | " + fmt(real[s].tiptoe.median(), 2) + " (" + fmt(real[s].tiptoe.max(), 2) + ") | " + fmt(real[s].lift.median(), 1) + " (" + fmt(real[s].lift.min(), 1) + ") |\n";
+           " | " + fmt(real[s].pen.median(), 2) + " | " + fmt(real[s].flt.median(), 1) + " | " + fmt(real[s].scuff.median(), 2) + " (" + fmt(real[s].scuff.max(), 2) + ") | " + fmt(real[s].hover.median(), 2) + " (" + fmt(real[s].hover.max(), 2) + ") | " + fmt(real[s].tiptoe.median(), 2) + " (" + fmt(real[s].tiptoe.max(), 2) + ") | " + fmt(real[s].lift.median(), 1) + " (" + fmt(real[s].lift.min(), 1) + ") | " + fmt(real[s].ankle.median(), 1) + " (" + fmt(real[s].ankle.min(), 1) + ") |\n";
     r += t + "\n";
   }
 

@@ -163,6 +163,14 @@ void gait_swing_heights(const Skeleton& sk, const Vec3* p, int T, double fps, st
     }
 }
 
+void gait_ankle_heights(const Skeleton& sk, const Vec3* p, int T, std::vector<double>* heights) {
+  const int J = sk.size();
+  GaitJoints gj = gait_joints(sk);
+  if (!gj.ok) return;
+  for (int k = 0; k < 2; ++k)
+    for (int t = 0; t < T; ++t) heights->push_back(p[static_cast<size_t>(t) * J + gj.ankle[k]].y);
+}
+
 GaitMeasures gait_measure(const Skeleton& sk, const Vec3* p, int T, double fps, int lag) {
   GaitMeasures m;
   const int J = sk.size();
@@ -242,6 +250,9 @@ GaitMeasures gait_measure(const Skeleton& sk, const Vec3* p, int T, double fps, 
   std::vector<double> mid;
   gait_swing_heights(sk, p, T, fps, &mid, kSwingFast);
   m.swing_height = mid.empty() ? NAN : 100 * percentile(mid, 0.25);
+  std::vector<double> ankles;
+  gait_ankle_heights(sk, p, T, &ankles);
+  m.ankle_low = 100 * percentile(ankles, 0.01);
   m.hover = 100.0 * hover_frames / (2.0 * T);
   m.tiptoe = 100.0 * tiptoe_frames / (2.0 * T);
   double pen = 0;

@@ -157,6 +157,7 @@ struct GaitMeasures {
   double penetration = 0;    // cm: mean depth of the lowest toe below the floor
   double float_height = 0;   // cm: median height of the lower toe above the floor
   double swing_height = 0;   // cm: the lower quartile of the toes' height while they move faster than kSwingFast (how high swings go; NaN: none)
+  double ankle_low = 0;      // cm: the 1st percentile of the ankles' height (a heel through the floor is low)
   double scuff = 0;          // %: of the frames a toe moves faster than kScuffSpeed (horizontally), those it is lower than kScuffHeight (a swing dragging on the floor)
   double tiptoe = 0;         // %: of the toe frames, those a toe is under kTiptoeHeight with its foot pitched past kMaxFootPitch
   double hover = 0;          // %: of the toe frames (both toes), those a toe is kHoverLow-kHoverHigh up moving slower than kHoverSpeed horizontally
@@ -172,6 +173,8 @@ struct GaitMeasures {
   double lean = 0;           // degrees: mean forward lean of root -> neck
 };
 GaitMeasures gait_measure(const Skeleton& s, const Vec3* positions, int frames, double fps, int repeat_lag);
+// Appends to heights each frame's ankle height (m, both ankles).
+void gait_ankle_heights(const Skeleton& s, const Vec3* positions, int frames, std::vector<double>* heights);
 // Appends to heights each frame's toe height (m, both toes) where that toe
 // moves faster than min_speed horizontally (GaitStyle::swing_clear).
 void gait_swing_heights(const Skeleton& s, const Vec3* positions, int frames, double fps, std::vector<double>* heights, double min_speed = kScuffSpeed);

@@ -186,6 +186,14 @@ TEST_CASE("gait: measures see sliding, spikes and loops", "[gait]") {
   INFO("tiptoe: planted " << a.tiptoe << " %, on tiptoe " << tt.tiptoe << " %");
   CHECK(a.tiptoe == 0);
   CHECK(tt.tiptoe > 100 * a.toe_still - 10);
+  // Swings 10 cm up go high; ones 1 cm up are low. Ankles 9 cm up stand
+  // above the floor; ones sunk to 2 cm in a tenth of the frames do not.
+  CHECK(a.swing_height > 4);
+  CHECK(dr.swing_height < 0.2);
+  CHECK(a.ankle_low == Approx(9).margin(0.1));
+  std::vector<mg::Vec3> sunk = planted;
+  for (int f = 0; f < T; f += 10) sunk[static_cast<size_t>(f) * s.size() + s.find("LeftFoot")].y = 0.02;
+  CHECK(mg::gait_measure(s, sunk.data(), T, fps, 16).ankle_low == Approx(2).margin(0.1));
   // A period of 32 frames repeats at 32, not at 16 (half a cycle mirrors the legs).
   CHECK(a.repetition > 5);
   CHECK(mg::gait_measure(s, planted.data(), T, fps, 32).repetition < 0.5);
