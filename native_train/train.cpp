@@ -298,9 +298,7 @@ void train_take_spreads(const TrainData& td, const Skeleton& sk, double fps, std
     std::vector<double>& h = swing_heights[s];  // its 5th percentile
     if (!h.empty()) std::nth_element(h.begin(), h.begin() + h.size() / 20, h.end());
     (*gait)[s].swing_clear = h.empty() ? 0 : std::clamp(h[h.size() / 20], 0.0, 0.2);
-    std::vector<double>& mid = mid_swings[s];  // its lower quartile (GaitMeasures::swing_height)
-    if (!mid.empty()) std::nth_element(mid.begin(), mid.begin() + mid.size() / 4, mid.end());
-    (*gait)[s].swing_height = mid.empty() ? 0 : std::clamp(mid[mid.size() / 4], 0.0, 0.3);
+    (*gait)[s].swing_height = std::clamp(percentile(mid_swings[s], 0.25), 0.0, 0.3);  // as GaitMeasures::swing_height
   }
 }
 

@@ -26,16 +26,16 @@ GaitJoints gait_joints(const Skeleton& s) {
   return g;
 }
 
-namespace {
-
-Vec3 forward_of(double heading) { return {std::sin(heading), 0, std::cos(heading)}; }
-
 double percentile(std::vector<double> v, double q) {
   if (v.empty()) return 0;
   size_t k = static_cast<size_t>(std::clamp(q, 0.0, 1.0) * (v.size() - 1) + 0.5);
   std::nth_element(v.begin(), v.begin() + k, v.end());
   return v[k];
 }
+
+namespace {
+
+Vec3 forward_of(double heading) { return {std::sin(heading), 0, std::cos(heading)}; }
 
 }  // namespace
 

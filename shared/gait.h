@@ -173,6 +173,8 @@ struct GaitMeasures {
   double lean = 0;           // degrees: mean forward lean of root -> neck
 };
 GaitMeasures gait_measure(const Skeleton& s, const Vec3* positions, int frames, double fps, int repeat_lag);
+// The q-quantile of v (the nearest rank; 0 for none).
+double percentile(std::vector<double> v, double q);
 // Appends to heights each frame's ankle height (m, both ankles).
 void gait_ankle_heights(const Skeleton& s, const Vec3* positions, int frames, std::vector<double>* heights);
 // Appends to heights each frame's toe height (m, both toes) where that toe

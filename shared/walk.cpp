@@ -267,7 +267,7 @@ void for_each_run(const std::vector<double>& v, F f) {
 // style's real takes 206 -> 443 of 448 walks, toes under 3 cm 1 % (active),
 // 4 % (feminine), 7 % (youthful); knee range 446 -> 447, strides 433 ->
 // 432, scuff 447 -> 446, hover 263 -> 262, style accuracy 94.1 -> 94.4 %;
-// wide: swing height 305 -> 605 of 672, contact speed 634 -> 639, knee
+// wide: swing height 305 -> 610 of 672, contact speed 634 -> 639, knee
 // range 657 -> 662, strides 580 -> 584, hover 363 -> 354, tiptoe 613 ->
 // 617, accuracy 67.3 -> 66.2 %. Dilated like the clearance: hover 263 ->
 // 223 (lifting toes next to a contact); measured before the locks: the
