@@ -119,22 +119,18 @@ TEST_CASE("model file: gait metadata is checked, and a phase model needs it", "[
   std::string clear_ok = with_gait(good.substr(0, good.size() - 1) + ",\"swing_clear\":" + nlohmann::json(std::vector<double>(16, 0.03)).dump() + "}");
   REQUIRE(mg::model_load(reinterpret_cast<const uint8_t*>(clear_ok.data()), clear_ok.size(), &m).ok());
   CHECK(m.gait[4].swing_clear == Approx(0.03));
-  for (double bad : {-0.01, 0.5, 1e300}) {
-    mg::Status st = load(with_gait(good.substr(0, good.size() - 1) + ",\"swing_clear\":" + nlohmann::json(std::vector<double>(16, bad)).dump() + "}"));
-    INFO(bad << " -> " << st.message());
-    CHECK(st.message().find("swing_clear") != std::string::npos);
-  }
   // How high swings go (optional): metres in [0, 0.3], kept by the round trip.
   CHECK(m.gait[4].swing_height == 0);
   const std::string height_ok = with_gait(good.substr(0, good.size() - 1) + ",\"swing_clear\":" + nlohmann::json(std::vector<double>(16, 0.03)).dump() +
                                           ",\"swing_height\":" + nlohmann::json(std::vector<double>(16, 0.045)).dump() + "}");
   REQUIRE(mg::model_load(reinterpret_cast<const uint8_t*>(height_ok.data()), height_ok.size(), &m).ok());
   CHECK(m.gait[4].swing_height == Approx(0.045));
-  for (double bad : {-0.01, 0.5, 1e300}) {
-    mg::Status st = load(with_gait(good.substr(0, good.size() - 1) + ",\"swing_height\":" + nlohmann::json(std::vector<double>(16, bad)).dump() + "}"));
-    INFO(bad << " -> " << st.message());
-    CHECK(st.message().find("swing_height") != std::string::npos);
-  }
+  for (const char* key : {"swing_clear", "swing_height"})
+    for (double bad : {-0.01, 0.5, 1e300}) {
+      mg::Status st = load(with_gait(good.substr(0, good.size() - 1) + ",\"" + key + "\":" + nlohmann::json(std::vector<double>(16, bad)).dump() + "}"));
+      INFO(key << " " << bad << " -> " << st.message());
+      CHECK(st.message().find(key) != std::string::npos);
+    }
   {
     std::vector<mg::GaitStyle> back;
     double e = 0;
