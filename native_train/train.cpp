@@ -272,7 +272,7 @@ void train_take_spreads(const TrainData& td, const Skeleton& sk, double fps, std
   const int S = static_cast<int>(gait->size());
   // (log speed, log cadence), (log speed, lean in degrees), (log speed, log arm swing)
   StyleGroups cadence(S), lean(S), swing(S);
-  std::vector<std::vector<double>> step_cv(S), swing_heights(S), mid_swings(S);
+  std::vector<std::vector<double>> step_cv(S), swing_heights(S), mid_swings(S), ankles(S);
   for (const TrainData::Entry& e : td.entries) {
     double v = 0, cad = 0;
     if (e.style >= S || !take_gait(e, fps, &v, &cad)) continue;
@@ -283,6 +283,7 @@ void train_take_spreads(const TrainData& td, const Skeleton& sk, double fps, std
     if (std::isfinite(g.step_cv)) step_cv[e.style].push_back(g.step_cv);
     gait_swing_heights(sk, e.world.data(), e.frames, fps, &swing_heights[e.style]);
     gait_swing_heights(sk, e.world.data(), e.frames, fps, &mid_swings[e.style], kSwingFast);
+    gait_ankle_heights(sk, e.world.data(), e.frames, &ankles[e.style]);
   }
   // Slopes fitted within styles over these takes, as mg eval puts takes at one speed.
   const std::vector<double> cadence_sd = within_style_sd(cadence, within_style_slope(cadence, 0.2, 1.0, 0.5)),
@@ -299,6 +300,7 @@ void train_take_spreads(const TrainData& td, const Skeleton& sk, double fps, std
     if (!h.empty()) std::nth_element(h.begin(), h.begin() + h.size() / 20, h.end());
     (*gait)[s].swing_clear = h.empty() ? 0 : std::clamp(h[h.size() / 20], 0.0, 0.2);
     (*gait)[s].swing_height = std::clamp(percentile(mid_swings[s], 0.25), 0.0, 0.3);  // as GaitMeasures::swing_height
+    (*gait)[s].ankle_floor = std::clamp(percentile(ankles[s], 0.01), 0.0, 0.3);         // as GaitMeasures::ankle_low
   }
 }
 

@@ -68,6 +68,9 @@ struct GaitStyle {
   // m: how high its swings go, GaitMeasures::swing_height of its takes
   // pooled (0: not known).
   double swing_height = 0;
+  // m: how low its ankles go, GaitMeasures::ankle_low of its takes pooled
+  // (0: not known).
+  double ankle_floor = 0;
   // When each foot is planted: per foot (left, right) and phase bin
   // (kStanceBins per cycle, bin 0 from phase 0), the share of the real
   // takes' frames the foot is planted in (its toe under 2 cm, slower than

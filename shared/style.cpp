@@ -297,6 +297,7 @@ bool style_gait(const Model& m, const std::vector<float>& a, uint32_t seed, floa
   r.max_step = style_max_step(m.gait);
   r.gait.swing_clear = gait_mix(m, a, [](const GaitStyle& g) { return g.swing_clear; });
   r.gait.swing_height = gait_mix(m, a, [](const GaitStyle& g) { return g.swing_height; });
+  r.gait.ankle_floor = gait_mix(m, a, [](const GaitStyle& g) { return g.ankle_floor; });
   // When each foot is planted: the mix's weighted shares (the styles' mean
   // for a mix that sums to 0 or less), each within [0, 1].
   if (std::all_of(m.gait.begin(), m.gait.end(), [](const GaitStyle& g) { return g.stance.size() == 2 * kStanceBins; })) {

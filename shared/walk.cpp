@@ -383,6 +383,59 @@ bool swing_clearance(const GaitJoints& gj, int side, const std::vector<uint8_t>&
   return moved;
 }
 
+// Heels above the floor: the Bandai-Namco takes' ankles are never lower than
+// 6.9 cm (7.5 with the foot flat; as much through the export's spline),
+// while the exported walks' dipped 1.4 cm lower (the median over mg eval's
+// walks of their 1st percentile): at a landing the foot turned heel-down
+// past flat for a frame or two, the heel through the floor, where the rigid
+// solve after the spline gave the fast-turning shin back its length. On the
+// export's frames, an ankle lower than its style's (GaitStyle::ankle_floor,
+// its takes' 1st percentile) above a toe slower than kHeelToeSpeed is
+// raised to it by turning the foot about the toe (the ankle onto the sphere
+// about it, nearest its place; the knee by IK); a run of such frames whose
+// leg would then accelerate past kLiftAccel, and more than before, is left
+// as it was. mg eval, default model: ankle height within the style's real
+// takes 2 -> 172 of 448 walks (the median shortfall 1.4 -> 0.3 cm), the
+// rest unchanged; wide: 170 -> 259 of 672 (1.7 -> 0.8 cm), knee range 662
+// -> 659 (0.5-0.9 degrees off three walks), the rest unchanged. Also at the
+// generated rate: strides 432 -> 440 but wide scuff 654 -> 642; at fast
+// toes too: scuff 447 -> 445; the lift smoothed over neighbouring frames or
+// no guard: spikes (the dip is one frame at the landing's impact, where a
+// straight knee moves sqrt(2 L dy) for dy).
+constexpr double kHeelToeSpeed = 1.0;
+bool heels_above_floor(const GaitJoints& gj, int side, Vec3* positions, int T, int J, double fps, double floor) {
+  if (!(floor > 0)) return false;
+  auto P = [&](int f, int j) -> Vec3& { return positions[static_cast<size_t>(f) * J + j]; };
+  const int hip = gj.hip[side], knee = gj.knee[side], ankle = gj.ankle[side], toe = gj.toe[side];
+  std::vector<double> need(T, 0.0);
+  for (int f = 0; f < T; ++f) {
+    const int a = std::max(f - 1, 0), b = std::min(f + 1, T - 1);
+    const Vec3 v = (P(b, toe) - P(a, toe)) * (fps / std::max(b - a, 1));
+    if (std::hypot(v.x, v.z) < kHeelToeSpeed) need[f] = std::max(0.0, floor - P(f, ankle).y);
+  }
+  bool moved = false;
+  std::vector<Vec3> saved;
+  for_each_run(need, [&](int a, int b) {
+    const int lo = std::max(a - 2, 0), hi = std::min(b + 1, T - 1);
+    const double before = peak_accel(positions, J, fps, lo, hi, {knee, ankle, toe});
+    saved.clear();
+    for (int f = a; f < b; ++f) saved.insert(saved.end(), {P(f, knee), P(f, ankle), P(f, toe)});
+    for (int f = a; f < b; ++f) {
+      const Vec3 t = P(f, toe), an = P(f, ankle), flat = Vec3{an.x - t.x, 0, an.z - t.z};
+      const double len = norm(an - t), h = norm(flat), y = std::min(an.y + need[f], t.y + len) - t.y;
+      if (h < 1e-9) continue;
+      two_bone_ik(P(f, hip), &P(f, knee), &P(f, ankle), t + flat * (std::sqrt(std::max(0.0, len * len - y * y)) / h) + Vec3{0, y, 0});
+      P(f, toe) = P(f, ankle) + unitv(t - P(f, ankle)) * len;
+    }
+    if (peak_accel(positions, J, fps, lo, hi, {knee, ankle, toe}) > std::max(kLiftAccel, before)) {
+      for (int f = a; f < b; ++f) P(f, knee) = saved[3 * (f - a)], P(f, ankle) = saved[3 * (f - a) + 1], P(f, toe) = saved[3 * (f - a) + 2];
+      return;
+    }
+    moved = true;
+  });
+  return moved;
+}
+
 // A toe leaves and meets the floor moving: in the Bandai-Namco takes (15
 // fps) a toe 2-6 cm up has risen at most 0.65-1.81 times as far as it has
 // travelled along the floor since it was last on it (p99 per style) and
@@ -639,6 +692,7 @@ void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w) {
   w->cleaned = true;
   w->swing_clear = std::max(kSwingClearance, opt.gait.gait.swing_clear);
   w->swing_height = opt.gait.gait.swing_height;
+  w->ankle_floor = opt.gait.gait.ankle_floor;
   for (int side = 0; side < 2; ++side) {
     const int toe = gj.toe[side];
     const std::vector<double>& speed = speeds[side];
@@ -887,6 +941,7 @@ Status walk_resample(const Walk& w, const Skeleton& s, double out_fps, WalkFrame
           const double raise = swing_raise(gj, side, c, r.positions.data(), r.frames, J, out_fps, w.swing_height);
           moved |= swing_clearance(gj, side, c, r.positions.data(), r.frames, J, out_fps, w.swing_clear / 2, raise);
           moved |= flat_tiptoes(gj, side, r.positions.data(), r.frames, J, out_fps);
+          moved |= heels_above_floor(gj, side, r.positions.data(), r.frames, J, out_fps, w.ankle_floor);
         }
       moved |= feet_above_floor(gj, r.positions.data(), r.frames, J);
       if (moved) rigid(r.positions);

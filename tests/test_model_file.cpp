@@ -119,13 +119,15 @@ TEST_CASE("model file: gait metadata is checked, and a phase model needs it", "[
   std::string clear_ok = with_gait(good.substr(0, good.size() - 1) + ",\"swing_clear\":" + nlohmann::json(std::vector<double>(16, 0.03)).dump() + "}");
   REQUIRE(mg::model_load(reinterpret_cast<const uint8_t*>(clear_ok.data()), clear_ok.size(), &m).ok());
   CHECK(m.gait[4].swing_clear == Approx(0.03));
-  // How high swings go (optional): metres in [0, 0.3], kept by the round trip.
+  // How high swings go and how low ankles go (optional): metres in [0, 0.3], kept by the round trip.
   CHECK(m.gait[4].swing_height == 0);
   const std::string height_ok = with_gait(good.substr(0, good.size() - 1) + ",\"swing_clear\":" + nlohmann::json(std::vector<double>(16, 0.03)).dump() +
-                                          ",\"swing_height\":" + nlohmann::json(std::vector<double>(16, 0.045)).dump() + "}");
+                                          ",\"swing_height\":" + nlohmann::json(std::vector<double>(16, 0.045)).dump() +
+                                          ",\"ankle_floor\":" + nlohmann::json(std::vector<double>(16, 0.07)).dump() + "}");
   REQUIRE(mg::model_load(reinterpret_cast<const uint8_t*>(height_ok.data()), height_ok.size(), &m).ok());
   CHECK(m.gait[4].swing_height == Approx(0.045));
-  for (const char* key : {"swing_clear", "swing_height"})
+  CHECK(m.gait[4].ankle_floor == Approx(0.07));
+  for (const char* key : {"swing_clear", "swing_height", "ankle_floor"})
     for (double bad : {-0.01, 0.5, 1e300}) {
       mg::Status st = load(with_gait(good.substr(0, good.size() - 1) + ",\"" + key + "\":" + nlohmann::json(std::vector<double>(16, bad)).dump() + "}"));
       INFO(key << " " << bad << " -> " << st.message());
@@ -137,6 +139,7 @@ TEST_CASE("model file: gait metadata is checked, and a phase model needs it", "[
     REQUIRE(mg::model_gait_parse(mg::model_gait_format(m.gait, m.gait_exponent), 16, &back, &e).ok());
     CHECK(back[4].swing_clear == Approx(0.03));
     CHECK(back[4].swing_height == Approx(0.045));
+    CHECK(back[4].ankle_floor == Approx(0.07));
   }
   REQUIRE(mg::model_load(reinterpret_cast<const uint8_t*>(spread_ok.data()), spread_ok.size(), &m).ok());
   std::vector<mg::GaitStyle> back;

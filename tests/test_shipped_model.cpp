@@ -61,6 +61,11 @@ struct DrawnWalks {
     REQUIRE(mg::style_parse(m, style, &x).ok());
     return x;
   }
+  // The gait metadata of one style.
+  const mg::GaitStyle& gait(const std::string& style) const {
+    const std::vector<float> x = mix(style);
+    return m.gait[static_cast<size_t>(std::max_element(x.begin(), x.end()) - x.begin())];
+  }
   mg::DrawnWalk walk(const std::string& style, const std::string& path, double speed, uint32_t seed = 1) {
     mg::DrawnWalk d;
     REQUIRE(mg::drawn_walk(m, walker, drawn_path(path), mg::StyleSpec{mix(style)}, speed, seed, &d).ok());
@@ -372,9 +377,7 @@ TEST_CASE("shipped model: swinging toes clear the floor as high as the style's r
   DrawnWalks walks;
   const mg::Model& m = walks.m;
   for (const char* style : {"active", "feminine", "youthful"}) {
-    const std::vector<float> mix = walks.mix(style);
-    const int s = static_cast<int>(std::max_element(mix.begin(), mix.end()) - mix.begin());
-    const double real = m.gait[s].swing_clear;
+    const double real = walks.gait(style).swing_clear;
     CHECK(real >= 0.02);  // the metadata holds it (2.8-2.9 cm)
     const mg::DrawnWalk d = walks.walk(style, "line", 0);
     mg::WalkFrames f30;
@@ -400,9 +403,7 @@ TEST_CASE("shipped model: swings go as high as the style's real ones", "[shipped
     DrawnWalks walks(model);
     for (const char* style : {"active", "feminine", "youthful"})
       for (const char* path : {"line", "circle"}) {
-        const std::vector<float> mix = walks.mix(style);
-        const int s = static_cast<int>(std::max_element(mix.begin(), mix.end()) - mix.begin());
-        const double real = 100 * walks.m.gait[s].swing_height;
+        const double real = 100 * walks.gait(style).swing_height;
         CHECK(real >= 3);  // the metadata holds it (3.7-4.8 cm)
         const mg::DrawnWalk d = walks.walk(style, path, 0);
         INFO(model << " " << style << " on the " << path << ": swing height " << d.g30.swing_height << " cm, real " << real << " cm; "
@@ -411,6 +412,24 @@ TEST_CASE("shipped model: swings go as high as the style's real ones", "[shipped
         CHECK(d.g30.spike_frames == 0);
       }
   }
+}
+
+// The exported walks' heels dipped through the floor at landings (ankles
+// 1.4 cm under any real take's, the median over mg eval's walks); the
+// export now keeps an ankle over a slow toe at its style's real 1st
+// percentile (walk.cpp, heels_above_floor).
+TEST_CASE("shipped model: heels stay above the floor at landings", "[shipped][gait]") {
+  DrawnWalks walks;
+  for (const char* style : {"active", "angry", "chimpira", "feminine", "giant"})
+    for (const char* path : {"line", "circle"}) {
+      const double real = 100 * walks.gait(style).ankle_floor;
+      CHECK(real >= 6);  // the metadata holds it (7.0-7.5 cm)
+      const mg::DrawnWalk d = walks.walk(style, path, 0);
+      INFO(style << " on the " << path << ": ankle 1st percentile " << d.g30.ankle_low << " cm, real " << real << " cm; " << d.g30.spike_frames
+                 << " spike frames");
+      CHECK(d.g30.ankle_low >= real - 0.1);
+      CHECK(d.g30.spike_frames == 0);
+    }
 }
 
 // The cleanup lifted feet straight up and lowered them in place (its lock
