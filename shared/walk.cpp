@@ -389,16 +389,17 @@ bool swing_clearance(const GaitJoints& gj, int side, const std::vector<uint8_t>&
 // walks of their 1st percentile): at a landing the foot turned heel-down
 // past flat for a frame or two, the heel through the floor, where the rigid
 // solve after the spline gave the fast-turning shin back its length. On the
-// export's frames, an ankle lower than its style's (GaitStyle::ankle_floor,
-// its takes' 1st percentile) above a toe slower than kHeelToeSpeed is
-// raised to it by turning the foot about the toe (the ankle onto the sphere
+// export's frames (only: see below), an ankle lower than its style's
+// (GaitStyle::ankle_floor, its takes' 1st percentile) above a toe slower
+// than kHeelToeSpeed is raised to it by turning the foot about the toe (the ankle onto the sphere
 // about it, nearest its place; the knee by IK); a run of such frames whose
 // leg would then accelerate past kLiftAccel, and more than before, is left
 // as it was. mg eval, default model: ankle height within the style's real
 // takes 2 -> 172 of 448 walks (the median shortfall 1.4 -> 0.3 cm), the
 // rest unchanged; wide: 170 -> 259 of 672 (1.7 -> 0.8 cm), knee range 662
-// -> 659 (0.5-0.9 degrees off three walks), the rest unchanged. Also at the
-// generated rate: strides 432 -> 440 but wide scuff 654 -> 642; at fast
+// -> 659 (0.5-0.9 degrees off three walks), the rest unchanged (the
+// generated 15 fps frames, which the page plays, keep their dips). Also at
+// the generated rate: strides 432 -> 440 but wide scuff 654 -> 642; at fast
 // toes too: scuff 447 -> 445; the lift smoothed over neighbouring frames or
 // no guard: spikes (the dip is one frame at the landing's impact, where a
 // straight knee moves sqrt(2 L dy) for dy).
