@@ -216,6 +216,35 @@ void retime_swing(const GaitJoints& gj, int side, Vec3* positions, int J, double
   for (int k = 1; k < n; ++k) P(a + k, knee) = kn[k], P(a + k, ankle) = an[k], P(a + k, toe) = to[k];
 }
 
+// The velocity (m/s) of joint j at frame f of T: the central difference
+// (one-sided at the ends).
+Vec3 joint_velocity(const Vec3* positions, int J, int j, int T, int f, double fps) {
+  const int a = std::max(f - 1, 0), b = std::min(f + 1, T - 1);
+  return (positions[static_cast<size_t>(b) * J + j] - positions[static_cast<size_t>(a) * J + j]) * (fps / std::max(b - a, 1));
+}
+
+// One leg's knee, ankle and toe over frames [a, b), kept to be put back.
+class LegFrames {
+ public:
+  LegFrames(const GaitJoints& gj, int side, Vec3* positions, int J) : joints_{gj.knee[side], gj.ankle[side], gj.toe[side]}, p_(positions), J_(J) {}
+  void save(int a, int b) {
+    a_ = a, b_ = b;
+    saved_.clear();
+    for (int f = a; f < b; ++f)
+      for (int j : joints_) saved_.push_back(p_[static_cast<size_t>(f) * J_ + j]);
+  }
+  void restore() const {
+    for (int f = a_; f < b_; ++f)
+      for (int k = 0; k < 3; ++k) p_[static_cast<size_t>(f) * J_ + joints_[k]] = saved_[3 * static_cast<size_t>(f - a_) + k];
+  }
+
+ private:
+  int joints_[3];
+  Vec3* p_;
+  int J_, a_ = 0, b_ = 0;
+  std::vector<Vec3> saved_;
+};
+
 // v (one value per frame at fps) averaged over a triangle of +-r frames, r
 // = fps / 15 (one generated frame).
 std::vector<double> triangle_smooth(const std::vector<double>& v, double fps) {
@@ -277,12 +306,11 @@ constexpr double kMaxSwingRaise = 0.05;
 constexpr int kMinSwingFrames = 8;
 double swing_raise(const GaitJoints& gj, int side, const std::vector<uint8_t>& contact, const Vec3* positions, int T, int J, double fps, double target) {
   if (!(target > 0)) return 0;
-  auto P = [&](int f) { return positions[static_cast<size_t>(f) * J + gj.toe[side]]; };
+  const int toe = gj.toe[side];
   std::vector<double> h;
   for (int f = 0; f < T; ++f) {
-    const int a = std::max(f - 1, 0), b = std::min(f + 1, T - 1);
-    const Vec3 v = (P(b) - P(a)) * (fps / std::max(b - a, 1));
-    if (!contact[f] && std::hypot(v.x, v.z) > kSwingFast) h.push_back(P(f).y);
+    const Vec3 v = joint_velocity(positions, J, toe, T, f, fps);
+    if (!contact[f] && std::hypot(v.x, v.z) > kSwingFast) h.push_back(positions[static_cast<size_t>(f) * J + toe].y);
   }
   if (static_cast<int>(h.size()) < kMinSwingFrames) return 0;
   std::nth_element(h.begin(), h.begin() + h.size() / 4, h.end());
@@ -319,8 +347,7 @@ bool swing_clearance(const GaitJoints& gj, int side, const std::vector<uint8_t>&
   std::vector<double> need(T, 0.0), up(T, 0.0), lifting(T, 0.0);
   for (int f = 0; f < T; ++f) {
     if (contact[f]) continue;
-    const int a = std::max(f - 1, 0), b = std::min(f + 1, T - 1);
-    const Vec3 v = (P(b, toe) - P(a, toe)) * (fps / std::max(b - a, 1));
+    const Vec3 v = joint_velocity(positions, J, toe, T, f, fps);
     const double speed = std::hypot(v.x, v.z);
     lifting[f] = smooth((speed - kLiftSpeed) / kLiftSpeed);
     need[f] = std::max(0.0, clear * lifting[f] - P(f, toe).y);
@@ -341,16 +368,12 @@ bool swing_clearance(const GaitJoints& gj, int side, const std::vector<uint8_t>&
   // unchanged; the wide model with its stance and clearance metadata,
   // spike-free walks 662 -> 664 of 672, strides 577 -> 580, scuff 658 -> 654.
   bool moved = false;
-  std::vector<Vec3> saved;
+  LegFrames saved(gj, side, positions, J);
   auto lift_runs = [&](const std::vector<double>& lift) {
     for_each_run(lift, [&](int a, int b) {
       const int lo = std::max(a - 2, 0), hi = std::min(b + 1, T - 1);  // the frames whose acceleration the lift moves: a - 1 .. b
       const double before = peak_accel(positions, J, fps, lo, hi, {knee, ankle, toe});
-      saved.clear();
-      for (int f = a; f < b; ++f) saved.insert(saved.end(), {P(f, knee), P(f, ankle), P(f, toe)});
-      auto restore = [&] {
-        for (int f = a; f < b; ++f) P(f, knee) = saved[3 * (f - a)], P(f, ankle) = saved[3 * (f - a) + 1], P(f, toe) = saved[3 * (f - a) + 2];
-      };
+      saved.save(a, b);
       auto pitch = [&](double scale) {
         for (int f = a; f < b; ++f) raise_toe(gj, side, &P(f, 0), P(f, toe).y + scale * lift[f]);
       };
@@ -358,15 +381,15 @@ bool swing_clearance(const GaitJoints& gj, int side, const std::vector<uint8_t>&
         pitch(scale);
         const double pitched = peak_accel(positions, J, fps, lo, hi, {knee, ankle, toe});
         if (pitched <= kSwingAccel || pitched <= before) return pitched;
-        restore();
+        saved.restore();
         for (int f = a; f < b; ++f) leg_move(gj, side, &P(f, 0), Vec3{0, scale * lift[f], 0});
         const double lifted = peak_accel(positions, J, fps, lo, hi, {knee, ankle, toe});
         if (lifted < pitched) return lifted;
-        restore(), pitch(scale);
+        saved.restore(), pitch(scale);
         return pitched;
       };
       for (double scale = 1; calmer(scale) > std::max(kLiftAccel, before); scale -= 0.25) {
-        restore();
+        saved.restore();
         if (scale <= 0.25) return;
       }
       moved = true;
@@ -410,17 +433,15 @@ bool heels_above_floor(const GaitJoints& gj, int side, Vec3* positions, int T, i
   const int hip = gj.hip[side], knee = gj.knee[side], ankle = gj.ankle[side], toe = gj.toe[side];
   std::vector<double> need(T, 0.0);
   for (int f = 0; f < T; ++f) {
-    const int a = std::max(f - 1, 0), b = std::min(f + 1, T - 1);
-    const Vec3 v = (P(b, toe) - P(a, toe)) * (fps / std::max(b - a, 1));
+    const Vec3 v = joint_velocity(positions, J, toe, T, f, fps);
     if (std::hypot(v.x, v.z) < kHeelToeSpeed) need[f] = std::max(0.0, floor - P(f, ankle).y);
   }
   bool moved = false;
-  std::vector<Vec3> saved;
+  LegFrames saved(gj, side, positions, J);
   for_each_run(need, [&](int a, int b) {
     const int lo = std::max(a - 2, 0), hi = std::min(b + 1, T - 1);
     const double before = peak_accel(positions, J, fps, lo, hi, {knee, ankle, toe});
-    saved.clear();
-    for (int f = a; f < b; ++f) saved.insert(saved.end(), {P(f, knee), P(f, ankle), P(f, toe)});
+    saved.save(a, b);
     for (int f = a; f < b; ++f) {
       const Vec3 t = P(f, toe), an = P(f, ankle), flat = Vec3{an.x - t.x, 0, an.z - t.z};
       const double len = norm(an - t), h = norm(flat), y = std::min(an.y + need[f], t.y + len) - t.y;
@@ -429,7 +450,7 @@ bool heels_above_floor(const GaitJoints& gj, int side, Vec3* positions, int T, i
       P(f, toe) = P(f, ankle) + unitv(t - P(f, ankle)) * len;
     }
     if (peak_accel(positions, J, fps, lo, hi, {knee, ankle, toe}) > std::max(kLiftAccel, before)) {
-      for (int f = a; f < b; ++f) P(f, knee) = saved[3 * (f - a)], P(f, ankle) = saved[3 * (f - a) + 1], P(f, toe) = saved[3 * (f - a) + 2];
+      saved.restore();
       return;
     }
     moved = true;
@@ -668,8 +689,7 @@ void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w) {
     c.assign(T, 0);
     speed.assign(T, 0);
     for (int f = 0; f < T; ++f) {
-      int a = std::max(f - 1, 0), b = std::min(f + 1, T - 1);
-      Vec3 v = (P(b, toe) - P(a, toe)) * (w->fps / std::max(b - a, 1));
+      const Vec3 v = joint_velocity(w->positions.data(), J, toe, T, f, w->fps);
       speed[f] = std::hypot(v.x, v.z);
       const bool when = w->phase.size() != static_cast<size_t>(T) || v.y <= kStanceRise ||
                         std::max(gait_planted(opt.gait.gait.stance, side, w->phase[f]), gait_planted(opt.gait.gait.stance, side, w->phase[f] + kStanceLead)) >= kStanceGate;
