@@ -266,20 +266,13 @@ int cmd_generate(const GenerateArgs& a) {
   mark("generation");
   std::string out;
   const bool json = a.out.size() > 5 && a.out.compare(a.out.size() - 5, 5, ".json") == 0;
-  int frames = walk.frames;  // as written: JSON at the generated rate, BVH at --fps
-  double fps = model.config.fps;
-  if (json) {
-    out = mg::walk_to_json(walk, model.skeleton);
-  } else {
-    mg::Bvh bvh;
-    if (!(st = mg::walk_to_bvh(walk, model.skeleton, a.fps, &bvh))) return fail(st);
-    out = mg::bvh_write(bvh);
-    frames = bvh.num_frames, fps = a.fps;
-  }
-  mark(json ? "JSON text" : "resampling and BVH text");
+  mg::WalkFrames shown;  // as written: JSON and BVH at --fps
+  if (!(st = mg::walk_resample(walk, model.skeleton, a.fps, &shown))) return fail(st);
+  out = json ? mg::walk_to_json(shown, model.skeleton) : mg::bvh_write(mg::walk_frames_to_bvh(shown, model.skeleton));
+  mark(json ? "resampling and JSON text" : "resampling and BVH text");
   if (!(st = mg::file_write_atomic(a.out, out))) return fail(st);
   mark("write");
-  std::printf("wrote %s: %d frames at %g fps (%.1f s along a %.1f m path), style %s, seed %u, backend %s\n", a.out.c_str(), frames, fps,
+  std::printf("wrote %s: %d frames at %g fps (%.1f s along a %.1f m path), style %s, seed %u, backend %s\n", a.out.c_str(), shown.frames, shown.fps,
               (walk.frames - 1) / model.config.fps, curve.length, mg::style_spec_format(model, style).c_str(), a.seed,
               mg::backend_name(walker.generator().backend()));
   std::printf("speed %.2f m/s (%s)", co.speed, a.speed > 0 ? "--speed" : natural ? "the mix's natural speed" : "default; the model stores no natural speed");
@@ -383,7 +376,7 @@ int main(int argc, char** argv) {
   gen->add_option("--speed", ga.speed, "walking speed along the path, m/s (default: the style mix's natural speed)")->check(number_in(0.2, 5.0));
   gen->add_option("--seed", ga.seed, "noise seed (0: each style's mean)")->capture_default_str()->check(whole_in(0, 4294967295LL));
   gen->add_option("--strength", ga.strength, "style strength (1 = as trained)")->capture_default_str()->check(number_in(-3.0, 3.0));
-  gen->add_option("--fps", ga.fps, "BVH frame rate (15 as generated, 30, 60)")->capture_default_str()->check(number_in(mg::kMinOutputFps, mg::kMaxOutputFps));
+  gen->add_option("--fps", ga.fps, "frame rate of the BVH or JSON (15 as generated, 30, 60)")->capture_default_str()->check(number_in(mg::kMinOutputFps, mg::kMaxOutputFps));
   gen->add_option("--backend", ga.backend, "auto (portable), portable or xnnpack")->capture_default_str();
   gen->add_option("--out", ga.out, "output .bvh or .json")->capture_default_str();
   gen->add_flag("--no-cleanup", ga.no_cleanup, "skip the foot-contact cleanup");

@@ -908,6 +908,14 @@ Status walk_resample(const Walk& w, const Skeleton& s, double out_fps, WalkFrame
   r.positions.resize(n_out);
   r.globals.resize(n_out);
   r.roots.resize(r.frames);
+  r.rest = w.rest;
+  if (w.contact.size() == static_cast<size_t>(w.frames) * 2) {
+    r.contact.resize(static_cast<size_t>(r.frames) * 2);
+    for (int f = 0; f < r.frames; ++f) {
+      const int a = std::min(static_cast<int>(std::lround(f * w.fps / out_fps)), w.frames - 1);
+      r.contact[2 * f] = w.contact[2 * a], r.contact[2 * f + 1] = w.contact[2 * a + 1];
+    }
+  }
   if (out_fps == w.fps || w.frames < 2) {
     r.positions = w.positions;
     r.globals = w.globals;
@@ -976,11 +984,15 @@ Status walk_resample(const Walk& w, const Skeleton& s, double out_fps, WalkFrame
 Status walk_to_bvh(const Walk& w, const Skeleton& s, double out_fps, Bvh* out) {
   WalkFrames r;
   MG_TRY(walk_resample(w, s, out_fps, &r));
-  *out = skeleton_to_bvh(s, w.rest, r.roots.data(), r.globals.data(), r.frames, r.fps);
+  *out = walk_frames_to_bvh(r, s);
   return Status();
 }
 
-std::string walk_to_json(const Walk& w, const Skeleton& s) {
+Bvh walk_frames_to_bvh(const WalkFrames& r, const Skeleton& s) {
+  return skeleton_to_bvh(s, r.rest, r.roots.data(), r.globals.data(), r.frames, r.fps);
+}
+
+std::string walk_to_json(const WalkFrames& w, const Skeleton& s) {
   std::string o = "{\"fps\":" + std::to_string(w.fps) + ",\"frames\":" + std::to_string(w.frames) + ",\"joints\":[";
   for (int j = 0; j < s.size(); ++j) o += (j ? ",\"" : "\"") + s.names[j] + "\"";
   o += "],\"parents\":[";

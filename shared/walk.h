@@ -133,12 +133,15 @@ struct WalkFrames {
   std::vector<Vec3> roots;      // frames
   std::vector<Vec3> positions;  // frames x J (FK of globals: exact bone lengths)
   std::vector<Quat> globals;    // frames x J
+  std::vector<uint8_t> contact; // frames x 2: the nearest generated frame's (empty when the walk has none)
+  std::vector<Vec3> rest;       // J: the walk's rest offsets
 };
 constexpr double kMinOutputFps = 1, kMaxOutputFps = 240;  // out_fps outside is an error
 Status walk_resample(const Walk& w, const Skeleton& s, double out_fps, WalkFrames* out);
-// BVH of the walk at out_fps (walk_resample), centimetres.
+// BVH of resampled frames, and of the walk at out_fps (walk_resample); centimetres.
+Bvh walk_frames_to_bvh(const WalkFrames& r, const Skeleton& s);
 Status walk_to_bvh(const Walk& w, const Skeleton& s, double out_fps, Bvh* out);
-// JSON: {"fps", "joints", "parents", "frames", "positions": [x, y, z, ...] per frame, "contact"}.
-std::string walk_to_json(const Walk& w, const Skeleton& s);
+// JSON of resampled frames: {"fps", "frames", "joints", "parents", "positions": [x, y, z, ...] per frame, "contact"}.
+std::string walk_to_json(const WalkFrames& w, const Skeleton& s);
 
 }  // namespace mg

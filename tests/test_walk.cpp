@@ -466,7 +466,9 @@ TEST_CASE("walk: JSON positions are printf's %.4f byte for byte", "[walk]") {
     ref += buf;
   }
   ref += "]";
-  CHECK(mg::walk_to_json(walk, l.model.skeleton).find(ref) != std::string::npos);
+  mg::WalkFrames frames;
+  REQUIRE(mg::walk_resample(walk, l.model.skeleton, walk.fps, &frames).ok());  // at the generated rate: the frames as they are
+  CHECK(mg::walk_to_json(frames, l.model.skeleton).find(ref) != std::string::npos);
 }
 
 // A synthetic walk in the path frame: the trunk upright, both arms swinging

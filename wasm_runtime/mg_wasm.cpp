@@ -28,10 +28,14 @@ struct Engine {
   mg::Model model;
   std::unique_ptr<mg::Walker> walker;
   mg::Walk walk;
+  mg::WalkFrames shown;    // the walk at kShowFps: what the page plays and the BVH holds
   mg::TakeVariation take;  // the last walk's (style_take of its seed)
   std::string error;
 };
 Engine g;
+// The page's frame rate: the export's frames (walk_resample's cleanup runs on
+// them), not the generated ones.
+constexpr double kShowFps = 30;
 
 val fail(const mg::Status& st) {
   g.error = st.message();
@@ -85,6 +89,8 @@ val load(val bytes) {
   if (bytes["length"].as<double>() > 256.0 * (1 << 20)) return fail(mg::Status::error("load: a model file is at most 256 MiB"));
   g.bytes = bytes.as<std::string>();
   g.walker.reset();
+  g.walk = mg::Walk();
+  g.shown = mg::WalkFrames();
   mg::Status st = mg::model_load(reinterpret_cast<const uint8_t*>(g.bytes.data()), g.bytes.size(), &g.model);
   if (!st) return fail(st);
   g.walker.reset(new mg::Walker);
@@ -139,7 +145,7 @@ double natural_speed(val style_v, val seed_v, val strength_v) {
 }
 
 // generate(path [x, z, ...], style text, speed (<= 0: the mix's natural
-// speed), seed, strength, cleanup) -> frames, or -1 with lastError().
+// speed), seed, strength, cleanup) -> frames at showFps(), or -1 with lastError().
 int generate(val path_v, val style_v, val speed_v, val seed_v, val strength_v, val cleanup_v) {
   constexpr size_t kMaxPoints = 100000;
   std::vector<double> xz;
@@ -168,9 +174,11 @@ int generate(val path_v, val style_v, val speed_v, val seed_v, val strength_v, v
   if (!(st = mg::curve_resample(xz.data(), xz.size() / 2, co, &c))) return (g.error = st.message(), -1);
   std::vector<float> w;
   mg::style_walk(g.walker->generator(), g.model, spec, sd, static_cast<float>(strength), c.num_frames(), &w, &wo);
-  if (!(st = g.walker->generate(c, w.data(), wo, &g.walk))) return (g.error = st.message(), -1);
+  g.shown = mg::WalkFrames();
+  if (!(st = g.walker->generate(c, w.data(), wo, &g.walk)) || !(st = mg::walk_resample(g.walk, g.model.skeleton, kShowFps, &g.shown)))
+    return (g.error = st.message(), -1);
   g.take = wo.take;
-  return g.walk.frames;
+  return g.shown.frames;
 }
 
 // The last walk's take: {lean: degrees forward, swing: arm swing gain} (0 and 1 for seed 0).
@@ -181,14 +189,15 @@ val last_take() {
   return o;
 }
 
-// Positions of the last walk: Float32Array view, frames x joints x 3 (copy it before the next call).
+// Positions of the last walk at showFps(): Float32Array view, frames x joints x 3 (copy it before the next call).
 val positions() {
   static std::vector<float> f;
-  f.resize(g.walk.positions.size() * 3);
-  for (size_t i = 0; i < g.walk.positions.size(); ++i) {
-    f[3 * i] = static_cast<float>(g.walk.positions[i].x);
-    f[3 * i + 1] = static_cast<float>(g.walk.positions[i].y);
-    f[3 * i + 2] = static_cast<float>(g.walk.positions[i].z);
+  const std::vector<mg::Vec3>& p = g.shown.positions;
+  f.resize(p.size() * 3);
+  for (size_t i = 0; i < p.size(); ++i) {
+    f[3 * i] = static_cast<float>(p[i].x);
+    f[3 * i + 1] = static_cast<float>(p[i].y);
+    f[3 * i + 2] = static_cast<float>(p[i].z);
   }
   return val(emscripten::typed_memory_view(f.size(), f.data()));
 }
@@ -209,8 +218,8 @@ val spline(val path_v) {
   return val(emscripten::typed_memory_view(f.size(), f.data()));
 }
 
-// Planted feet of the last walk: Uint8Array view, frames x 2 (left, right), 1 where the cleanup locked the foot.
-val contacts() { return val(emscripten::typed_memory_view(g.walk.contact.size(), g.walk.contact.data())); }
+// Planted feet of the last walk at showFps(): Uint8Array view, frames x 2 (left, right), 1 where the cleanup locked the foot.
+val contacts() { return val(emscripten::typed_memory_view(g.shown.contact.size(), g.shown.contact.data())); }
 
 val parents() { return val::array(g.model.skeleton.parents.begin(), g.model.skeleton.parents.end()); }
 val joints() {
@@ -218,14 +227,16 @@ val joints() {
   for (const std::string& s : g.model.skeleton.names) a.call<void>("push", s);
   return a;
 }
-double fps() { return g.model.config.fps; }
+double fps() { return g.model.config.fps; }  // the model's generated rate (passFrames, forward)
+double show_fps() { return kShowFps; }
 
 // bvh(fps) -> the last walk as BVH text at fps (1 to 240), or null (lastError).
 val bvh(val fps_v) {
   double out_fps;
   if (!model_loaded("bvh") || !num_arg("bvh", fps_v, mg::kMinOutputFps, mg::kMaxOutputFps, "fps must be a number in [1, 240]", &out_fps))
     return val::null();
-  if (g.walk.frames < 1) return (arg_error("bvh", "there is no walk yet: call generate first"), val::null());
+  if (g.shown.frames < 1) return (arg_error("bvh", "there is no walk yet: call generate first"), val::null());
+  if (out_fps == g.shown.fps) return val(mg::bvh_write(mg::walk_frames_to_bvh(g.shown, g.model.skeleton)));
   mg::Bvh b;
   mg::Status st = mg::walk_to_bvh(g.walk, g.model.skeleton, out_fps, &b);
   if (!st) return (g.error = st.message(), val::null());
@@ -410,6 +421,7 @@ EMSCRIPTEN_BINDINGS(mg) {
   emscripten::function("parents", &parents);
   emscripten::function("joints", &joints);
   emscripten::function("fps", &fps);
+  emscripten::function("showFps", &show_fps);
   emscripten::function("bvh", &bvh);
   emscripten::function("forward", &forward);
   emscripten::function("styleParse", &style_parse);

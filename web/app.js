@@ -10,7 +10,7 @@ let modelIds = ['default'], modelId = 'default';
 const VIEW_M = 7;  // the path canvas shows [-VIEW_M, VIEW_M] metres
 
 const state = { path: [], style: 'normal', speed: 0, seed: 1, strength: 1 };  // speed 0: the mix's natural speed
-let mg, styles = [], weights = [], frames = 0, fps = 15, positions = null, parents = [], jointNames = [], contacts = null;
+let mg, styles = [], weights = [], frames = 0, fps = 30, modelFps = 15, positions = null, parents = [], jointNames = [], contacts = null;
 let undoStack = [], redoStack = [], frame = 0, playing = true, pending = false;  // frame: fractional while playing
 const hook = window.__mg = { ready: false, error: null, generateMs: 0, state, frames: 0 };
 
@@ -688,7 +688,7 @@ async function loadModel(id) {
   }
   loadedBytes = bytes;
   modelId = id;
-  styles = Array.from(mg.styles()); parents = Array.from(mg.parents()); fps = mg.fps(); jointNames = Array.from(mg.joints());
+  styles = Array.from(mg.styles()); parents = Array.from(mg.parents()); modelFps = mg.fps(); fps = mg.showFps(); jointNames = Array.from(mg.joints());
   buildFigure();
   hook.fps = fps; hook.model = id;
   weights = new Array(styles.length).fill(0);
@@ -696,7 +696,7 @@ async function loadModel(id) {
   mapPts = pca2(Array.from(mg.styleVectors(), (v) => Array.from(v)));
   mapFocus = -1;
   const info = mg.modelInfo();
-  $('status').textContent = `model ${id}: ${styles.length} styles, ${parents.length} joints, ${fps} fps`;
+  $('status').textContent = `model ${id}: ${styles.length} styles, ${parents.length} joints, generated at ${modelFps} fps, shown at ${fps}`;
   $('licence').textContent = $('licence').title = `Model '${id}': ${info.license || 'no licence stated in the file'}`;
   $('model').value = id;
   // Each slider says where its style comes from, when the model file says.
@@ -728,7 +728,7 @@ async function main() {
 // same layers through Eigen (the baseline), interleaved pass by pass;
 // GFLOP/s from the MACs each executes (portable's Winograd layers fewer).
 hook.benchBackends = (reps = 20) => {
-  const frames = mg.passFrames(Math.ceil(10 * fps));
+  const frames = mg.passFrames(Math.ceil(10 * modelFps));
   const m = mg.benchBackends(frames, reps);
   if (!m) throw new Error('benchmark failed');
   const r = { frames };

@@ -88,7 +88,14 @@ test('generates a walk along a path, exports BVH, round-trips URL state', () => 
   const p = mg.positions();
   assert.equal(p.length, frames * mg.joints().length * 3);
   assert.ok(p.every(Number.isFinite));
-  assert.match(mg.bvh(30), /^HIERARCHY\nROOT Hips/);
+  const bvh = mg.bvh(30);
+  assert.match(bvh, /^HIERARCHY\nROOT Hips/);
+  // The page plays the frames the BVH holds (the export's cleanup runs on them), not the model's 15 fps ones.
+  assert.equal(mg.showFps(), 30);
+  assert.equal(Number(/Frames: (\d+)/.exec(bvh)[1]), frames);
+  const root0 = /MOTION\nFrames: \d+\nFrame Time: [\d.]+\n(\S+) (\S+) (\S+)/.exec(bvh).slice(1).map(Number);
+  for (let k = 0; k < 3; k++) assert.ok(Math.abs(root0[k] / 100 - p[k]) < 1e-4, `frame 0 root ${root0} cm against ${Array.from(p.slice(0, 3))} m`);
+  assert.ok(mg.bvh(60).includes(`Frames: ${2 * frames - 1}\n`), 'other rates resample the generated walk');
   const c = mg.contacts();
   assert.equal(c.length, frames * 2);
   assert.ok(c.some((x) => x === 1), 'some feet are planted');
