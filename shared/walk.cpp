@@ -425,36 +425,44 @@ bool swing_clearance(const GaitJoints& gj, int side, const std::vector<uint8_t>&
 // the generated rate: strides 432 -> 440 but wide scuff 654 -> 642; at fast
 // toes too: scuff 447 -> 445; the lift smoothed over neighbouring frames or
 // no guard: spikes (the dip is one frame at the landing's impact, where a
-// straight knee moves sqrt(2 L dy) for dy).
+// straight knee moves sqrt(2 L dy) for dy). Over a faster toe (a swing: the
+// foot passes the floor flat and low, masculine's ankle at 6 cm with the
+// toe 1.5 cm up at 4.4 m/s) the leg is lifted by the shortfall instead,
+// guarded the same way: bar 16 172 -> 221 of 448 walks, swing height 443 ->
+// 444, the rest unchanged; wide 259 -> 300 of 672, the rest unchanged
+// (the lift dilated and smoothed: 214; faded in from 2 m/s: 178). Most
+// runs it leaves are late swings with the knee near straight, where a 1.5
+// cm lift moves the knee 6 cm and the leg past 100 m/s^2.
 constexpr double kHeelToeSpeed = 1.0;
 bool heels_above_floor(const GaitJoints& gj, int side, Vec3* positions, int T, int J, double fps, double floor) {
   if (!(floor > 0)) return false;
   auto P = [&](int f, int j) -> Vec3& { return positions[static_cast<size_t>(f) * J + j]; };
   const int hip = gj.hip[side], knee = gj.knee[side], ankle = gj.ankle[side], toe = gj.toe[side];
-  std::vector<double> need(T, 0.0);
+  std::vector<double> need(T, 0.0), swing(T, 0.0);
   for (int f = 0; f < T; ++f) {
     const Vec3 v = joint_velocity(positions, J, toe, T, f, fps);
-    if (std::hypot(v.x, v.z) < kHeelToeSpeed) need[f] = std::max(0.0, floor - P(f, ankle).y);
+    (std::hypot(v.x, v.z) < kHeelToeSpeed ? need : swing)[f] = std::max(0.0, floor - P(f, ankle).y);
   }
   bool moved = false;
   LegFrames saved(gj, side, positions, J);
-  for_each_run(need, [&](int a, int b) {
+  auto guarded = [&](int a, int b, auto move) {  // move frames [a, b), undone if it accelerates the leg too much
     const int lo = std::max(a - 2, 0), hi = std::min(b + 1, T - 1);
     const double before = peak_accel(positions, J, fps, lo, hi, {knee, ankle, toe});
     saved.save(a, b);
-    for (int f = a; f < b; ++f) {
+    for (int f = a; f < b; ++f) move(f);
+    if (peak_accel(positions, J, fps, lo, hi, {knee, ankle, toe}) > std::max(kLiftAccel, before)) return saved.restore();
+    moved = true;
+  };
+  for_each_run(need, [&](int a, int b) {
+    guarded(a, b, [&](int f) {
       const Vec3 t = P(f, toe), an = P(f, ankle), flat = Vec3{an.x - t.x, 0, an.z - t.z};
       const double len = norm(an - t), h = norm(flat), y = std::min(an.y + need[f], t.y + len) - t.y;
-      if (h < 1e-9) continue;
+      if (h < 1e-9) return;
       two_bone_ik(P(f, hip), &P(f, knee), &P(f, ankle), t + flat * (std::sqrt(std::max(0.0, len * len - y * y)) / h) + Vec3{0, y, 0});
       P(f, toe) = P(f, ankle) + unitv(t - P(f, ankle)) * len;
-    }
-    if (peak_accel(positions, J, fps, lo, hi, {knee, ankle, toe}) > std::max(kLiftAccel, before)) {
-      saved.restore();
-      return;
-    }
-    moved = true;
+    });
   });
+  for_each_run(swing, [&](int a, int b) { guarded(a, b, [&](int f) { leg_move(gj, side, &P(f, 0), Vec3{0, swing[f], 0}); }); });
   return moved;
 }
 

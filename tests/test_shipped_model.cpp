@@ -417,8 +417,9 @@ TEST_CASE("shipped model: swings go as high as the style's real ones", "[shipped
 // The exported walks' heels dipped through the floor at landings (ankles
 // 1.4 cm under any real take's, the median over mg eval's walks); the
 // export now keeps an ankle over a slow toe at its style's real 1st
-// percentile (walk.cpp, heels_above_floor).
-TEST_CASE("shipped model: heels stay above the floor at landings", "[shipped][gait]") {
+// percentile (walk.cpp, heels_above_floor), and lifts a swinging leg whose
+// ankle passes lower.
+TEST_CASE("shipped model: heels stay above the floor at landings and in swings", "[shipped][gait]") {
   DrawnWalks walks;
   for (const char* style : {"active", "angry", "chimpira", "feminine", "giant"})
     for (const char* path : {"line", "circle"}) {
@@ -430,6 +431,17 @@ TEST_CASE("shipped model: heels stay above the floor at landings", "[shipped][ga
       CHECK(d.g30.ankle_low >= real - 0.1);
       CHECK(d.g30.spike_frames == 0);
     }
+  // In a swing the foot passed the floor flat and low (old, masculine, giant: 6.2-7.2 cm, real 7.5).
+  const struct {
+    const char *style, *path;
+  } swings[] = {{"old", "line"}, {"old", "circle"}, {"masculine", "line"}, {"giant", "circle"}};
+  for (const auto& k : swings) {
+    const double real = 100 * walks.gait(k.style).ankle_floor;
+    const mg::DrawnWalk d = walks.walk(k.style, k.path, k.style[0] == 'm' ? 1.4 : 1.0);
+    INFO(k.style << " on the " << k.path << " at " << d.speed << " m/s: ankle 1st percentile " << d.g30.ankle_low << " cm, real " << real << " cm");
+    CHECK(d.g30.ankle_low >= real - 0.1);
+    CHECK(d.g30.spike_frames == 0);
+  }
 }
 
 // The cleanup lifted feet straight up and lowered them in place (its lock
