@@ -111,6 +111,11 @@ double gait_cadence(const GaitStyle& g, double exponent, double v) {
   return g.cadence * std::pow(std::clamp(v, 0.05, 5.0) / ref, exponent);
 }
 
+double gait_swing_height(const GaitStyle& g, double v) {
+  const double ratio = std::clamp(v, 0.05, 5.0) / std::max(g.speed, 0.05);
+  return ratio > 1 ? g.swing_height * std::pow(ratio, kSwingHeightExponent) : g.swing_height;
+}
+
 double gait_plan_cadence(const GaitPlan& p, double v) {
   const double c = gait_cadence(p.gait, p.exponent, v);
   return p.max_step > 0 ? std::max(c, std::clamp(v, 0.05, 5.0) / p.max_step) : c;

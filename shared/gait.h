@@ -83,6 +83,20 @@ int gait_stance_bin(double phase);
 // The share of stance (as GaitStyle::stance) for `side` at `phase` (cycles); 1 where stance is empty.
 double gait_planted(const std::vector<float>& stance, int side, double phase);
 double gait_cadence(const GaitStyle& g, double exponent, double v);
+// The style's swing height walked at v: swing_height, times (v / speed)^
+// kSwingHeightExponent above its natural speed (within the Bandai-Namco
+// styles, log swing height on log speed over their takes has slopes 0.1-
+// 2.0, median 0.59). A slow style walked fast skimmed the floor: the wide
+// model's not-confident (natural 0.46 m/s, swings 1.9 cm) at 1.8 m/s had
+// its toes 1.4-2.4 cm up at 4-5 m/s for most of each swing (median contact
+// toe speed 63 cm/s). Used by the export (walk_resample), not at the
+// generated rate (there the higher raise gave the default model a spike
+// frame). mg eval, default model: knee range 447 -> 448 of 448, the rest
+// unchanged; wide: contact speed 639 -> 648 of 672, knee range 659 -> 661,
+// swing height 610 -> 615, hover 354 -> 353, the rest unchanged (exponent
+// 0.5: default knee unchanged).
+constexpr double kSwingHeightExponent = 0.75;
+double gait_swing_height(const GaitStyle& g, double v);
 
 // How a walk's phase is driven: a gait, the exponent, the starting phase,
 // how much one step's duration differs from the next, and the longest step.

@@ -721,6 +721,12 @@ void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w) {
   w->cleaned = true;
   w->swing_clear = std::max(kSwingClearance, opt.gait.gait.swing_clear);
   w->swing_height = opt.gait.gait.swing_height;
+  if (T > 1 && w->path.size() == static_cast<size_t>(T)) {  // the export raises swings to the style's height at the walk's median speed
+    std::vector<double> v(T - 1);
+    for (int f = 0; f + 1 < T; ++f) v[f] = std::hypot(w->path[f + 1].x - w->path[f].x, w->path[f + 1].z - w->path[f].z) * w->fps;
+    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+    w->swing_height = gait_swing_height(opt.gait.gait, v[v.size() / 2]);
+  }
   w->ankle_floor = opt.gait.gait.ankle_floor;
   for (int side = 0; side < 2; ++side) {
     const int toe = gj.toe[side];
@@ -771,7 +777,7 @@ void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w) {
     }
     steep_toes(gj, side, w->positions.data(), T, J, w->fps);
     flat_tiptoes(gj, side, w->positions.data(), T, J, w->fps);
-    const double raise = swing_raise(gj, side, planted[side], w->positions.data(), T, J, w->fps, w->swing_height);
+    const double raise = swing_raise(gj, side, planted[side], w->positions.data(), T, J, w->fps, opt.gait.gait.swing_height);
     swing_clearance(gj, side, planted[side], w->positions.data(), T, J, w->fps, w->swing_clear, raise);  // planted: the contacts' frames
     for (size_t i = 0; i + 1 < seg.size(); ++i) retime_swing(gj, side, w->positions.data(), J, w->fps, seg[i].second - 1, seg[i + 1].first);
   }

@@ -78,7 +78,7 @@ struct Walk {
   std::vector<double> phase;    // frames: the gait phase (cycles) the network was driven with (empty: no phase input)
   bool cleaned = false;         // the foot cleanup ran (walk_resample then keeps fast swings off the floor too)
   double swing_clear = kSwingClearance;  // m: with cleaned, how high the cleanup kept fast swinging toes
-  double swing_height = 0;      // m: with cleaned, the swing height the cleanup raised swings to (GaitStyle::swing_height; 0: none)
+  double swing_height = 0;      // m: with cleaned, the swing height the export raises swings to (gait_swing_height at the walk's speed; 0: none)
   double ankle_floor = 0;       // m: with cleaned, the least ankle height the cleanup kept under slow toes (GaitStyle::ankle_floor; 0: none)
   std::vector<Vec3> rest;       // J: rest offsets (the model's mean pose)
   const Vec3& at(int f, int j) const { return positions[static_cast<size_t>(f) * joints + j]; }

@@ -414,6 +414,23 @@ TEST_CASE("shipped model: swings go as high as the style's real ones", "[shipped
   }
 }
 
+// A slow style walked fast skimmed the floor: the wide model's not-confident
+// (natural speed 0.46 m/s, swings 1.9 cm) at 1.8 m/s had its toes 1.4-2.4 cm
+// up at 4-5 m/s for most of each swing, a median contact toe speed of 63
+// cm/s (old: 19); the export now raises swings to the style's height at
+// the walk's speed (gait.h, gait_swing_height).
+TEST_CASE("shipped model: a slow style walked fast lifts its swings off the floor", "[shipped][gait]") {
+  DrawnWalks walks("wide");
+  for (const char* style : {"not-confident", "old"})
+    for (const char* path : {"line", "circle"}) {
+      const mg::DrawnWalk d = walks.walk(style, path, 1.8);
+      INFO("wide " << style << " on the " << path << " at 1.8 m/s: contact toe speed " << d.g30.contact_speed << " cm/s, swing height "
+                   << d.g30.swing_height << " cm; " << d.g30.spike_frames << " spike frames");
+      CHECK(d.g30.contact_speed <= 15.0);
+      CHECK(d.g30.spike_frames == 0);
+    }
+}
+
 // The exported walks' heels dipped through the floor at landings (ankles
 // 1.4 cm under any real take's, the median over mg eval's walks); the
 // export now keeps an ankle over a slow toe at its style's real 1st
