@@ -432,7 +432,10 @@ bool swing_clearance(const GaitJoints& gj, int side, const std::vector<uint8_t>&
 // 444, the rest unchanged; wide 259 -> 300 of 672, the rest unchanged
 // (the lift dilated and smoothed: 214; faded in from 2 m/s: 178). Most
 // runs it leaves are late swings with the knee near straight, where a 1.5
-// cm lift moves the knee 6 cm and the leg past 100 m/s^2.
+// cm lift moves the knee 6 cm and the leg past 100 m/s^2. A run the whole
+// lift would accelerate too much gets 3/4, 1/2 or 1/4 of it (as
+// swing_clearance): bar 16 221 -> 226, scuff 446 -> 447, the mean
+// shortfall 0.48 -> 0.32 cm (p90 1.62 -> 1.07); wide 300 -> 301.
 constexpr double kHeelToeSpeed = 1.0;
 bool heels_above_floor(const GaitJoints& gj, int side, Vec3* positions, int T, int J, double fps, double floor) {
   if (!(floor > 0)) return false;
@@ -445,24 +448,28 @@ bool heels_above_floor(const GaitJoints& gj, int side, Vec3* positions, int T, i
   }
   bool moved = false;
   LegFrames saved(gj, side, positions, J);
-  auto guarded = [&](int a, int b, auto move) {  // move frames [a, b), undone if it accelerates the leg too much
+  // Moves frames [a, b) by the whole amount, or a quarter less each time it
+  // would accelerate the leg too much, or not at all.
+  auto guarded = [&](int a, int b, auto move) {
     const int lo = std::max(a - 2, 0), hi = std::min(b + 1, T - 1);
     const double before = peak_accel(positions, J, fps, lo, hi, {knee, ankle, toe});
     saved.save(a, b);
-    for (int f = a; f < b; ++f) move(f);
-    if (peak_accel(positions, J, fps, lo, hi, {knee, ankle, toe}) > std::max(kLiftAccel, before)) return saved.restore();
-    moved = true;
+    for (double scale = 1; scale > 0.1; scale -= 0.25) {
+      for (int f = a; f < b; ++f) move(f, scale);
+      if (peak_accel(positions, J, fps, lo, hi, {knee, ankle, toe}) <= std::max(kLiftAccel, before)) return void(moved = true);
+      saved.restore();
+    }
   };
   for_each_run(need, [&](int a, int b) {
-    guarded(a, b, [&](int f) {
+    guarded(a, b, [&](int f, double scale) {
       const Vec3 t = P(f, toe), an = P(f, ankle), flat = Vec3{an.x - t.x, 0, an.z - t.z};
-      const double len = norm(an - t), h = norm(flat), y = std::min(an.y + need[f], t.y + len) - t.y;
+      const double len = norm(an - t), h = norm(flat), y = std::min(an.y + scale * need[f], t.y + len) - t.y;
       if (h < 1e-9) return;
       two_bone_ik(P(f, hip), &P(f, knee), &P(f, ankle), t + flat * (std::sqrt(std::max(0.0, len * len - y * y)) / h) + Vec3{0, y, 0});
       P(f, toe) = P(f, ankle) + unitv(t - P(f, ankle)) * len;
     });
   });
-  for_each_run(swing, [&](int a, int b) { guarded(a, b, [&](int f) { leg_move(gj, side, &P(f, 0), Vec3{0, swing[f], 0}); }); });
+  for_each_run(swing, [&](int a, int b) { guarded(a, b, [&](int f, double scale) { leg_move(gj, side, &P(f, 0), Vec3{0, scale * swing[f], 0}); }); });
   return moved;
 }
 
