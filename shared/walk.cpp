@@ -456,7 +456,10 @@ bool heels_above_floor(const GaitJoints& gj, int side, Vec3* positions, int T, i
     saved.save(a, b);
     for (double scale = 1; scale > 0.1; scale -= 0.25) {
       for (int f = a; f < b; ++f) move(f, scale);
-      if (peak_accel(positions, J, fps, lo, hi, {knee, ankle, toe}) <= std::max(kLiftAccel, before)) return void(moved = true);
+      if (peak_accel(positions, J, fps, lo, hi, {knee, ankle, toe}) <= std::max(kLiftAccel, before)) {
+        moved = true;
+        return;
+      }
       saved.restore();
     }
   };
