@@ -921,6 +921,40 @@ Status Walker::generate(const CurveSamples& curve, const float* w, const WalkOpt
   return Status();
 }
 
+namespace {
+
+// The walk's joints at out_fps along a uniform cubic B-spline, C2: its
+// acceleration is continuous, linear between frames, so a higher rate adds
+// no kink. With the frames y as its control points it passes within
+// (y[i-1] - 2 y[i] + y[i+1]) / 6 of them and trims 15-20 % of the knee range
+// at 30 fps; the control points are instead c = y + beta (y - B y), B y =
+// (y[i-1] + 4 y[i] + y[i+1]) / 6 (half a twicing step, as path_smooth
+// twices), which halves that miss. The full step (beta 1) kept the knee
+// range but 3.5x as many walks had a swinging toe past 100 m/s^2 at 30 fps
+// (the exact interpolant, more still); measured on the shipped model over
+// 400 straight walks. Phantom frames by point reflection keep the ends.
+std::vector<Vec3> spline_positions(const Walk& w, double out_fps, int frames) {
+  const int n = w.frames, J = w.joints;
+  auto at = [&](int f, int j) {
+    if (f < 0) return w.at(0, j) * 2.0 - w.at(std::min(-f, n - 1), j);
+    if (f >= n) return w.at(n - 1, j) * 2.0 - w.at(std::max(2 * (n - 1) - f, 0), j);
+    return w.at(f, j);
+  };
+  constexpr double beta = 0.5;
+  auto cp = [&](int f, int j) { return at(f, j) * (1 + beta) - (at(f - 1, j) + at(f, j) * 4.0 + at(f + 1, j)) * (beta / 6); };
+  std::vector<Vec3> pos(static_cast<size_t>(frames) * J);
+  for (int f = 0; f < frames; ++f) {
+    const double src = f * w.fps / out_fps;
+    const int a = std::min(static_cast<int>(src), n - 1);
+    const double t = src - a, t2 = t * t, t3 = t2 * t, u = 1 - t;
+    const double b0 = u * u * u / 6, b1 = (3 * t3 - 6 * t2 + 4) / 6, b2 = (-3 * t3 + 3 * t2 + 3 * t + 1) / 6, b3 = t3 / 6;
+    for (int j = 0; j < J; ++j) pos[static_cast<size_t>(f) * J + j] = cp(a - 1, j) * b0 + cp(a, j) * b1 + cp(a + 1, j) * b2 + cp(a + 2, j) * b3;
+  }
+  return pos;
+}
+
+}  // namespace
+
 Status walk_resample(const Walk& w, const Skeleton& s, double out_fps, WalkFrames* out) {
   const int J = w.joints;
   if (!(out_fps >= kMinOutputFps && out_fps <= kMaxOutputFps))
@@ -940,48 +974,29 @@ Status walk_resample(const Walk& w, const Skeleton& s, double out_fps, WalkFrame
       r.contact[2 * f] = w.contact[2 * a], r.contact[2 * f + 1] = w.contact[2 * a + 1];
     }
   }
-  if (out_fps == w.fps || w.frames < 2) {
+  const bool same_rate = out_fps == w.fps;
+  if (w.frames < 2 || (same_rate && !w.cleaned)) {
     r.positions = w.positions;
     r.globals = w.globals;
   } else {
-    // A uniform cubic B-spline, C2: its acceleration is continuous, linear
-    // between frames, so a higher rate adds no kink. With the frames y as
-    // its control points it passes within (y[i-1] - 2 y[i] + y[i+1]) / 6 of
-    // them and trims 15-20 % of the knee range at 30 fps; the control points
-    // are instead c = y + beta (y - B y), B y = (y[i-1] + 4 y[i] + y[i+1]) / 6
-    // (half a twicing step, as path_smooth twices), which halves that miss.
-    // The full step (beta 1) kept the knee range but 3.5x as many walks had
-    // a swinging toe past 100 m/s^2 at 30 fps (the exact interpolant, more
-    // still); measured on the shipped model over 400 straight walks.
-    // Phantom frames by point reflection keep the ends.
-    const int n = w.frames;
-    auto at = [&](int f, int j) {
-      if (f < 0) return w.at(0, j) * 2.0 - w.at(std::min(-f, n - 1), j);
-      if (f >= n) return w.at(n - 1, j) * 2.0 - w.at(std::max(2 * (n - 1) - f, 0), j);
-      return w.at(f, j);
-    };
-    constexpr double beta = 0.5;
-    auto cp = [&](int f, int j) { return at(f, j) * (1 + beta) - (at(f - 1, j) + at(f, j) * 4.0 + at(f + 1, j)) * (beta / 6); };
-    std::vector<Vec3> pos(n_out);
-    for (int f = 0; f < r.frames; ++f) {
-      const double src = f * w.fps / out_fps;
-      const int a = std::min(static_cast<int>(src), n - 1);
-      const double t = src - a, t2 = t * t, t3 = t2 * t, u = 1 - t;
-      const double b0 = u * u * u / 6, b1 = (3 * t3 - 6 * t2 + 4) / 6, b2 = (-3 * t3 + 3 * t2 + 3 * t + 1) / 6, b3 = t3 / 6;
-      for (int j = 0; j < J; ++j)
-        pos[static_cast<size_t>(f) * J + j] = cp(a - 1, j) * b0 + cp(a, j) * b1 + cp(a + 1, j) * b2 + cp(a + 2, j) * b3;
-    }
     auto rigid = [&](const std::vector<Vec3>& p) {
       skeleton_solve(s, w.rest, p.data(), r.globals.data(), r.frames);
       for (int f = 0; f < r.frames; ++f)
         skeleton_fk(s, w.rest, p[static_cast<size_t>(f) * J], &r.globals[static_cast<size_t>(f) * J], &r.positions[static_cast<size_t>(f) * J]);
     };
-    rigid(pos);
+    const int n = w.frames;
+    if (same_rate) {
+      r.positions = w.positions;
+      r.globals = w.globals;
+    } else {
+      rigid(spline_positions(w, out_fps, r.frames));
+    }
     const GaitJoints gj = gait_joints(s);
     if (gj.ok) {
       // The spline lowers fast swings between generated frames: a cleaned
       // walk's swings get half their clearance again, outside the frames
-      // next to a contact.
+      // next to a contact, and the export's other fixes (at the generated
+      // rate too: a 15 fps BVH's heels went 1-2 cm through the floor).
       bool moved = false;
       if (w.cleaned && w.contact.size() == static_cast<size_t>(n) * 2)
         for (int side = 0; side < 2; ++side) {

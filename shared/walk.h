@@ -124,9 +124,12 @@ void walk_take_variation(const Skeleton& s, const TakeVariation& take, double fp
 // swings that snap re-timed.
 void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w);
 
-// The walk at out_fps: at the generated rate as it is; at any other, every
-// joint follows a cubic B-spline close to the generated frames (C2: no jump in velocity or acceleration; see walk.cpp),
-// solved again on the rigid skeleton.
+// The walk at out_fps: every joint follows a cubic B-spline close to the
+// generated frames (C2: no jump in velocity or acceleration; see walk.cpp),
+// solved again on the rigid skeleton, and a cleaned walk gets the export's
+// fixes (swing clearance and height, flat feet, heels above the floor) at
+// any rate; at the generated rate the frames are the walk's (and, without
+// the cleanup, exactly them).
 struct WalkFrames {
   int frames = 0;
   double fps = 15;

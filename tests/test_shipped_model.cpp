@@ -447,6 +447,12 @@ TEST_CASE("shipped model: heels stay above the floor at landings and in swings",
                  << " spike frames");
       CHECK(d.g30.ankle_low >= real - 0.1);
       CHECK(d.g30.spike_frames == 0);
+      mg::WalkFrames f15;  // a BVH at the generated rate gets the same fixes
+      REQUIRE(mg::walk_resample(d.walk, walks.m.skeleton, d.walk.fps, &f15).ok());
+      const mg::GaitMeasures g15 = mg::gait_measure(walks.m.skeleton, f15.positions.data(), f15.frames, f15.fps, 0);
+      INFO("at " << f15.fps << " fps: ankle 1st percentile " << g15.ankle_low << " cm, " << g15.spike_frames << " spike frames");
+      CHECK(g15.ankle_low >= real - 0.1);
+      CHECK(g15.spike_frames == 0);
     }
   // In a swing the foot passed the floor flat and low (old, masculine, giant: 6.2-7.2 cm, real 7.5).
   const struct {

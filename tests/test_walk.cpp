@@ -180,6 +180,15 @@ TEST_CASE("walk: BVH export reproduces the walk's positions by FK", "[walk][bvh]
     mg::Walk walk;
     REQUIRE(walker.generate(c, w.data(), o, &walk).ok());
     REQUIRE(walk.frames == c.num_frames());
+    // At the generated rate the export's frames are the walk's (with the
+    // cleanup, after the export's own fixes: within centimetres of them).
+    mg::WalkFrames r;
+    REQUIRE(mg::walk_resample(walk, l.model.skeleton, walk.fps, &r).ok());
+    REQUIRE(r.frames == walk.frames);
+    double moved = 0;
+    for (size_t i = 0; i < r.positions.size(); ++i) moved = std::max(moved, mg::norm(r.positions[i] - walk.positions[i]));
+    INFO("cleanup " << cleanup << ": the export moved a joint " << moved << " m");
+    CHECK(moved <= (cleanup ? 0.1 : 0.0));
     mg::Bvh b, b15;
     REQUIRE(mg::walk_to_bvh(walk, l.model.skeleton, walk.fps, &b15).ok());
     mg::Status st = mg::bvh_parse(mg::bvh_write(b15), &b);
@@ -191,8 +200,8 @@ TEST_CASE("walk: BVH export reproduces the walk's positions by FK", "[walk][bvh]
     double worst = 0;
     const size_t J = b.joints.size();
     for (int f = 0; f < walk.frames; ++f)
-      for (size_t j = 0; j < J; ++j) worst = std::max(worst, mg::norm(p[f * J + j] * 0.01 - walk.at(f, static_cast<int>(j))));
-    INFO("cleanup " << cleanup << " worst " << worst);
+      for (size_t j = 0; j < J; ++j) worst = std::max(worst, mg::norm(p[f * J + j] * 0.01 - r.positions[f * J + j]));
+    INFO("worst " << worst);
     CHECK(worst <= 1e-3);
     // Bones of the exported skeleton are the model's.
     for (int f = 0; f < walk.frames; f += 7)
@@ -456,7 +465,9 @@ TEST_CASE("walk: JSON positions are printf's %.4f byte for byte", "[walk]") {
   REQUIRE(walker.init(l.model, mg::Backend::Portable).ok());
   std::vector<float> w = l.model.style_mean_w[0];
   mg::Walk walk;
-  REQUIRE(walker.generate(circle(2, 16), w.data(), mg::WalkOptions(), &walk).ok());
+  mg::WalkOptions raw;
+  raw.foot_cleanup = false;  // the frames exported as they are
+  REQUIRE(walker.generate(circle(2, 16), w.data(), raw, &walk).ok());
   walk.positions[0] = {-0.00004, 0.00005, 123456.78905};  // rounding and sign edge cases
   walk.positions[1] = {-0.0, 1e-9, -999.99995};
   std::string ref = "\"positions\":[";
