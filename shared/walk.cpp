@@ -420,10 +420,10 @@ bool swing_clearance(const GaitJoints& gj, int side, const std::vector<uint8_t>&
 // as it was. mg eval, default model: ankle height within the style's real
 // takes 2 -> 172 of 448 walks (the median shortfall 1.4 -> 0.3 cm), the
 // rest unchanged; wide: 170 -> 259 of 672 (1.7 -> 0.8 cm), knee range 662
-// -> 659 (0.5-0.9 degrees off three walks), the rest unchanged (the
-// generated 15 fps frames, which the page plays, keep their dips). Also at
-// the generated rate: strides 432 -> 440 but wide scuff 654 -> 642; at fast
-// toes too: scuff 447 -> 445; the lift smoothed over neighbouring frames or
+// -> 659 (0.5-0.9 degrees off three walks), the rest unchanged. On the
+// walk's own generated frames too (before the spline): strides 432 -> 440
+// but wide scuff 654 -> 642; turning about the toe at fast toes too: scuff
+// 447 -> 445; the lift smoothed over neighbouring frames or
 // no guard: spikes (the dip is one frame at the landing's impact, where a
 // straight knee moves sqrt(2 L dy) for dy). Over a faster toe (a swing: the
 // foot passes the floor flat and low, masculine's ankle at 6 cm with the
