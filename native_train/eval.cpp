@@ -52,6 +52,14 @@ struct Clipish {
   std::vector<Vec3> world, path;  // frames x J, frames
 };
 
+// A generated walk as its file shows it: the export's frames at the generated rate.
+Status shown_clip(const Walk& w, const Skeleton& sk, int style, Clipish* out) {
+  WalkFrames f;
+  MG_TRY(walk_resample(w, sk, w.fps, &f));
+  *out = {style, f.frames, std::move(f.positions), w.path};
+  return Status();
+}
+
 // Path-frame poses, normalised, as windows [N, 3J, W] (stride W/4).
 torch::Tensor windows(const Clipish& c, int J, int W, const std::vector<float>& mean, const std::vector<float>& std) {
   std::vector<double> heading;
@@ -577,7 +585,8 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
       mix[s] = 1;
       DrawnWalk w;
       MG_TRY(drawn_walk(m, walker, drawn_paths()[0], StyleSpec{mix}, 0, 1, &w));
-      gen.push_back({s, w.walk.frames, w.walk.positions, w.walk.path});
+      gen.emplace_back();
+      MG_TRY(shown_clip(w.walk, m.skeleton, s, &gen.back()));
       gen_speed.push_back(w.speed);
     }
     for (size_t k = 0; k < pick.size(); ++k) {
@@ -703,8 +712,8 @@ Status eval_layer_mix(const Model& m, const Dataset& d, bool quick, const std::s
   row(d.styles[b], fb);
   const std::string mixed_text = "coarse=" + d.styles[a] + ";fine=" + d.styles[b];
   row("`" + mixed_text + "`", fx);
-  std::vector<Clipish> strips_c;
-  for (int k = 0; k < 3; ++k) strips_c.push_back({k == 1 ? b : a, example[k].frames, example[k].positions, example[k].path});
+  std::vector<Clipish> strips_c(3);
+  for (int k = 0; k < 3; ++k) MG_TRY(shown_clip(example[k], m.skeleton, k == 1 ? b : a, &strips_c[k]));
   MG_TRY(filmstrips(out + "/layer_mix.png", {{d.styles[a], &strips_c[0]}, {d.styles[b], &strips_c[1]}, {mixed_text, &strips_c[2]}}, m.skeleton, d.fps,
                     "all generated, straight line at " + fmt(speed, 1) + " m/s, seed 1"));
   r += "\n![layer mix filmstrips](layer_mix.png)\n\n";
