@@ -734,8 +734,7 @@ void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w) {
   if (T > 1 && w->path.size() == static_cast<size_t>(T)) {  // the export raises swings to the style's height at the walk's median speed
     std::vector<double> v(T - 1);
     for (int f = 0; f + 1 < T; ++f) v[f] = std::hypot(w->path[f + 1].x - w->path[f].x, w->path[f + 1].z - w->path[f].z) * w->fps;
-    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
-    w->swing_height = gait_swing_height(opt.gait.gait, v[v.size() / 2]);
+    w->swing_height = gait_swing_height(opt.gait.gait, percentile(std::move(v), 0.5));
   }
   w->ankle_floor = opt.gait.gait.ankle_floor;
   for (int side = 0; side < 2; ++side) {
@@ -974,46 +973,41 @@ Status walk_resample(const Walk& w, const Skeleton& s, double out_fps, WalkFrame
       r.contact[2 * f] = w.contact[2 * a], r.contact[2 * f + 1] = w.contact[2 * a + 1];
     }
   }
+  auto rigid = [&](const std::vector<Vec3>& p) {
+    skeleton_solve(s, w.rest, p.data(), r.globals.data(), r.frames);
+    for (int f = 0; f < r.frames; ++f)
+      skeleton_fk(s, w.rest, p[static_cast<size_t>(f) * J], &r.globals[static_cast<size_t>(f) * J], &r.positions[static_cast<size_t>(f) * J]);
+  };
   const bool same_rate = out_fps == w.fps;
-  if (w.frames < 2 || (same_rate && !w.cleaned)) {
+  const int n = w.frames;
+  if (same_rate || n < 2) {
     r.positions = w.positions;
     r.globals = w.globals;
   } else {
-    auto rigid = [&](const std::vector<Vec3>& p) {
-      skeleton_solve(s, w.rest, p.data(), r.globals.data(), r.frames);
-      for (int f = 0; f < r.frames; ++f)
-        skeleton_fk(s, w.rest, p[static_cast<size_t>(f) * J], &r.globals[static_cast<size_t>(f) * J], &r.positions[static_cast<size_t>(f) * J]);
-    };
-    const int n = w.frames;
-    if (same_rate) {
-      r.positions = w.positions;
-      r.globals = w.globals;
-    } else {
-      rigid(spline_positions(w, out_fps, r.frames));
-    }
-    const GaitJoints gj = gait_joints(s);
-    if (gj.ok) {
-      // The spline lowers fast swings between generated frames: a cleaned
-      // walk's swings get half their clearance again, outside the frames
-      // next to a contact, and the export's other fixes (at the generated
-      // rate too: a 15 fps BVH's heels went 1-2 cm through the floor).
-      bool moved = false;
-      if (w.cleaned && w.contact.size() == static_cast<size_t>(n) * 2)
-        for (int side = 0; side < 2; ++side) {
-          std::vector<uint8_t> c(r.frames);
-          for (int f = 0; f < r.frames; ++f) {
-            const double src = f * w.fps / out_fps;
-            const int a = std::min(static_cast<int>(src), n - 1), b = std::min(a + 1, n - 1);
-            c[f] = w.contact[static_cast<size_t>(a) * 2 + side] || w.contact[static_cast<size_t>(b) * 2 + side];
-          }
-          const double raise = swing_raise(gj, side, c, r.positions.data(), r.frames, J, out_fps, w.swing_height);
-          moved |= swing_clearance(gj, side, c, r.positions.data(), r.frames, J, out_fps, w.swing_clear / 2, raise);
-          moved |= flat_tiptoes(gj, side, r.positions.data(), r.frames, J, out_fps);
-          moved |= heels_above_floor(gj, side, r.positions.data(), r.frames, J, out_fps, w.ankle_floor);
+    rigid(spline_positions(w, out_fps, r.frames));
+  }
+  const GaitJoints gj = gait_joints(s);
+  if (n >= 2 && (!same_rate || w.cleaned) && gj.ok) {  // the frames as they are: an uncleaned walk at its own rate
+    // The spline lowers fast swings between generated frames: a cleaned
+    // walk's swings get half their clearance again, outside the frames
+    // next to a contact, and the export's other fixes (at the generated
+    // rate too: a 15 fps BVH's heels went 1-2 cm through the floor).
+    bool moved = false;
+    if (w.cleaned && w.contact.size() == static_cast<size_t>(n) * 2)
+      for (int side = 0; side < 2; ++side) {
+        std::vector<uint8_t> c(r.frames);
+        for (int f = 0; f < r.frames; ++f) {
+          const double src = f * w.fps / out_fps;
+          const int a = std::min(static_cast<int>(src), n - 1), b = std::min(a + 1, n - 1);
+          c[f] = w.contact[static_cast<size_t>(a) * 2 + side] || w.contact[static_cast<size_t>(b) * 2 + side];
         }
-      moved |= feet_above_floor(gj, r.positions.data(), r.frames, J);
-      if (moved) rigid(r.positions);
-    }
+        const double raise = swing_raise(gj, side, c, r.positions.data(), r.frames, J, out_fps, w.swing_height);
+        moved |= swing_clearance(gj, side, c, r.positions.data(), r.frames, J, out_fps, w.swing_clear / 2, raise);
+        moved |= flat_tiptoes(gj, side, r.positions.data(), r.frames, J, out_fps);
+        moved |= heels_above_floor(gj, side, r.positions.data(), r.frames, J, out_fps, w.ankle_floor);
+      }
+    moved |= feet_above_floor(gj, r.positions.data(), r.frames, J);
+    if (moved) rigid(r.positions);
   }
   for (int f = 0; f < r.frames; ++f) r.roots[f] = r.positions[static_cast<size_t>(f) * J];
   *out = std::move(r);
