@@ -27,4 +27,28 @@ inline void normal_noise(uint32_t seed, int n, float* z) {
   }
 }
 
+// The standard normal quantile of u in (0, 1) (bisection on erfc: to 1e-12).
+inline double normal_quantile(double u) {
+  double lo = -10, hi = 10;
+  for (int i = 0; i < 70; ++i) {
+    const double mid = (lo + hi) / 2;
+    (0.5 * std::erfc(-mid / std::sqrt(2.0)) < u ? lo : hi) = mid;
+  }
+  return (lo + hi) / 2;
+}
+
+// Two standard normals for a seed that consecutive seeds spread evenly:
+// the seed's point of the R2 sequence (Roberts 2018, "The unreasonable
+// effectiveness of quasirandom sequences": frac(0.5 + seed alpha_k),
+// alpha = 1 / rho, 1 / rho^2 for the plastic number rho) through the normal
+// quantile. Any run of n seeds covers the distribution's quantiles about
+// as evenly as n stratified draws.
+inline void even_noise(uint32_t seed, double out[2]) {
+  const double a[2] = {0.7548776662466927, 0.5698402909980532};
+  for (int k = 0; k < 2; ++k) {
+    const double x = 0.5 + seed * a[k];
+    out[k] = normal_quantile(x - std::floor(x));
+  }
+}
+
 }  // namespace mg

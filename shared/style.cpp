@@ -330,10 +330,10 @@ TakeVariation style_take(const Model& m, const std::vector<float>& a, uint32_t s
   if (!seed || m.gait.empty()) return t;
   const double lean = gait_mix(m, a, [](const GaitStyle& g) { return g.lean_sd; }),
                swing = gait_mix(m, a, [](const GaitStyle& g) { return g.swing_sd; });
-  float n[2];
-  style_noise(seed ^ 0x3C6EF372u, 2, n);  // apart from the seed's z and its gait
-  t.lean = kTakeSpread * lean * std::clamp(static_cast<double>(n[0]), -kTakeClamp, kTakeClamp);
-  t.swing_gain = std::clamp(std::exp(kTakeSpread * swing * std::clamp(static_cast<double>(n[1]), -kTakeClamp, kTakeClamp)), kMinSwingGain, kMaxSwingGain);
+  double n[2];
+  even_noise(seed, n);
+  t.lean = kTakeSpread * lean * std::clamp(n[0], -kTakeClamp, kTakeClamp);
+  t.swing_gain = std::clamp(std::exp(kTakeSpread * swing * std::clamp(n[1], -kTakeClamp, kTakeClamp)), kMinSwingGain, kMaxSwingGain);
   return t;
 }
 

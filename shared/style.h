@@ -116,7 +116,7 @@ double style_step_sd(const Model& m, const std::vector<float>& weights);
 bool style_gait(const Model& m, const StyleSpec& s, uint32_t seed, float strength, GaitPlan* out);
 // How a seed's take of a mix differs (WalkOptions::take): lean =
 // kTakeSpread lean_sd n1 degrees and arm swing gain exp(kTakeSpread
-// swing_sd n2), n1, n2 standard normals of the seed clamped to
+// swing_sd n2), n1, n2 the seed's even_noise (noise.h) clamped to
 // +-kTakeClamp, the spreads the weighted means of the styles' (GaitStyle:
 // the real takes' spreads at one speed; missing weight goes to the mean
 // over styles), the gain kept to [kMinSwingGain, kMaxSwingGain]. The
@@ -130,8 +130,12 @@ bool style_gait(const Model& m, const StyleSpec& s, uint32_t seed, float strengt
 // the gain in 0.1-2 and n to +-2: 12 and 85.3 %. Later (cadence spread
 // over every take, the seeds' spread over 16 seeds), n to +-2 instead of
 // +-1.5: all three 13 -> 14 of 16 (angry's arm swing), accuracy unchanged
-// (87.2 %), wide unchanged. Seed 0, or a model without take spreads: no
-// variation.
+// (87.2 %), wide unchanged. n1, n2 from even_noise instead of independent
+// draws (any 5 seeds in a row: their sd 0.85 or more of the clamped
+// normal's, against as low as 0.12): mg eval, default model, sad's arm
+// swing sd over 16 seeds 2.97 -> 4.76 cm (takes 8.84): all three 14 -> 15 of
+// 16; wide 14 -> 15 of 19; issue bars and accuracy unchanged. Seed 0, or a
+// model without take spreads: no variation.
 constexpr double kMinSwingGain = 0.3, kMaxSwingGain = 1.5, kTakeClamp = 2.0, kTakeSpread = 0.85;
 TakeVariation style_take(const Model& m, const std::vector<float>& weights, uint32_t seed);
 // The style of a walk of `frames` frames: w and wo->w_track (style_w and

@@ -253,8 +253,8 @@ TEST_CASE("style: a seed's take leans and swings its arms by the model's take sp
     s1 += std::log(t.swing_gain), s2 += std::log(t.swing_gain) * std::log(t.swing_gain);
   }
   const double lean_sd = std::sqrt(l2 / N - (l1 / N) * (l1 / N));
-  // A standard normal clamped to +-1.5 has a standard deviation of 0.86.
-  CHECK(lean_sd == Approx(0.86 * mg::kTakeSpread * m.gait[old].lean_sd).epsilon(0.15));
+  // A standard normal clamped to +-2 has a standard deviation of 0.96.
+  CHECK(lean_sd == Approx(0.96 * mg::kTakeSpread * m.gait[old].lean_sd).epsilon(0.1));
   CHECK(std::sqrt(s2 / N - (s1 / N) * (s1 / N)) > 0.3 * mg::kTakeSpread * m.gait[old].swing_sd);
   // A mix's spreads are its styles' weighted: half old, half normal leans less.
   std::vector<float> half(S, 0.f);
@@ -265,6 +265,32 @@ TEST_CASE("style: a seed's take leans and swings its arms by the model's take sp
   for (mg::GaitStyle& g : m.gait) g.lean_sd = g.swing_sd = 0;
   CHECK(mg::style_take(m, mix, 7).lean == 0);
   CHECK(mg::style_take(m, mix, 7).swing_gain == 1);
+}
+
+TEST_CASE("style: any few seeds in a row differ in lean and arm swing as takes do", "[style][take]") {
+  // A user tries seeds 1-5: with independent draws five seeds could lean
+  // alike (their standard deviation down to 0.12 of the takes' spread).
+  std::string keep = read_src("models/default.safetensors");
+  mg::Model m;
+  REQUIRE(mg::model_load(reinterpret_cast<const uint8_t*>(keep.data()), keep.size(), &m).ok());
+  const int S = static_cast<int>(m.styles.size()), old = m.style_index("old"), normal = m.style_index("normal");
+  std::vector<float> mix_old(S, 0.f), mix_normal(S, 0.f);
+  mix_old[old] = 1, mix_normal[normal] = 1;
+  const double lean = mg::kTakeSpread * m.gait[old].lean_sd, swing = mg::kTakeSpread * m.gait[normal].swing_sd;
+  REQUIRE(std::exp(2 * swing) < mg::kMaxSwingGain);  // normal's gain is never clamped
+  double lean_low = 1e9, swing_low = 1e9;
+  for (int n : {5, 16})
+    for (uint32_t first = 1; first <= 1000; ++first) {
+      double l1 = 0, l2 = 0, s1 = 0, s2 = 0;
+      for (uint32_t seed = first; seed < first + n; ++seed) {
+        const double l = mg::style_take(m, mix_old, seed).lean / lean, s = std::log(mg::style_take(m, mix_normal, seed).swing_gain) / swing;
+        l1 += l, l2 += l * l, s1 += s, s2 += s * s;
+      }
+      lean_low = std::min(lean_low, std::sqrt((l2 - l1 * l1 / n) / (n - 1)));
+      swing_low = std::min(swing_low, std::sqrt((s2 - s1 * s1 / n) / (n - 1)));
+    }
+  CHECK(lean_low > 0.8);
+  CHECK(swing_low > 0.8);
 }
 
 TEST_CASE("style: a walk's take wanders by the model's own style drift, or the core's", "[style][take]") {
