@@ -287,7 +287,8 @@ void for_each_run(const std::vector<double>& v, F f) {
 // model, drawn walks at natural speed), a foot skimming the floor. The
 // raise of a foot is its style's real swing height (GaitStyle::swing_height)
 // less its own (GaitMeasures::swing_height over its frames outside
-// contacts), within 0 .. kMaxSwingRaise; 0 with fewer than kMinSwingFrames
+// contacts), within 0 .. the larger of kMaxSwingRaise and kMaxSwingRaiseShare
+// x its target; 0 with fewer than kMinSwingFrames
 // such frames. swing_clearance adds it to every fast toe, faded in from
 // kScuffSpeed to kSwingFast and out below kLiftSpeed, so lift-off and
 // landing keep their heights; at the generated rate and again after
@@ -301,8 +302,14 @@ void for_each_run(const std::vector<double>& v, F f) {
 // 617, accuracy 67.3 -> 66.2 %. Dilated like the clearance: hover 263 ->
 // 223 (lifting toes next to a contact); measured before the locks: the
 // cleanup lowered the swings after it; a cap of 3 cm: marching (real
-// 24.5 cm) 15 walks fewer.
-constexpr double kMaxSwingRaise = 0.05;
+// 24.5 cm) 15 walks fewer. The cap is a third of the target where that is
+// more (only marching's high knees, of both models' styles at their own
+// speeds): wide, swing height 614 -> 622, knee range 661 -> 666 (marching's
+// seed 3 at 91-94 degrees, 0.7 x real 94.9: raised 5 of its 6 cm short),
+// strides 581 -> 582, the rest unchanged; default model unchanged. 8 cm for
+// every style: 2 more walks over the 30/15 fps acceleration ratio (catwalk
+// and michael-jackson at 1.8 m/s, whose swing target grows with speed).
+constexpr double kMaxSwingRaise = 0.05, kMaxSwingRaiseShare = 1.0 / 3;
 constexpr int kMinSwingFrames = 8;
 double swing_raise(const GaitJoints& gj, int side, const std::vector<uint8_t>& contact, const Vec3* positions, int T, int J, double fps, double target) {
   if (!(target > 0)) return 0;
@@ -314,7 +321,7 @@ double swing_raise(const GaitJoints& gj, int side, const std::vector<uint8_t>& c
   }
   if (static_cast<int>(h.size()) < kMinSwingFrames) return 0;
   std::nth_element(h.begin(), h.begin() + h.size() / 4, h.end());
-  return std::clamp(target - h[h.size() / 4], 0.0, kMaxSwingRaise);
+  return std::clamp(target - h[h.size() / 4], 0.0, std::max(kMaxSwingRaise, kMaxSwingRaiseShare * target));
 }
 
 // A swinging toe keeps off the floor: in the Bandai-Namco takes a toe

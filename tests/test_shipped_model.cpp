@@ -414,6 +414,24 @@ TEST_CASE("shipped model: swings go as high as the style's real ones", "[shipped
   }
 }
 
+// Marching lifts its knees (real swings 24.5 cm): the wide model's seed 3
+// swung 17-19 cm with the knee's range at 91-94 degrees (0.7 x real: 94.9),
+// while the swing raise stopped at 5 cm; it may now go to a third of the
+// style's swing height (walk.cpp, swing_raise).
+TEST_CASE("shipped model: high-knee swings are raised to the style's height", "[shipped][gait]") {
+  DrawnWalks walks("wide");
+  const double real = 100 * walks.gait("marching").swing_height;
+  REQUIRE(real > 20);
+  for (const char* path : {"line", "circle"}) {
+    const mg::DrawnWalk d = walks.walk("marching", path, 0, 3);
+    INFO("wide marching, seed 3, on the " << path << ": swing height " << d.g30.swing_height << " cm (real " << real << "), knee range "
+                                          << d.g30.knee_range << " degrees; " << d.g30.spike_frames << " spike frames");
+    CHECK(d.g30.swing_height >= 0.9 * real);
+    CHECK(d.g30.knee_range >= 97);
+    CHECK(d.g30.spike_frames == 0);
+  }
+}
+
 // A slow style walked fast skimmed the floor: the wide model's not-confident
 // (natural speed 0.46 m/s, swings 1.9 cm) at 1.8 m/s had its toes 1.4-2.4 cm
 // up at 4-5 m/s for most of each swing, a median contact toe speed of 63
