@@ -303,8 +303,8 @@ void for_each_run(const std::vector<double>& v, F f) {
 // 223 (lifting toes next to a contact); measured before the locks: the
 // cleanup lowered the swings after it; a cap of 3 cm: marching (real
 // 24.5 cm) 15 walks fewer. The cap is a third of the target where that is
-// more (only marching's high knees, of both models' styles at their own
-// speeds): wide, swing height 614 -> 622, knee range 661 -> 666 (marching's
+// more (of both models' styles, only marching's high knees and
+// michael-jackson's swings at 1.4-1.8 m/s, 11-13 cm): wide, swing height 614 -> 622, knee range 661 -> 666 (marching's
 // seed 3 at 91-94 degrees, 0.7 x real 94.9: raised 5 of its 6 cm short),
 // strides 581 -> 582, the rest unchanged; default model unchanged. 8 cm for
 // every style: 2 more walks over the 30/15 fps acceleration ratio (catwalk

@@ -268,8 +268,9 @@ TEST_CASE("style: a seed's take leans and swings its arms by the model's take sp
 }
 
 TEST_CASE("style: any few seeds in a row differ in lean and arm swing as takes do", "[style][take]") {
-  // A user tries seeds 1-5: with independent draws five seeds could lean
-  // alike (their standard deviation down to 0.12 of the takes' spread).
+  // A user tries seeds 1-5: with independent draws five seeds in a row
+  // could lean alike (here, over seeds 1-1000: their spread as low as 0.19
+  // of the one asked for, arm swing 0.13).
   std::string keep = read_src("models/default.safetensors");
   mg::Model m;
   REQUIRE(mg::model_load(reinterpret_cast<const uint8_t*>(keep.data()), keep.size(), &m).ok());
