@@ -32,8 +32,22 @@ Vec3 unitv(Vec3 v) {
 }
 
 // Moves the ankle to `target` keeping hip fixed and bone lengths; the knee
-// stays in the plane of hip, target and its old position (or `pole`).
-void two_bone_ik(Vec3 hip, Vec3* knee, Vec3* ankle, Vec3 target, const Vec3* pole_at = nullptr) {
+// stays in the plane of hip, target and its old position (or `pole`). A
+// knee within kKneeSure of the hip-target line says little of which way it
+// bends: there the foot's forward direction (toe - ankle, level; `toe`
+// when given) is blended in, so a near-straight leg bent by a lift bends
+// forward (clumsy's knee swung 13 cm sideways and back in one frame at a
+// landing the lock raised 9 cm; the heel fix, guarded against such jumps,
+// left many heels through the floor). With the toe given at every IK that
+// knows it (leg_move, raise_toe, heels_above_floor, steep_toes): mg eval,
+// default model, heels above the floor 230 -> 374 of 448 walks, swing
+// height 443 -> 447, hover 271 -> 270, the rest unchanged; wide: heels 301
+// -> 397 of 672, scuff 655 -> 659, spike-free 664 -> 665, strides 582 ->
+// 580, swing height 622 -> 621, hover 355 -> 354, tiptoe 618 -> 617, float
+// 575 -> 574 (sexy, 4 s of data), drawn-path accuracy 66.2 -> 66.0 %; the
+// toe in leg_move alone: heels 246 and 331.
+constexpr double kKneeSure = 0.03;
+void two_bone_ik(Vec3 hip, Vec3* knee, Vec3* ankle, Vec3 target, const Vec3* pole_at = nullptr, const Vec3* toe = nullptr) {
   double l1 = norm(*knee - hip), l2 = norm(*ankle - *knee);
   Vec3 d = target - hip;
   double dist = std::clamp(norm(d), std::fabs(l1 - l2) + 1e-6, l1 + l2 - 1e-6);
@@ -42,6 +56,12 @@ void two_bone_ik(Vec3 hip, Vec3* knee, Vec3* ankle, Vec3 target, const Vec3* pol
   double r = std::sqrt(std::max(l1 * l1 - a * a, 0.0));
   const Vec3 k = pole_at ? *pole_at : *knee;
   Vec3 pole = (k - hip) - u * dot(k - hip, u);
+  if (toe && norm(pole) < kKneeSure) {
+    Vec3 f = *toe - *ankle;
+    f.y = 0;
+    f = f - u * dot(f, u);
+    if (norm(f) > 1e-9) pole = pole + unitv(f) * (kKneeSure - norm(pole));
+  }
   if (norm(pole) < 1e-9) pole = Vec3{0, 0, 1} - u * u.z;
   pole = unitv(pole);
   *knee = hip + u * a + pole * r;
@@ -52,7 +72,7 @@ void two_bone_ik(Vec3 hip, Vec3* knee, Vec3* ankle, Vec3 target, const Vec3* pol
 // and the bone lengths.
 void leg_move(const GaitJoints& gj, int side, Vec3* P, Vec3 d) {
   const Vec3 old_ankle = P[gj.ankle[side]];
-  two_bone_ik(P[gj.hip[side]], &P[gj.knee[side]], &P[gj.ankle[side]], old_ankle + d);
+  two_bone_ik(P[gj.hip[side]], &P[gj.knee[side]], &P[gj.ankle[side]], old_ankle + d, nullptr, &P[gj.toe[side]]);
   P[gj.toe[side]] = P[gj.toe[side]] + (P[gj.ankle[side]] - old_ankle);
 }
 
@@ -101,7 +121,7 @@ bool raise_toe(const GaitJoints& gj, int side, Vec3* P, double y) {
   const Vec3 pitched = a + Vec3{o.x * k, oy, o.z * k};
   const double dy = y - (a.y + o.y);
   Vec3 knee = P[gj.knee[side]], ankle = a;
-  two_bone_ik(P[gj.hip[side]], &knee, &ankle, a + Vec3{0, dy, 0});
+  two_bone_ik(P[gj.hip[side]], &knee, &ankle, a + Vec3{0, dy, 0}, nullptr, &P[gj.toe[side]]);
   const double lift_move = std::max(norm(knee - P[gj.knee[side]]), norm(ankle - a));
   if (lift_move < 0.5 * norm(pitched - P[gj.toe[side]]) && ankle.y + o.y >= y - 1e-9) leg_move(gj, side, P, Vec3{0, dy, 0});
   else P[gj.toe[side]] = pitched;
@@ -475,7 +495,7 @@ bool heels_above_floor(const GaitJoints& gj, int side, Vec3* positions, int T, i
       const Vec3 t = P(f, toe), an = P(f, ankle), flat = Vec3{an.x - t.x, 0, an.z - t.z};
       const double len = norm(an - t), h = norm(flat), y = std::min(an.y + scale * need[f], t.y + len) - t.y;
       if (h < 1e-9) return;
-      two_bone_ik(P(f, hip), &P(f, knee), &P(f, ankle), t + flat * (std::sqrt(std::max(0.0, len * len - y * y)) / h) + Vec3{0, y, 0});
+      two_bone_ik(P(f, hip), &P(f, knee), &P(f, ankle), t + flat * (std::sqrt(std::max(0.0, len * len - y * y)) / h) + Vec3{0, y, 0}, nullptr, &t);
       P(f, toe) = P(f, ankle) + unitv(t - P(f, ankle)) * len;
     });
   });
@@ -541,7 +561,7 @@ void steep_toes(const GaitJoints& gj, int side, Vec3* positions, int T, int J, d
     for (int it = 0; it < 6; ++it) {
       const Vec3 t = t0 - Vec3{0, dy * std::ldexp(1.0, -it), 0};
       P(f, gj.knee[side]) = k0, P(f, ankle) = a;
-      two_bone_ik(P(f, gj.hip[side]), &P(f, gj.knee[side]), &P(f, ankle), t + unitv(a - t) * len);
+      two_bone_ik(P(f, gj.hip[side]), &P(f, gj.knee[side]), &P(f, ankle), t + unitv(a - t) * len, nullptr, &t);
       P(f, toe) = P(f, ankle) + unitv(t - P(f, ankle)) * len;
       if (foot_pitch(P(f, ankle), P(f, toe)) <= kMaxFootPitch) break;
       if (it == 5) P(f, gj.knee[side]) = k0, P(f, ankle) = a, P(f, toe) = t0;

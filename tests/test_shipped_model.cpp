@@ -485,6 +485,28 @@ TEST_CASE("shipped model: heels stay above the floor at landings and in swings",
   }
 }
 
+// A leg the cleanup lifted with its knee near straight could bend the knee
+// sideways (the IK's bend plane taken from a knee a few millimetres off
+// the hip-ankle line), and the heel fix, guarded against such jumps, then
+// left the heel through the floor: not-confident's ankles at 5.5-5.8 cm on
+// the line and the circle (real 7.5), musical's at 6.1 at 1.8 m/s. Such a
+// knee now bends toward the foot's forward direction (walk.cpp, two_bone_ik).
+TEST_CASE("shipped model: lifted near-straight legs bend forward, and the heels stay up", "[shipped][gait]") {
+  DrawnWalks walks;
+  const struct {
+    const char *style, *path;
+    double speed;
+  } cases[] = {{"not-confident", "line", 0}, {"not-confident", "circle", 0}, {"musical", "line", 1.8}};
+  for (const auto& k : cases) {
+    const double real = 100 * walks.gait(k.style).ankle_floor;
+    const mg::DrawnWalk d = walks.walk(k.style, k.path, k.speed);
+    INFO(k.style << " on the " << k.path << " at " << d.speed << " m/s: ankle 1st percentile " << d.g30.ankle_low << " cm, real " << real << " cm; "
+                 << d.g30.spike_frames << " spike frames");
+    CHECK(d.g30.ankle_low >= real - 0.1);
+    CHECK(d.g30.spike_frames == 0);
+  }
+}
+
 // The cleanup lifted feet straight up and lowered them in place (its lock
 // holds a lifting toe's ground position): mg eval's toe hover, the share of
 // toe frames a toe is 2-6 cm up moving slower than 20 cm/s, was 9.1 % for
