@@ -324,11 +324,12 @@ void for_each_run(const std::vector<double>& v, F f) {
 // cleanup lowered the swings after it; a cap of 3 cm: marching (real
 // 24.5 cm) 15 walks fewer. The cap is a third of the target where that is
 // more (of both models' styles, only marching's high knees and
-// michael-jackson's swings at 1.4-1.8 m/s, 11-13 cm): wide, swing height 614 -> 622, knee range 661 -> 666 (marching's
-// seed 3 at 91-94 degrees, 0.7 x real 94.9: raised 5 of its 6 cm short),
-// strides 581 -> 582, the rest unchanged; default model unchanged. 8 cm for
-// every style: 2 more walks over the 30/15 fps acceleration ratio (catwalk
-// and michael-jackson at 1.8 m/s, whose swing target grows with speed).
+// michael-jackson's swings at 1.4-1.8 m/s, 11-13 cm): wide, swing height
+// 614 -> 622, knee range 661 -> 666 (marching's seed 3 at 91-94 degrees,
+// 0.7 x real 94.9: raised 5 of its 6 cm short), strides 581 -> 582, the
+// rest unchanged; default model unchanged. 8 cm for every style: 2 more
+// walks over the 30/15 fps acceleration ratio (catwalk and michael-jackson
+// at 1.8 m/s, whose swing target grows with speed).
 constexpr double kMaxSwingRaise = 0.05, kMaxSwingRaiseShare = 1.0 / 3;
 constexpr int kMinSwingFrames = 8;
 double swing_raise(const GaitJoints& gj, int side, const std::vector<uint8_t>& contact, const Vec3* positions, int T, int J, double fps, double target) {
