@@ -39,14 +39,16 @@ Vec3 unitv(Vec3 v) {
 // forward (clumsy's knee swung 13 cm sideways and back in one frame at a
 // landing the lock raised 9 cm; the heel fix, guarded against such jumps,
 // left many heels through the floor). With the toe given at every IK that
-// knows it (leg_move, raise_toe, heels_above_floor, steep_toes): mg eval,
-// default model, heels above the floor 230 -> 374 of 448 walks, swing
-// height 443 -> 447, hover 271 -> 270, the rest unchanged; wide: heels 301
-// -> 397 of 672, scuff 655 -> 659, spike-free 664 -> 665, strides 582 ->
-// 580, swing height 622 -> 621, hover 355 -> 354, tiptoe 618 -> 617, float
-// 575 -> 574 (sexy, 4 s of data), drawn-path accuracy 66.2 -> 66.0 %; the
-// toe in leg_move alone: heels 246 and 331.
-constexpr double kKneeSure = 0.03;
+// knows it (leg_move, raise_toe, heels_above_floor, steep_toes), within 3
+// cm: mg eval, default model, heels above the floor 230 -> 374 of 448
+// walks, swing height 443 -> 447, hover 271 -> 270, the rest unchanged;
+// wide: heels 301 -> 397 of 672, scuff 655 -> 659, spike-free 664 -> 665,
+// strides 582 -> 580, swing height 622 -> 621, hover 355 -> 354, tiptoe
+// 618 -> 617, float 575 -> 574 (sexy, 4 s of data), drawn-path accuracy
+// 66.2 -> 66.0 %; the toe in leg_move alone: heels 246 and 331. Within 5
+// cm (kept): heels 378 and 421, wide swing height 620, the rest as at 3;
+// within 8: heels 376 and 433, but default swing height 445.
+constexpr double kKneeSure = 0.05;
 void two_bone_ik(Vec3 hip, Vec3* knee, Vec3* ankle, Vec3 target, const Vec3* pole_at = nullptr, const Vec3* toe = nullptr) {
   double l1 = norm(*knee - hip), l2 = norm(*ankle - *knee);
   Vec3 d = target - hip;
