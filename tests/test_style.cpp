@@ -6,12 +6,14 @@
 #include "walk.h"
 
 namespace {
-mg::Model tiny(std::string* keep) {
-  *keep = read_src("models/tiny.safetensors");
+// A model file of the project (its bytes kept in *keep).
+mg::Model load(const std::string& path, std::string* keep) {
+  *keep = read_src(path);
   mg::Model m;
   REQUIRE(mg::model_load(reinterpret_cast<const uint8_t*>(keep->data()), keep->size(), &m).ok());
   return m;
 }
+mg::Model tiny(std::string* keep) { return load("models/tiny.safetensors", keep); }
 }  // namespace
 
 TEST_CASE("style: names, weights and arithmetic", "[style]") {
@@ -224,9 +226,8 @@ TEST_CASE("status: quoted input is short, whole UTF-8 and printable", "[style][b
 }
 
 TEST_CASE("style: a seed's take leans and swings its arms by the model's take spreads", "[style][take]") {
-  std::string keep = read_src("models/default.safetensors");
-  mg::Model m;
-  REQUIRE(mg::model_load(reinterpret_cast<const uint8_t*>(keep.data()), keep.size(), &m).ok());
+  std::string keep;
+  mg::Model m = load("models/default.safetensors", &keep);
   const int S = static_cast<int>(m.styles.size()), old = m.style_index("old"), normal = m.style_index("normal");
   REQUIRE(old >= 0);
   REQUIRE(m.gait[old].lean_sd > 2);  // the shipped model carries its takes' spreads
@@ -271,9 +272,8 @@ TEST_CASE("style: any few seeds in a row differ in lean and arm swing as takes d
   // A user tries seeds 1-5: with independent draws five seeds in a row
   // could lean alike (here, over seeds 1-1000: their spread as low as 0.19
   // of the one asked for, arm swing 0.13).
-  std::string keep = read_src("models/default.safetensors");
-  mg::Model m;
-  REQUIRE(mg::model_load(reinterpret_cast<const uint8_t*>(keep.data()), keep.size(), &m).ok());
+  std::string keep;
+  mg::Model m = load("models/default.safetensors", &keep);
   const int S = static_cast<int>(m.styles.size()), old = m.style_index("old"), normal = m.style_index("normal");
   std::vector<float> mix_old(S, 0.f), mix_normal(S, 0.f);
   mix_old[old] = 1, mix_normal[normal] = 1;
