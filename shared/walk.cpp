@@ -130,6 +130,18 @@ bool raise_toe(const GaitJoints& gj, int side, Vec3* P, double y) {
   return true;
 }
 
+// Lowers side's toe to height y (if higher) by turning its foot down about
+// the ankle, to at most kLowerPitch degrees (toe bone length kept).
+constexpr double kLowerPitch = 70;
+void lower_toe(const GaitJoints& gj, int side, Vec3* P, double y) {
+  const Vec3 a = P[gj.ankle[side]], o = P[gj.toe[side]] - a;
+  const double len = norm(o), h = std::hypot(o.x, o.z);
+  const double oy = std::max(y - a.y, -len * std::sin(kLowerPitch * kPi / 180));
+  if (oy >= o.y || h < 1e-12) return;
+  const double k = std::sqrt(std::max(0.0, len * len - oy * oy)) / h;
+  P[gj.toe[side]] = a + Vec3{o.x * k, oy, o.z * k};
+}
+
 // Toes never below the floor after resampling: the rigid solve gives each
 // bone back the length a spline through fast-turning bones cut, and so
 // lowers the toes (millimetres in stance, up to 2-3 cm in a fast swing).
@@ -777,7 +789,7 @@ void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w) {
     // never past half the gap to the next contact, so locks never overlap
     // and the correction has no jump.
     std::vector<Vec3> shift(T);
-    std::vector<double> weight(T, 0.0);
+    std::vector<double> weight(T, 0.0), held(T, 0.0);
     for (size_t i = 0; i < seg.size(); ++i) {
       const int f = seg[i].first, e = seg[i].second;
       const int gap_before = i > 0 ? f - seg[i - 1].second : T, gap_after = i + 1 < seg.size() ? seg[i + 1].first - e : T;
@@ -804,15 +816,43 @@ void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w) {
         shift[k] = o * (keep(norm(o), opt.lock_residual) - 1);
         const double h = std::max(0.0, P(k, toe).y);
         const bool support = !other[k] && k >= f && k < e - kSupportTail;
+        if (support) held[k] = 1;
         const double still = support ? 1.0 : 1.0 - std::clamp((speed[k] - kToeStillSpeed) / (kLiftSpeed - kToeStillSpeed), 0.0, 1.0);
         shift[k].y = h * (keep(h, kHeightResidual * opt.lock_residual) - 1) * still * still * (3 - 2 * still);
       }
     }
+    // Where a support toe is still above its lock's height with the knee
+    // straight (the network stretches a fast walk's stance leg past its
+    // bones' length: not-confident at 1.8 m/s, hip to ankle 83.7 cm against
+    // 80.1, so the rigid leg held its toe 3-7 cm up, its heel on the floor),
+    // the foot turns down about the ankle to that height (lower_toe), the
+    // leg then moved by the toe's horizontal change so the toe stays where
+    // the lock put it (twice: the move can lift it again). Faded in and
+    // out over a generated frame (triangle_smooth) around the support
+    // frames. mg eval, wide model: toe float bar 574 -> 615 of 672 walks,
+    // toe hover 354 -> 379, toes still 661 -> 667, heels 421 -> 426, the 15
+    // styles with >= 20 s: the bars 402 -> 410 of 420 walks, every
+    // bar 98 -> 109; default model: hover 270 -> 274, heels 378 -> 377, sad
+    // at 1.8 m/s on the circle's knee range 48.86 -> 48.66 degrees (bar
+    // 48.85). Turned at every lock frame: float 620 but contact speed 648
+    // -> 643 and knee 666 -> 661; without the leg move: float 610, contact
+    // speed 647; the whole body lowered to the lower toe instead (no
+    // erosion in ground_body): float 613 but knee 666 -> 640, swing height
+    // 620 -> 588.
+    held = triangle_smooth(held, w->fps);
     for (int f = 0; f < T; ++f) {
       Vec3 d = shift[f] * weight[f];
       const double y = P(f, toe).y;
       d.y = std::max(y + d.y, 0.0) - y;  // and never below the floor
       if (norm(d) >= 1e-9) leg_move(gj, side, &P(f, 0), d);
+      for (int it = 0; it < 2 && held[f] > 0; ++it) {
+        const Vec3 t0 = P(f, toe);
+        lower_toe(gj, side, &P(f, 0), t0.y - held[f] * (t0.y - y - d.y));
+        Vec3 back = t0 - P(f, toe);
+        back.y = 0;
+        if (norm(back) < 1e-6) break;
+        leg_move(gj, side, &P(f, 0), back);
+      }
     }
     steep_toes(gj, side, w->positions.data(), T, J, w->fps);
     flat_tiptoes(gj, side, w->positions.data(), T, J, w->fps);

@@ -507,6 +507,29 @@ TEST_CASE("shipped model: lifted near-straight legs bend forward, and the heels 
   }
 }
 
+// A fast walk's stance leg, stretched by the network past its bones'
+// length, held its toe 3-7 cm up on the rigid skeleton with no foot on the
+// floor: the wide model's toe float (the lower toe's median height) was
+// 0.24-0.40 cm for not-confident at 1.8 m/s (its real takes' largest:
+// 0.001) and 0.63-0.98 for clumsy at 1.4-1.8 (0.525). The support foot now
+// turns down about the ankle to the floor (walk.cpp, lower_toe): 0, 0.12-0.45.
+TEST_CASE("shipped model: in a fast walk one toe is always down", "[shipped][gait]") {
+  DrawnWalks walks("wide");
+  const struct {
+    const char* style;
+    double speed, most;  // most: the float allowed, cm (the style's real takes' largest)
+  } cases[] = {{"not-confident", 1.8, 0.01}, {"clumsy", 1.4, 0.525}, {"clumsy", 1.8, 0.525}};
+  for (const auto& k : cases)
+    for (const char* path : {"line", "circle"}) {
+      const mg::DrawnWalk d = walks.walk(k.style, path, k.speed);
+      INFO("wide " << k.style << " on the " << path << " at " << d.speed << " m/s: toe float " << d.g30.float_height << " cm, contact toe speed "
+                   << d.g30.contact_speed << " cm/s, " << d.g30.spike_frames << " spike frames");
+      CHECK(d.g30.float_height <= k.most);
+      CHECK(d.g30.contact_speed <= 15.0);
+      CHECK(d.g30.spike_frames == 0);
+    }
+}
+
 // The cleanup lifted feet straight up and lowered them in place (its lock
 // holds a lifting toe's ground position): mg eval's toe hover, the share of
 // toe frames a toe is 2-6 cm up moving slower than 20 cm/s, was 9.1 % for
