@@ -787,13 +787,28 @@ void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w) {
     // Each contact locks the toe (on the floor) at its mean ground position,
     // blended in and out with a smoothstep over at most blend_frames, and
     // never past half the gap to the next contact, so locks never overlap
-    // and the correction has no jump.
+    // and the correction has no jump. Out over at most a third of it: the
+    // blend pulls the lifting toe back toward its anchor, and over half of
+    // a fast walk's short swing it held the knee straighter (sad at 1.8 m/s:
+    // the knees' 95th percentile 54.0 / 62.5 degrees before the lock, 49.9 /
+    // 57.2 after); where that jerks the leg past kLiftAccel, half. mg eval,
+    // default model: knee bar 447 -> 448 of 448 walks (sad at 1.8 m/s on
+    // the circle 48.7 -> 52.7 degrees, bar 48.8), hover 274 -> 294, heels
+    // 377 -> 383, swing height 447 -> 445, walks in the 10 styles with >=
+    // 20 s passing every bar 151 -> 161 of 280; wide: knee 666 -> 670,
+    // hover 379 -> 412, toes still 667 -> 666, contact speed 648 -> 646
+    // (depressed and sexy, 2-4 s of data), float 615 -> 613, the >= 20 s
+    // styles' issue bars 410 -> 413 of 420, every bar 109 -> 140. A third
+    // without the fallback: 4 michael-jackson walks spiked (a moonwalk's
+    // sliding toe let go fast); a third of the gap in too: default contact
+    // speed 448 -> 447, wide 648 -> 645 (old at 1.4 m/s on the circle 11.5
+    // -> 21.3 cm/s).
     std::vector<Vec3> shift(T);
     std::vector<double> weight(T, 0.0), held(T, 0.0);
-    for (size_t i = 0; i < seg.size(); ++i) {
+    auto lock = [&](size_t i, bool short_out) {
       const int f = seg[i].first, e = seg[i].second;
       const int gap_before = i > 0 ? f - seg[i - 1].second : T, gap_after = i + 1 < seg.size() ? seg[i + 1].first - e : T;
-      const int rin = std::min(opt.blend_frames, gap_before / 2), rout = std::min(opt.blend_frames, gap_after / 2);
+      const int rin = std::min(opt.blend_frames, gap_before / 2), rout = std::min(opt.blend_frames, short_out ? gap_after / 3 : gap_after / 2);
       Vec3 anchor;
       for (int k = f; k < e; ++k) anchor = anchor + P(k, toe);
       anchor = anchor * (1.0 / (e - f));
@@ -820,7 +835,8 @@ void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w) {
         const double still = support ? 1.0 : 1.0 - std::clamp((speed[k] - kToeStillSpeed) / (kLiftSpeed - kToeStillSpeed), 0.0, 1.0);
         shift[k].y = h * (keep(h, kHeightResidual * opt.lock_residual) - 1) * still * still * (3 - 2 * still);
       }
-    }
+    };
+    for (size_t i = 0; i < seg.size(); ++i) lock(i, true);
     // Where a support toe is still above its lock's height with the knee
     // straight (the network stretches a fast walk's stance leg past its
     // bones' length: not-confident at 1.8 m/s, hip to ankle 83.7 cm against
@@ -840,7 +856,7 @@ void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w) {
     // erosion in ground_body): float 613 but knee 666 -> 640, swing height
     // 620 -> 588.
     held = triangle_smooth(held, w->fps);
-    for (int f = 0; f < T; ++f) {
+    auto apply = [&](int f) {
       Vec3 d = shift[f] * weight[f];
       const double y = P(f, toe).y;
       d.y = std::max(y + d.y, 0.0) - y;  // and never below the floor
@@ -853,6 +869,17 @@ void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w) {
         if (norm(back) < 1e-6) break;
         leg_move(gj, side, &P(f, 0), back);
       }
+    };
+    const std::vector<Vec3> before = w->positions;
+    for (int f = 0; f < T; ++f) apply(f);
+    for (size_t i = 0; i < seg.size(); ++i) {  // a blend-out that jerks the leg takes the longer one
+      const int e = seg[i].second, gap_after = i + 1 < seg.size() ? seg[i + 1].first - e : T;
+      const int b = std::min(T, e + std::min(opt.blend_frames, gap_after / 2));
+      if (peak_accel(w->positions.data(), J, w->fps, std::max(e - 2, 0), std::min(b + 1, T - 1), {gj.knee[side], gj.ankle[side], toe}) <= kLiftAccel) continue;
+      for (int f = e; f < b; ++f)
+        for (int j : {gj.knee[side], gj.ankle[side], toe}) P(f, j) = before[static_cast<size_t>(f) * J + j];
+      lock(i, false);
+      for (int f = e; f < b; ++f) apply(f);
     }
     steep_toes(gj, side, w->positions.data(), T, J, w->fps);
     flat_tiptoes(gj, side, w->positions.data(), T, J, w->fps);

@@ -530,6 +530,23 @@ TEST_CASE("shipped model: in a fast walk one toe is always down", "[shipped][gai
     }
 }
 
+// The lock's blend out of a contact pulls the lifting toe back toward its
+// anchor; over half of a fast walk's short swing it held the knee straighter:
+// sad at 1.8 m/s, knee range 49.8 / 48.7 degrees on the line / circle (mg
+// eval's bar, 0.7 x the real style's at that speed: 48.8). It now blends out
+// over at most a third of the gap (walk.cpp, walk_foot_cleanup): 52.4 / 52.7.
+TEST_CASE("shipped model: a slow style walked fast bends its knees in the swing", "[shipped][gait]") {
+  DrawnWalks walks;
+  for (const char* path : {"line", "circle"}) {
+    const mg::DrawnWalk d = walks.walk("sad", path, 1.8);
+    INFO("sad on the " << path << " at 1.8 m/s: knee range " << d.g30.knee_range << " degrees, contact toe speed " << d.g30.contact_speed
+                       << " cm/s, " << d.g30.spike_frames << " spike frames");
+    CHECK(d.g30.knee_range >= 51.0);
+    CHECK(d.g30.contact_speed <= 15.0);
+    CHECK(d.g30.spike_frames == 0);
+  }
+}
+
 // The cleanup lifted feet straight up and lowered them in place (its lock
 // holds a lifting toe's ground position): mg eval's toe hover, the share of
 // toe frames a toe is 2-6 cm up moving slower than 20 cm/s, was 9.1 % for
