@@ -109,6 +109,13 @@ constexpr double kHeightResidual = 0.1;
 // angry's miss at 1.9 m/s went), the rest unchanged.
 constexpr int kSupportTail = 2;
 
+// The toe at offset o from ankle a turned about it (its heading kept) to
+// height oy above the ankle, the bone's length kept (o not vertical).
+Vec3 pitched_toe(Vec3 a, Vec3 o, double oy) {
+  const double len = norm(o), k = std::sqrt(std::max(0.0, len * len - oy * oy)) / std::hypot(o.x, o.z);
+  return a + Vec3{o.x * k, oy, o.z * k};
+}
+
 // Raises side's toe to height y (if lower) by pitching its foot about the
 // ankle (toe bone length kept), or by lifting the leg where that moves the
 // knee and ankle less than half as far as the pitch would move the toe. A
@@ -119,8 +126,7 @@ bool raise_toe(const GaitJoints& gj, int side, Vec3* P, double y) {
   const Vec3 a = P[gj.ankle[side]], o = P[gj.toe[side]] - a;
   const double len = norm(o), h = std::hypot(o.x, o.z);
   if (a.y + o.y >= y || h < 1e-12) return false;
-  const double oy = std::min(y - a.y, len), k = std::sqrt(std::max(0.0, len * len - oy * oy)) / h;
-  const Vec3 pitched = a + Vec3{o.x * k, oy, o.z * k};
+  const Vec3 pitched = pitched_toe(a, o, std::min(y - a.y, len));
   const double dy = y - (a.y + o.y);
   Vec3 knee = P[gj.knee[side]], ankle = a;
   two_bone_ik(P[gj.hip[side]], &knee, &ankle, a + Vec3{0, dy, 0}, nullptr, &P[gj.toe[side]]);
@@ -137,9 +143,7 @@ void lower_toe(const GaitJoints& gj, int side, Vec3* P, double y) {
   const Vec3 a = P[gj.ankle[side]], o = P[gj.toe[side]] - a;
   const double len = norm(o), h = std::hypot(o.x, o.z);
   const double oy = std::max(y - a.y, -len * std::sin(kLowerPitch * kPi / 180));
-  if (oy >= o.y || h < 1e-12) return;
-  const double k = std::sqrt(std::max(0.0, len * len - oy * oy)) / h;
-  P[gj.toe[side]] = a + Vec3{o.x * k, oy, o.z * k};
+  if (oy < o.y && h >= 1e-12) P[gj.toe[side]] = pitched_toe(a, o, oy);
 }
 
 // Toes never below the floor after resampling: the rigid solve gives each
@@ -831,12 +835,14 @@ void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w) {
         shift[k] = o * (keep(norm(o), opt.lock_residual) - 1);
         const double h = std::max(0.0, P(k, toe).y);
         const bool support = !other[k] && k >= f && k < e - kSupportTail;
-        if (support) held[k] = 1;
         const double still = support ? 1.0 : 1.0 - std::clamp((speed[k] - kToeStillSpeed) / (kLiftSpeed - kToeStillSpeed), 0.0, 1.0);
         shift[k].y = h * (keep(h, kHeightResidual * opt.lock_residual) - 1) * still * still * (3 - 2 * still);
       }
     };
-    for (size_t i = 0; i < seg.size(); ++i) lock(i, true);
+    for (size_t i = 0; i < seg.size(); ++i) {
+      lock(i, true);
+      for (int k = seg[i].first; k < seg[i].second - kSupportTail; ++k) held[k] = !other[k];
+    }
     // Where a support toe is still above its lock's height with the knee
     // straight (the network stretches a fast walk's stance leg past its
     // bones' length: not-confident at 1.8 m/s, hip to ankle 83.7 cm against
