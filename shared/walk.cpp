@@ -271,8 +271,10 @@ class LegFrames {
     for (int f = a; f < b; ++f)
       for (int j : joints_) saved_.push_back(p_[static_cast<size_t>(f) * J_ + j]);
   }
-  void restore() const {
-    for (int f = a_; f < b_; ++f)
+  void restore() const { restore(a_, b_); }
+  // Frames [a, b) of the saved ones only.
+  void restore(int a, int b) const {
+    for (int f = std::max(a, a_); f < std::min(b, b_); ++f)
       for (int k = 0; k < 3; ++k) p_[static_cast<size_t>(f) * J_ + joints_[k]] = saved_[3 * static_cast<size_t>(f - a_) + k];
   }
 
@@ -876,14 +878,14 @@ void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w) {
         leg_move(gj, side, &P(f, 0), back);
       }
     };
-    const std::vector<Vec3> before = w->positions;
+    LegFrames before(gj, side, w->positions.data(), J);
+    before.save(0, T);
     for (int f = 0; f < T; ++f) apply(f);
     for (size_t i = 0; i < seg.size(); ++i) {  // a blend-out that jerks the leg takes the longer one
       const int e = seg[i].second, gap_after = i + 1 < seg.size() ? seg[i + 1].first - e : T;
       const int b = std::min(T, e + std::min(opt.blend_frames, gap_after / 2));
       if (peak_accel(w->positions.data(), J, w->fps, std::max(e - 2, 0), std::min(b + 1, T - 1), {gj.knee[side], gj.ankle[side], toe}) <= kLiftAccel) continue;
-      for (int f = e; f < b; ++f)
-        for (int j : {gj.knee[side], gj.ankle[side], toe}) P(f, j) = before[static_cast<size_t>(f) * J + j];
+      before.restore(e, b);
       lock(i, false);
       for (int f = e; f < b; ++f) apply(f);
     }
