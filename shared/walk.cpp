@@ -682,57 +682,109 @@ void ease_arms(const Skeleton& s, Vec3* positions, int T, int J, double fps) {
   }
 }
 
-}  // namespace
+// The joints at and below top (parents precede children).
+std::vector<uint8_t> subtree_of(const Skeleton& s, int top) {
+  std::vector<uint8_t> in(s.size(), 0);
+  in[top] = 1;
+  for (int j = top + 1; j < s.size(); ++j) in[j] = s.parents[j] >= 0 && in[s.parents[j]];
+  return in;
+}
 
-void walk_take_variation(const Skeleton& s, const TakeVariation& take, double fps, int T, Vec3* L) {
+// Arm swing as gait_measure reads it, on path-frame poses: p95 - p5 of the
+// hands' forward offset from the hips, the mean of both arms (m).
+double arm_swing_range(const Skeleton& s, int T, const Vec3* L) {
   const int J = s.size();
-  // Turns v in the up-forward plane, +y toward +z by a radians.
-  auto tilt = [](Vec3 v, double a) {
-    const double c = std::cos(a), sn = std::sin(a);
-    return Vec3{v.x, v.y * c - v.z * sn, v.y * sn + v.z * c};
-  };
-  auto subtree = [&](int top) {  // parents precede children
-    std::vector<uint8_t> in(J, 0);
-    in[top] = 1;
-    for (int j = top + 1; j < J; ++j) in[j] = s.parents[j] >= 0 && in[s.parents[j]];
-    return in;
-  };
-  const int spine = s.find("Spine");
-  if (take.lean != 0 && spine > 0) {
-    const std::vector<uint8_t> in = subtree(spine);
-    const double a = take.lean * kPi / 180;
-    for (int f = 0; f < T; ++f) {
-      Vec3* P = L + static_cast<size_t>(f) * J;
-      const Vec3 pivot = P[0];
-      for (int j = 0; j < J; ++j)
-        if (in[j]) P[j] = pivot + tilt(P[j] - pivot, a);
-    }
+  double sum = 0;
+  int n = 0;
+  for (const char* side : {"Left", "Right"}) {
+    const int hand = s.find(std::string(side) + "Hand");
+    if (hand < 0) continue;
+    std::vector<double> z(T);
+    for (int f = 0; f < T; ++f) z[f] = L[static_cast<size_t>(f) * J + hand].z - L[static_cast<size_t>(f) * J].z;
+    sum += percentile(z, 0.95) - percentile(z, 0.05);
+    ++n;
   }
-  if (take.swing_gain == 1 || T < 2) return;
+  return n ? sum / n : 0;
+}
+
+// Each arm (the forearm and hand) turned about its shoulder in the
+// up-forward plane so that the hand's forward offset from the hips moves
+// gain times as far from its mean over kTakeSwingSeconds: a turn by a moves
+// the hand forward by about -y a (y its height over the shoulder), so the
+// turn is dz (-y) / (y^2 + kArmSoft^2), which stays small where the arm is
+// level and cannot move the hand forward. A rigid turn: bone lengths stay.
+constexpr double kArmSoft = 0.15;  // m
+constexpr double kArmEase = 4;     // generated frames
+void scale_arm_swing(const Skeleton& s, double gain, double fps, int T, Vec3* L) {
+  const int J = s.size();
   const int half = std::max(1, static_cast<int>(std::lround(kTakeSwingSeconds * fps / 2)));
   for (const char* side : {"Left", "Right"}) {
     const ArmJoints aj = arm_joints(s, side);
     if (!aj.ok()) continue;
-    const int arm = aj.arm, fore = aj.fore, hand = aj.hand;
-    // The arm's forward angle from straight down, unwrapped (an arm held up
-    // crosses +-pi), and its running mean.
-    std::vector<double> phi(T), sum(T + 1, 0.0);
+    const int arm = aj.arm, hand = aj.hand;
+    std::vector<double> z(T), sum(T + 1, 0.0);
     for (int f = 0; f < T; ++f) {
-      const Vec3 d = L[static_cast<size_t>(f) * J + hand] - L[static_cast<size_t>(f) * J + arm];
-      phi[f] = std::atan2(d.z, -d.y);
-      if (f > 0) phi[f] = phi[f - 1] + std::remainder(phi[f] - phi[f - 1], 2 * kPi);
-      sum[f + 1] = sum[f] + phi[f];
+      z[f] = L[static_cast<size_t>(f) * J + hand].z - L[static_cast<size_t>(f) * J].z;
+      sum[f + 1] = sum[f] + z[f];
     }
-    const std::vector<uint8_t> in = subtree(fore);
+    std::vector<double> turn(T);
     for (int f = 0; f < T; ++f) {
       const int a = std::max(0, f - half), b = std::min(T, f + half + 1);
-      const double delta = (take.swing_gain - 1) * (phi[f] - (sum[b] - sum[a]) / (b - a));
+      const double dz = (gain - 1) * (z[f] - (sum[b] - sum[a]) / (b - a));
+      const double y = L[static_cast<size_t>(f) * J + hand].y - L[static_cast<size_t>(f) * J + arm].y;
+      turn[f] = dz * -y / (y * y + kArmSoft * kArmSoft);
+    }
+    const std::vector<uint8_t> in = subtree_of(s, aj.fore);
+    for (int f = 0; f < T; ++f) {
       Vec3* P = L + static_cast<size_t>(f) * J;
-      const Vec3 pivot = P[arm];
-      for (int j = 0; j < J; ++j)
-        if (in[j]) P[j] = pivot + tilt(P[j] - pivot, -delta);  // tilting a hanging arm by a moves it back by a
+      // Averaged over [1 2 1]: the turn's own wiggle (its gain follows the
+      // hand's height) would jerk the hand.
+      // And eased in and out over the walk's first and last kArmEase frames:
+      // the export holds its ends still in acceleration, and a hand turned
+      // far back there jerked (angry at 1.9 m/s: 106 m/s^2 at 30 fps).
+      const double e = std::min(1.0, std::min(f, T - 1 - f) / kArmEase), ease = e * e * (3 - 2 * e);
+      const double t = ease * (turn[std::max(f - 1, 0)] + 2 * turn[f] + turn[std::min(f + 1, T - 1)]) / 4, c = std::cos(t), sn = std::sin(t);
+      for (int j = 0; j < J; ++j) {
+        if (!in[j]) continue;
+        const Vec3 v = P[j] - P[arm];  // +y toward -z by t: a hanging arm's hand forward
+        P[j] = P[arm] + Vec3{v.x, v.y * c + v.z * sn, -v.y * sn + v.z * c};
+      }
     }
   }
+}
+
+}  // namespace
+
+void walk_take_variation(const Skeleton& s, const TakeVariation& take, double fps, int T, Vec3* L) {
+  const int J = s.size();
+  const int spine = s.find("Spine");
+  if (take.lean != 0 && spine > 0) {
+    const std::vector<uint8_t> in = subtree_of(s, spine);
+    const double a = take.lean * kPi / 180, c = std::cos(a), sn = std::sin(a);
+    for (int f = 0; f < T; ++f) {
+      Vec3* P = L + static_cast<size_t>(f) * J;
+      const Vec3 pivot = P[0];
+      for (int j = 0; j < J; ++j) {
+        if (!in[j]) continue;
+        const Vec3 v = P[j] - pivot;  // turned in the up-forward plane, +y toward +z
+        P[j] = pivot + Vec3{v.x, v.y * c - v.z * sn, v.y * sn + v.z * c};
+      }
+    }
+  }
+  if (take.swing_gain == 1 || T < 2) return;
+  // The hands' swing about the hips is the arms' about the shoulders plus
+  // the trunk's: the arms' gain that moves the first by swing_gain, from
+  // one secant step on the measured range.
+  const size_t n = static_cast<size_t>(T) * J;
+  const double want = take.swing_gain * arm_swing_range(s, T, L);
+  std::vector<Vec3> trial(L, L + n);
+  scale_arm_swing(s, take.swing_gain, fps, T, trial.data());
+  const double a0 = arm_swing_range(s, T, L), a1 = arm_swing_range(s, T, trial.data());
+  // The step's factor on the arms' change kept to [1, kArmBoost]: a range
+  // that barely moves or moves the wrong way says the arms do not make it.
+  const double boost = (a1 - a0) * (want - a0) > 0 ? std::clamp((want - a0) / (a1 - a0), 1.0, kArmBoost) : 1.0;
+  const double gain = std::clamp(1 + (take.swing_gain - 1) * boost, kMinArmGain, kMaxArmGain);
+  scale_arm_swing(s, gain, fps, T, L);
 }
 
 void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w) {

@@ -547,6 +547,50 @@ TEST_CASE("shipped model: a slow style walked fast bends its knees in the swing"
   }
 }
 
+// A take's arm swing gain hardly moved the arms it was drawn for: the
+// wide model's marching seed 1 (x 0.52) swung 26.4 cm against 30.1 without
+// it, proud seed 1 (x 0.30, default model) 69.1 against 68.7 for musical:
+// the arm's angle was scaled about a 2 s mean (the walk's slow drift left
+// as it was), and a marching arm held forward swings its hand by the elbow.
+// The hands' fore-aft range about the hips now follows the gain.
+TEST_CASE("shipped model: a take's arm swing gain scales the walk's arm swing", "[shipped][take]") {
+  struct Case {
+    const char* model;
+    const char* style;
+    uint32_t seed;
+  };
+  for (const Case& k : {Case{"default", "proud", 1}, Case{"default", "proud", 2}, Case{"wide", "marching", 1}, Case{"wide", "joy", 1}}) {
+    const mg::Model& m = shipped(k.model).model;
+    mg::Walker walker;
+    REQUIRE(walker.init(m).ok());
+    std::vector<float> mix;
+    REQUIRE(mg::style_parse(m, k.style, &mix).ok());
+    double arm[2] = {0, 0}, gain = 1;
+    for (int pass = 0; pass < 2; ++pass) {
+      mg::WalkOptions wo;
+      REQUIRE(mg::style_gait(m, mix, k.seed, 1.0f, &wo.gait));
+      std::vector<double> xz = {0, 0, 0, 12};
+      mg::CurveOptions co;
+      co.speed = wo.gait.gait.speed;
+      co.fps = m.config.fps;
+      mg::CurveSamples c;
+      REQUIRE(mg::curve_resample(xz.data(), 2, co, &c).ok());
+      std::vector<float> w;
+      mg::style_walk(walker.generator(), m, mg::StyleSpec{mix}, k.seed, 1.0f, c.num_frames(), &w, &wo);
+      gain = wo.take.swing_gain;
+      if (pass == 1) wo.take.swing_gain = 1;  // the same walk without the take's arms
+      mg::Walk walk;
+      REQUIRE(walker.generate(c, w.data(), wo, &walk).ok());
+      const mg::GaitMeasures g = mg::gait_measure(m.skeleton, walk.positions.data(), walk.frames, walk.fps, 8);
+      arm[pass] = g.arm_swing;
+      if (pass == 0) CHECK(g.spike_frames == 0);
+    }
+    INFO(k.model << " " << k.style << " seed " << k.seed << ": gain " << gain << ", arm swing " << arm[0] << " cm, without the take's " << arm[1]);
+    REQUIRE(std::fabs(gain - 1) > 0.3);  // seeds whose take changes the arms
+    CHECK(arm[0] / arm[1] == Approx(gain).epsilon(0.15));
+  }
+}
+
 // The cleanup lifted feet straight up and lowered them in place (its lock
 // holds a lifting toe's ground position): mg eval's toe hover, the share of
 // toe frames a toe is 2-6 cm up moving slower than 20 cm/s, was 9.1 % for

@@ -546,9 +546,8 @@ TEST_CASE("walk: a take's lean and arm swing turn whole sub-chains, bones kept",
     L = L0;
     mg::walk_take_variation(s, sw, 15, T, L.data());
     CHECK(bones_kept(L) < 1e-9);
-    // The hands swing about the shoulder: the fore-aft range scales about as the angle does (sin 20 deg x gain vs sin 20 deg).
-    const double want = std::sin(20 * gain * mg::kPi / 180) / std::sin(20 * mg::kPi / 180);
-    CHECK(measure(L).arm_swing / measure(L0).arm_swing == Approx(want).epsilon(0.1));
+    // The hands' fore-aft range about the hips (gait's arm swing) scales by the gain.
+    CHECK(measure(L).arm_swing / measure(L0).arm_swing == Approx(gain).epsilon(0.12));  // one secant step
   }
 
   // An arm held overhead: its angle crosses +-pi every half swing; the turn
