@@ -646,6 +646,32 @@ struct ArmJoints {
 };
 ArmJoints arm_joints(const Skeleton& s, const std::string& side) { return {s.find(side + "Arm"), s.find(side + "ForeArm"), s.find(side + "Hand")}; }
 
+// A knee that pops to the other side of its hip-ankle line for a frame
+// (past kKneePop m/s^2 at the generated rate, bent back where the frames
+// either side bend it forward): the IK of some fix took its bend plane
+// from a knee millimetres off that line. It is turned about the line to
+// its neighbours' side, hip, ankle and bone lengths kept. Wide model:
+// marching and clumsy knees bent 11-14 cm back for one frame, 103-123
+// m/s^2 at 30 fps.
+constexpr double kKneePop = 60;
+void unflip_knees(const GaitJoints& gj, Vec3* positions, int T, int J, double fps) {
+  auto P = [&](int f, int j) -> Vec3& { return positions[static_cast<size_t>(f) * J + j]; };
+  for (int side = 0; side < 2; ++side) {
+    const int hip = gj.hip[side], knee = gj.knee[side], ankle = gj.ankle[side];
+    auto bend = [&](int f) {  // the knee's offset from its hip-ankle line
+      const Vec3 u = unitv(P(f, ankle) - P(f, hip)), k = P(f, knee) - P(f, hip);
+      return k - u * dot(k, u);
+    };
+    for (int f = 1; f + 1 < T; ++f) {
+      if (norm(P(f + 1, knee) - P(f, knee) * 2 + P(f - 1, knee)) * fps * fps <= kKneePop) continue;
+      const Vec3 around = bend(f - 1) + bend(f + 1);
+      if (dot(bend(f), around) >= 0) continue;
+      const Vec3 pole = P(f, hip) + around, target = P(f, ankle);
+      two_bone_ik(P(f, hip), &P(f, knee), &P(f, ankle), target, &pole);
+    }
+  }
+}
+
 // An arm that flicks (a hand past kArmAccel m/s^2 at the generated rate;
 // the Bandai-Namco takes' hands: p99.9 52, one frame of 114 000 at 63.5) is
 // eased there: the elbow's and hand's offsets from the shoulder averaged
@@ -947,6 +973,7 @@ void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w) {
     swing_clearance(gj, side, planted[side], w->positions.data(), T, J, w->fps, w->swing_clear, raise);  // planted: the contacts' frames
     for (size_t i = 0; i + 1 < seg.size(); ++i) retime_swing(gj, side, w->positions.data(), J, w->fps, seg[i].second - 1, seg[i + 1].first);
   }
+  unflip_knees(gj, w->positions.data(), T, J, w->fps);
   ease_arms(s, w->positions.data(), T, J, w->fps);
 }
 

@@ -547,6 +547,19 @@ TEST_CASE("shipped model: a slow style walked fast bends its knees in the swing"
   }
 }
 
+// Knees bent back for one frame (11-14 cm behind the hip-ankle line, the
+// frames either side bent forward): wide marching on the S-curve (seed 3)
+// and clumsy on the corners (seed 2) at their natural speeds, 103 and 123
+// m/s^2 at 30 fps (walk.cpp, unflip_knees).
+TEST_CASE("shipped model: knees do not pop backward for a frame", "[shipped][walk]") {
+  DrawnWalks walks("wide");
+  for (auto [style, path, seed] : {std::tuple<const char*, const char*, uint32_t>{"marching", "s-curve", 3}, {"clumsy", "corners", 2}}) {
+    const mg::DrawnWalk d = walks.walk(style, path, 0, seed);
+    INFO(style << " on the " << path << ", seed " << seed << ": " << d.g30.spike_frames << " spike frames");
+    CHECK(d.g30.spike_frames == 0);
+  }
+}
+
 // A take's arm swing gain hardly moved the arms it was drawn for: the
 // wide model's marching seed 1 (x 0.52) swung 26.4 cm against 30.1 without
 // it, proud seed 1 (x 0.30, default model) 69.1 against 68.7 for musical:
