@@ -360,6 +360,7 @@ void skeleton_solve(const Skeleton& s, const std::vector<Vec3>& rest, const Vec3
   // joint with both the rest frame they span.
   struct Node {
     int first = -1, left = -1, right = -1, count = 0;
+    int left_next = -1, right_next = -1;  // left's and right's first children (themselves where they have none)
     Quat rest_frame;
   };
   const int J = s.size();
@@ -371,8 +372,18 @@ void skeleton_solve(const Skeleton& s, const std::vector<Vec3>& rest, const Vec3
     if (n.left < 0 && s.names[k].rfind("Left", 0) == 0) n.left = k;
     if (n.right < 0 && s.names[k].rfind("Right", 0) == 0) n.right = k;
   }
-  for (Node& n : node)
-    if (n.count > 1 && n.left >= 0 && n.right >= 0) n.rest_frame = conj(frame_quat(rest[n.first], rest[n.left] - rest[n.right]));
+  // The side axis of a joint with a left and a right child is taken across
+  // both them and their children: CMU's LeftShoulder and RightShoulder are
+  // one point (a wide model's chest turned on the network's noise there,
+  // half round for a frame), their arms stand apart.
+  for (Node& n : node) {
+    if (n.count < 2 || n.left < 0 || n.right < 0) continue;
+    const bool root = &n == &node[0];  // the hips: their legs swing apart, not across
+    n.left_next = !root && node[n.left].first >= 0 ? node[n.left].first : n.left;
+    n.right_next = !root && node[n.right].first >= 0 ? node[n.right].first : n.right;
+    auto at = [&](int k, int next) { return next == k ? rest[k] : rest[k] + rest[next]; };  // from the joint, at rest
+    n.rest_frame = conj(frame_quat(rest[n.first], rest[n.left] - rest[n.right] + at(n.left, n.left_next) - at(n.right, n.right_next)));
+  }
   std::vector<Vec3> tips(J);
   for (int j = 0; j < J; ++j) tips[j] = toe_tip_rest_dir(s, rest, j);
   for (int f = 0; f < frames; ++f) {
@@ -394,7 +405,7 @@ void skeleton_solve(const Skeleton& s, const std::vector<Vec3>& rest, const Vec3
         Vec3 have = unit(rotate(parent, rest[n.first]));
         g[j] = quat_normalize(quat_between(have, want) * parent);
       } else {
-        g[j] = quat_normalize(frame_quat(p[n.first] - p[j], p[n.left] - p[n.right]) * n.rest_frame);
+        g[j] = quat_normalize(frame_quat(p[n.first] - p[j], p[n.left] - p[n.right] + p[n.left_next] - p[n.right_next]) * n.rest_frame);
       }
     }
   }

@@ -260,3 +260,31 @@ TEST_CASE("skeleton: retargeting puts every bone at its target length and scales
   CHECK(lowest < 0.0);
   for (int j = 0; j < canon.size(); ++j) CHECK(got[j] == Approx(target[j]).margin(1e-9));
 }
+
+// CMU's LeftShoulder and RightShoulder are one point, so a network trained
+// on it puts them anywhere within millimetres, crossed or not: the chest's
+// side axis, taken across them alone, turned it half round (the wide
+// model's marching, seed 5: an elbow at 102 m/s^2 at 30 fps for a frame).
+// Taken across the arms as well, the chest keeps facing forward.
+TEST_CASE("skeleton: shoulders that meet or cross do not turn the chest round", "[skeleton]") {
+  mg::Skeleton s = canonical();
+  const int J = s.size();
+  for (int j = 1; j < J; ++j) s.bone_length[j] = 0.15;
+  std::vector<mg::Vec3> pose(J);
+  for (int j = 0; j < J; ++j) pose[j] = j == 0 ? mg::Vec3{0, 1, 0} : pose[s.parents[j]] + s.rest_dir[j] * 0.15;
+  std::vector<mg::Vec3> rest;
+  mg::skeleton_rest_offsets(s, pose.data(), &rest);
+  const int chest = s.find("Chest"), ls = s.find("LeftShoulder"), rs = s.find("RightShoulder"), la = s.find("LeftArm"), ra = s.find("RightArm");
+  for (double cross : {0.0, 0.002}) {  // the shoulders at the chest's point, or 2 mm crossed
+    std::vector<mg::Vec3> p = pose;
+    p[ls] = p[chest] + mg::Vec3{-cross / 2, 0.05, 0};
+    p[rs] = p[chest] + mg::Vec3{cross / 2, 0.05, 0};
+    std::vector<mg::Quat> g(J);
+    mg::skeleton_solve(s, rest, p.data(), g.data());
+    std::vector<mg::Vec3> out(J);
+    mg::skeleton_fk(s, rest, p[0], g.data(), out.data());
+    INFO("crossed by " << cross << " m: left arm x " << out[la].x << ", right arm x " << out[ra].x);
+    CHECK(out[la].x > out[ra].x);  // left is +x (the rest pose faces +z)
+    CHECK(out[la].x - out[ra].x > 0.8 * (pose[la].x - pose[ra].x));
+  }
+}
