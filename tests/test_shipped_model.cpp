@@ -221,9 +221,7 @@ TEST_CASE("shipped model: straight lines walk with the real style's cadence, no 
 }
 
 namespace {
-// The smallest self-repetition over lags of a quarter stride to about three
-// strides (4-39 frames at 15 fps): a walk whose strides are all alike repeats
-// closely at one of them.
+// The sample standard deviation and the mean.
 double sd(const std::vector<double>& v) {
   double m = 0, q = 0;
   for (double x : v) m += x;
@@ -235,6 +233,24 @@ double mean(const std::vector<double>& v) {
   double m = 0;
   for (double x : v) m += x;
   return m / v.size();
+}
+// A 12 m straight line in a style at its natural speed, set up as mg generate
+// and the page do (the seed's gait plan, w track and take).
+struct LineWalk {
+  mg::CurveSamples curve;
+  std::vector<float> w;
+  mg::WalkOptions options;
+};
+LineWalk line_walk(const mg::Model& m, mg::Walker& walker, const std::vector<float>& mix, uint32_t seed) {
+  LineWalk l;
+  REQUIRE(mg::style_gait(m, mix, seed, 1.0f, &l.options.gait));
+  const std::vector<double> xz = {0, 0, 0, 12};
+  mg::CurveOptions co;
+  co.speed = l.options.gait.gait.speed;
+  co.fps = m.config.fps;
+  REQUIRE(mg::curve_resample(xz.data(), 2, co, &l.curve).ok());
+  mg::style_walk(walker.generator(), m, mg::StyleSpec{mix}, seed, 1.0f, l.curve.num_frames(), &l.w, &l.options);
+  return l;
 }
 }  // namespace
 
@@ -273,18 +289,9 @@ TEST_CASE("shipped model: strides and seeds vary like real steps and takes", "[s
     std::vector<float> mix;
     REQUIRE(mg::style_parse(m, style, &mix).ok());
     for (uint32_t seed = 1; seed <= 10; ++seed) {
-      mg::WalkOptions wo;
-      REQUIRE(mg::style_gait(m, mix, seed, 1.0f, &wo.gait));
-      std::vector<double> xz = {0, 0, 0, 12};
-      mg::CurveOptions co;
-      co.speed = wo.gait.gait.speed;
-      co.fps = m.config.fps;
-      mg::CurveSamples c;
-      REQUIRE(mg::curve_resample(xz.data(), 2, co, &c).ok());
-      std::vector<float> w;
-      mg::style_walk(walker.generator(), m, mg::StyleSpec{mix}, seed, 1.0f, c.num_frames(), &w, &wo);  // as mg generate and the page do
+      const LineWalk l = line_walk(m, walker, mix, seed);
       mg::Walk walk;
-      REQUIRE(walker.generate(c, w.data(), wo, &walk).ok());
+      REQUIRE(walker.generate(l.curve, l.w.data(), l.options, &walk).ok());
       const mg::GaitMeasures g = mg::gait_measure(m.skeleton, walk.positions.data(), walk.frames, walk.fps, 8);
       lean_g.push_back(g.lean);
       arm_g.push_back(g.arm_swing);
@@ -580,20 +587,11 @@ TEST_CASE("shipped model: a take's arm swing gain scales the walk's arm swing", 
     REQUIRE(mg::style_parse(m, k.style, &mix).ok());
     double arm[2] = {0, 0}, gain = 1;
     for (int pass = 0; pass < 2; ++pass) {
-      mg::WalkOptions wo;
-      REQUIRE(mg::style_gait(m, mix, k.seed, 1.0f, &wo.gait));
-      std::vector<double> xz = {0, 0, 0, 12};
-      mg::CurveOptions co;
-      co.speed = wo.gait.gait.speed;
-      co.fps = m.config.fps;
-      mg::CurveSamples c;
-      REQUIRE(mg::curve_resample(xz.data(), 2, co, &c).ok());
-      std::vector<float> w;
-      mg::style_walk(walker.generator(), m, mg::StyleSpec{mix}, k.seed, 1.0f, c.num_frames(), &w, &wo);
-      gain = wo.take.swing_gain;
-      if (pass == 1) wo.take.swing_gain = 1;  // the same walk without the take's arms
+      LineWalk l = line_walk(m, walker, mix, k.seed);
+      gain = l.options.take.swing_gain;
+      if (pass == 1) l.options.take.swing_gain = 1;  // the same walk without the take's arms
       mg::Walk walk;
-      REQUIRE(walker.generate(c, w.data(), wo, &walk).ok());
+      REQUIRE(walker.generate(l.curve, l.w.data(), l.options, &walk).ok());
       const mg::GaitMeasures g = mg::gait_measure(m.skeleton, walk.positions.data(), walk.frames, walk.fps, 8);
       arm[pass] = g.arm_swing;
       if (pass == 0) CHECK(g.spike_frames == 0);

@@ -66,8 +66,10 @@ add_custom_target(web ALL
 if(MG_NODE AND EXISTS /usr/bin/chromium AND EXISTS ${PROJECT_SOURCE_DIR}/node_modules/playwright-core)
   foreach(t page page_ux)
     add_test(NAME browser_${t} COMMAND ${MG_NODE} --test-reporter=tap --test ${PROJECT_SOURCE_DIR}/tests/browser/test_${t}.mjs)
+    # 600 s: the two suites run side by side on CI's 2 cores; browser_page took
+    # 198 s on an idle machine there and passed 300 s on a loaded one.
     set_tests_properties(browser_${t} PROPERTIES ENVIRONMENT "MG_WEB=${WEB};MG_SRC=${PROJECT_SOURCE_DIR};MG_ARTIFACTS=${CMAKE_BINARY_DIR}/artifacts"
-                                                 TIMEOUT 300)
+                                                 TIMEOUT 600)
   endforeach()
 else()
   message(STATUS "browser tests skipped: need node, /usr/bin/chromium and node_modules (scripts/deps.sh)")
