@@ -648,7 +648,7 @@ ArmJoints arm_joints(const Skeleton& s, const std::string& side) { return {s.fin
 
 // A knee that pops to the other side of its hip-ankle line for a frame
 // (past kKneePop m/s^2 at the generated rate, bent back where the frames
-// either side bend it forward): the IK of some fix took its bend plane
+// either side bend it forward): an IK of the cleanup took its bend plane
 // from a knee millimetres off that line. It is turned about the line to
 // its neighbours' side, hip, ankle and bone lengths kept. Wide model:
 // marching and clumsy knees bent 11-14 cm back for one frame, 103-123
@@ -739,6 +739,7 @@ double arm_swing_range(const Skeleton& s, int T, const Vec3* L) {
 // the hand forward by about -y a (y its height over the shoulder), so the
 // turn is dz (-y) / (y^2 + kArmSoft^2), which stays small where the arm is
 // level and cannot move the hand forward. A rigid turn: bone lengths stay.
+constexpr double kTakeSwingSeconds = 8.0;
 constexpr double kArmSoft = 0.15;  // m
 constexpr double kArmEase = 4;     // generated frames
 void scale_arm_swing(const Skeleton& s, double gain, double fps, int T, Vec3* L) {
@@ -801,13 +802,14 @@ void walk_take_variation(const Skeleton& s, const TakeVariation& take, double fp
   // The hands' swing about the hips is the arms' about the shoulders plus
   // the trunk's: the arms' gain that moves the first by swing_gain, from
   // one secant step on the measured range.
-  const size_t n = static_cast<size_t>(T) * J;
-  const double want = take.swing_gain * arm_swing_range(s, T, L);
-  std::vector<Vec3> trial(L, L + n);
+  const double a0 = arm_swing_range(s, T, L), want = take.swing_gain * a0;
+  std::vector<Vec3> trial(L, L + static_cast<size_t>(T) * J);
   scale_arm_swing(s, take.swing_gain, fps, T, trial.data());
-  const double a0 = arm_swing_range(s, T, L), a1 = arm_swing_range(s, T, trial.data());
-  // The step's factor on the arms' change kept to [1, kArmBoost]: a range
-  // that barely moves or moves the wrong way says the arms do not make it.
+  const double a1 = arm_swing_range(s, T, trial.data());
+  // The step's factor on the arms' change kept to [1, kArmBoost], their gain
+  // to [kMinArmGain, kMaxArmGain]: a range that barely moves or moves the
+  // wrong way says the arms do not make it.
+  constexpr double kArmBoost = 2.5, kMinArmGain = 0.2, kMaxArmGain = 3.0;
   const double boost = (a1 - a0) * (want - a0) > 0 ? std::clamp((want - a0) / (a1 - a0), 1.0, kArmBoost) : 1.0;
   const double gain = std::clamp(1 + (take.swing_gain - 1) * boost, kMinArmGain, kMaxArmGain);
   scale_arm_swing(s, gain, fps, T, L);

@@ -113,12 +113,9 @@ class Walker {
 // A take's lean and arm swing on path-frame poses (frames x J, about each
 // frame's path point, forward +z, up +y): joints above the hips turn about
 // the hips by take.lean; each forearm and hand turn about their shoulder so
-// that the hands' fore-aft range about the hips (gait's arm swing) is
-// swing_gain times as wide, each hand's offset scaled about its mean over
-// kTakeSwingSeconds (the arms' own change at most kArmBoost times the
-// take's, their gain within [kMinArmGain, kMaxArmGain]: the trunk's part of
-// the swing stays). Rigid turns of whole sub-chains: bone lengths stay.
-constexpr double kTakeSwingSeconds = 8.0, kArmBoost = 2.5, kMinArmGain = 0.2, kMaxArmGain = 3.0;
+// that the hands' fore-aft range about the hips (gait's arm swing) is about
+// swing_gain times as wide. Rigid turns of whole sub-chains: bone lengths
+// stay.
 void walk_take_variation(const Skeleton& s, const TakeVariation& take, double fps, int frames, Vec3* local);
 
 // Foot cleanup alone, on a walk's positions (used by generate; public for
