@@ -663,7 +663,7 @@ void unflip_knees(const GaitJoints& gj, Vec3* positions, int T, int J, double fp
       return k - u * dot(k, u);
     };
     for (int f = 1; f + 1 < T; ++f) {
-      if (norm(P(f + 1, knee) - P(f, knee) * 2 + P(f - 1, knee)) * fps * fps <= kKneePop) continue;
+      if (peak_accel(positions, J, fps, f - 1, f + 1, {knee}) <= kKneePop) continue;
       const Vec3 around = bend(f - 1) + bend(f + 1);
       if (dot(bend(f), around) >= 0) continue;
       const Vec3 pole = P(f, hip) + around, target = P(f, ankle);
@@ -716,17 +716,28 @@ std::vector<uint8_t> subtree_of(const Skeleton& s, int top) {
   return in;
 }
 
+// Turns v in the up-forward plane, +y toward +z by a radians.
+Vec3 tilt(Vec3 v, double a) {
+  const double c = std::cos(a), sn = std::sin(a);
+  return Vec3{v.x, v.y * c - v.z * sn, v.y * sn + v.z * c};
+}
+
+// A hand's forward offset from the hips per frame, on path-frame poses.
+std::vector<double> hand_ahead(int hand, int T, int J, const Vec3* L) {
+  std::vector<double> z(T);
+  for (int f = 0; f < T; ++f) z[f] = L[static_cast<size_t>(f) * J + hand].z - L[static_cast<size_t>(f) * J].z;
+  return z;
+}
+
 // Arm swing as gait_measure reads it, on path-frame poses: p95 - p5 of the
 // hands' forward offset from the hips, the mean of both arms (m).
 double arm_swing_range(const Skeleton& s, int T, const Vec3* L) {
-  const int J = s.size();
   double sum = 0;
   int n = 0;
   for (const char* side : {"Left", "Right"}) {
-    const int hand = s.find(std::string(side) + "Hand");
+    const int hand = arm_joints(s, side).hand;
     if (hand < 0) continue;
-    std::vector<double> z(T);
-    for (int f = 0; f < T; ++f) z[f] = L[static_cast<size_t>(f) * J + hand].z - L[static_cast<size_t>(f) * J].z;
+    const std::vector<double> z = hand_ahead(hand, T, s.size(), L);
     sum += percentile(z, 0.95) - percentile(z, 0.05);
     ++n;
   }
@@ -749,11 +760,9 @@ void scale_arm_swing(const Skeleton& s, double gain, double fps, int T, Vec3* L)
     const ArmJoints aj = arm_joints(s, side);
     if (!aj.ok()) continue;
     const int arm = aj.arm, hand = aj.hand;
-    std::vector<double> z(T), sum(T + 1, 0.0);
-    for (int f = 0; f < T; ++f) {
-      z[f] = L[static_cast<size_t>(f) * J + hand].z - L[static_cast<size_t>(f) * J].z;
-      sum[f + 1] = sum[f] + z[f];
-    }
+    const std::vector<double> z = hand_ahead(hand, T, J, L);
+    std::vector<double> sum(T + 1, 0.0);
+    for (int f = 0; f < T; ++f) sum[f + 1] = sum[f] + z[f];
     std::vector<double> turn(T);
     for (int f = 0; f < T; ++f) {
       const int a = std::max(0, f - half), b = std::min(T, f + half + 1);
@@ -770,12 +779,9 @@ void scale_arm_swing(const Skeleton& s, double gain, double fps, int T, Vec3* L)
       // the export holds its ends still in acceleration, and a hand turned
       // far back there jerked (angry at 1.9 m/s: 106 m/s^2 at 30 fps).
       const double e = std::min(1.0, std::min(f, T - 1 - f) / kArmEase), ease = e * e * (3 - 2 * e);
-      const double t = ease * (turn[std::max(f - 1, 0)] + 2 * turn[f] + turn[std::min(f + 1, T - 1)]) / 4, c = std::cos(t), sn = std::sin(t);
-      for (int j = 0; j < J; ++j) {
-        if (!in[j]) continue;
-        const Vec3 v = P[j] - P[arm];  // +y toward -z by t: a hanging arm's hand forward
-        P[j] = P[arm] + Vec3{v.x, v.y * c + v.z * sn, -v.y * sn + v.z * c};
-      }
+      const double t = ease * (turn[std::max(f - 1, 0)] + 2 * turn[f] + turn[std::min(f + 1, T - 1)]) / 4;
+      for (int j = 0; j < J; ++j)
+        if (in[j]) P[j] = P[arm] + tilt(P[j] - P[arm], -t);  // tilting a hanging arm by -t moves its hand forward
     }
   }
 }
@@ -787,15 +793,12 @@ void walk_take_variation(const Skeleton& s, const TakeVariation& take, double fp
   const int spine = s.find("Spine");
   if (take.lean != 0 && spine > 0) {
     const std::vector<uint8_t> in = subtree_of(s, spine);
-    const double a = take.lean * kPi / 180, c = std::cos(a), sn = std::sin(a);
+    const double a = take.lean * kPi / 180;
     for (int f = 0; f < T; ++f) {
       Vec3* P = L + static_cast<size_t>(f) * J;
       const Vec3 pivot = P[0];
-      for (int j = 0; j < J; ++j) {
-        if (!in[j]) continue;
-        const Vec3 v = P[j] - pivot;  // turned in the up-forward plane, +y toward +z
-        P[j] = pivot + Vec3{v.x, v.y * c - v.z * sn, v.y * sn + v.z * c};
-      }
+      for (int j = 0; j < J; ++j)
+        if (in[j]) P[j] = pivot + tilt(P[j] - pivot, a);
     }
   }
   if (take.swing_gain == 1 || T < 2) return;
