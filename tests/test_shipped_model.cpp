@@ -580,18 +580,15 @@ TEST_CASE("shipped model: a take's arm swing gain scales the walk's arm swing", 
     uint32_t seed;
   };
   for (const Case& k : {Case{"default", "proud", 1}, Case{"default", "proud", 2}, Case{"wide", "marching", 1}, Case{"wide", "joy", 1}}) {
-    const mg::Model& m = shipped(k.model).model;
-    mg::Walker walker;
-    REQUIRE(walker.init(m).ok());
-    std::vector<float> mix;
-    REQUIRE(mg::style_parse(m, k.style, &mix).ok());
+    DrawnWalks walks(k.model);
+    const mg::Model& m = walks.m;
     double arm[2] = {0, 0}, gain = 1;
     for (int pass = 0; pass < 2; ++pass) {
-      LineWalk l = line_walk(m, walker, mix, k.seed);
+      LineWalk l = line_walk(m, walks.walker, walks.mix(k.style), k.seed);
       gain = l.options.take.swing_gain;
       if (pass == 1) l.options.take.swing_gain = 1;  // the same walk without the take's arms
       mg::Walk walk;
-      REQUIRE(walker.generate(l.curve, l.w.data(), l.options, &walk).ok());
+      REQUIRE(walks.walker.generate(l.curve, l.w.data(), l.options, &walk).ok());
       const mg::GaitMeasures g = mg::gait_measure(m.skeleton, walk.positions.data(), walk.frames, walk.fps, 8);
       arm[pass] = g.arm_swing;
       if (pass == 0) CHECK(g.spike_frames == 0);
