@@ -744,12 +744,14 @@ double arm_swing_range(const Skeleton& s, int T, const Vec3* L) {
   return n ? sum / n : 0;
 }
 
-// Each arm (the forearm and hand) turned about its shoulder in the
-// up-forward plane so that the hand's forward offset from the hips moves
-// gain times as far from its mean over kTakeSwingSeconds: a turn by a moves
-// the hand forward by about -y a (y its height over the shoulder), so the
-// turn is dz (-y) / (y^2 + kArmSoft^2), which stays small where the arm is
-// level and cannot move the hand forward. A rigid turn: bone lengths stay.
+// Each arm (the forearm and hand) turned about its shoulder so that the
+// hand's forward offset from the hips moves gain times as far from its mean
+// over kTakeSwingSeconds: the least turn that moves the hand forward by dz,
+// r the hand's offset from the shoulder and f forward, is about the axis
+// r x f by dz |r x f| / (|r x f|^2 + kArmSoft^2): about the side axis for a
+// hanging arm, about the vertical for one held out sideways, and small where
+// the arm points forward or back and no turn moves the hand forward. A
+// rigid turn: bone lengths stay.
 constexpr double kTakeSwingSeconds = 8.0;
 constexpr double kArmSoft = 0.15;  // m
 constexpr double kArmEase = 4;     // generated frames
@@ -763,25 +765,29 @@ void scale_arm_swing(const Skeleton& s, double gain, double fps, int T, Vec3* L)
     const std::vector<double> z = hand_ahead(hand, T, J, L);
     std::vector<double> sum(T + 1, 0.0);
     for (int f = 0; f < T; ++f) sum[f + 1] = sum[f] + z[f];
-    std::vector<double> turn(T);
+    std::vector<Vec3> turn(T);  // rotation vectors
     for (int f = 0; f < T; ++f) {
       const int a = std::max(0, f - half), b = std::min(T, f + half + 1);
       const double dz = (gain - 1) * (z[f] - (sum[b] - sum[a]) / (b - a));
-      const double y = L[static_cast<size_t>(f) * J + hand].y - L[static_cast<size_t>(f) * J + arm].y;
-      turn[f] = dz * -y / (y * y + kArmSoft * kArmSoft);
+      const Vec3 r = L[static_cast<size_t>(f) * J + hand] - L[static_cast<size_t>(f) * J + arm];
+      const Vec3 axis{r.y, -r.x, 0};  // r x forward
+      turn[f] = axis * (dz / (dot(axis, axis) + kArmSoft * kArmSoft));
     }
     const std::vector<uint8_t> in = subtree_of(s, aj.fore);
     for (int f = 0; f < T; ++f) {
       Vec3* P = L + static_cast<size_t>(f) * J;
       // Averaged over [1 2 1]: the turn's own wiggle (its gain follows the
-      // hand's height) would jerk the hand.
+      // hand's place) would jerk the hand.
       // And eased in and out over the walk's first and last kArmEase frames:
       // the export holds its ends still in acceleration, and a hand turned
       // far back there jerked (angry at 1.9 m/s: 106 m/s^2 at 30 fps).
       const double e = std::min(1.0, std::min(f, T - 1 - f) / kArmEase), ease = e * e * (3 - 2 * e);
-      const double t = ease * (turn[std::max(f - 1, 0)] + 2 * turn[f] + turn[std::min(f + 1, T - 1)]) / 4;
+      const Vec3 t = (turn[std::max(f - 1, 0)] + turn[f] * 2.0 + turn[std::min(f + 1, T - 1)]) * (ease / 4);
+      const double angle = norm(t);
+      if (angle < 1e-12) continue;
+      const Quat q = quat_axis_angle(t * (1 / angle), angle);
       for (int j = 0; j < J; ++j)
-        if (in[j]) P[j] = P[arm] + tilt(P[j] - P[arm], -t);  // tilting a hanging arm by -t moves its hand forward
+        if (in[j]) P[j] = P[arm] + rotate(q, P[j] - P[arm]);
     }
   }
 }

@@ -578,8 +578,13 @@ TEST_CASE("shipped model: a take's arm swing gain scales the walk's arm swing", 
     const char* model;
     const char* style;
     uint32_t seed;
+    double within;  // of the gain, relative
   };
-  for (const Case& k : {Case{"default", "proud", 1}, Case{"default", "proud", 2}, Case{"wide", "marching", 1}, Case{"wide", "joy", 1}}) {
+  // Musical's arms swing out to the side and up, where a turn about the
+  // side axis hardly moves the hand forward (0.59 for 0.30 when the arms
+  // turned only about it).
+  for (const Case& k : {Case{"default", "proud", 1, 0.15}, Case{"default", "proud", 2, 0.15}, Case{"wide", "marching", 1, 0.15}, Case{"wide", "joy", 1, 0.15},
+                        Case{"default", "musical", 1, 0.3}}) {
     DrawnWalks walks(k.model);
     const mg::Model& m = walks.m;
     double arm[2] = {0, 0}, gain = 1;
@@ -595,7 +600,7 @@ TEST_CASE("shipped model: a take's arm swing gain scales the walk's arm swing", 
     }
     INFO(k.model << " " << k.style << " seed " << k.seed << ": gain " << gain << ", arm swing " << arm[0] << " cm, without the take's " << arm[1]);
     REQUIRE(std::fabs(gain - 1) > 0.3);  // seeds whose take changes the arms
-    CHECK(arm[0] / arm[1] == Approx(gain).epsilon(0.15));
+    CHECK(arm[0] / arm[1] == Approx(gain).epsilon(k.within));
   }
 }
 
