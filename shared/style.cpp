@@ -333,7 +333,7 @@ TakeVariation style_take(const Model& m, const std::vector<float>& a, uint32_t s
   double n[2];
   even_noise(seed, n);
   t.lean = kTakeSpread * lean * std::clamp(n[0], -kTakeClamp, kTakeClamp);
-  t.swing_gain = std::clamp(std::exp(kTakeSpread * swing * std::clamp(n[1], -kTakeClamp, kTakeClamp)), kMinSwingGain, kMaxSwingGain);
+  t.swing_gain = std::clamp(std::exp(kSwingSpread * swing * std::clamp(n[1], -kTakeClamp, kTakeClamp)), kMinSwingGain, kMaxSwingGain);
   return t;
 }
 

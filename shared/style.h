@@ -115,7 +115,7 @@ double style_step_sd(const Model& m, const std::vector<float>& weights);
 // layer group owns; what each group moves: docs/results/README.md, Layer mixing).
 bool style_gait(const Model& m, const StyleSpec& s, uint32_t seed, float strength, GaitPlan* out);
 // How a seed's take of a mix differs (WalkOptions::take): lean =
-// kTakeSpread lean_sd n1 degrees and arm swing gain exp(kTakeSpread
+// kTakeSpread lean_sd n1 degrees and arm swing gain exp(kSwingSpread
 // swing_sd n2), n1, n2 the seed's even_noise (noise.h) clamped to
 // +-kTakeClamp, the spreads the weighted means of the styles' (GaitStyle:
 // the real takes' spreads at one speed; missing weight goes to the mean
@@ -134,9 +134,14 @@ bool style_gait(const Model& m, const StyleSpec& s, uint32_t seed, float strengt
 // draws (any 5 seeds in a row: their sd 0.85 or more of the clamped
 // normal's, against as low as 0.12): mg eval, default model, sad's arm
 // swing sd over 16 seeds 2.97 -> 4.76 cm (takes 8.84): all three 14 -> 15 of
-// 16; wide 14 -> 15 of 19; issue bars and accuracy unchanged. Seed 0, or a
-// model without take spreads: no variation.
-constexpr double kMinSwingGain = 0.3, kMaxSwingGain = 1.5, kTakeClamp = 2.0, kTakeSpread = 0.85;
+// 16; wide 14 -> 15 of 19; issue bars and accuracy unchanged. Once the arm
+// turn made the gain it is given (walk_take_variation), the arm swing's own
+// spread, 0.85 -> 1 (the takes' whole spread): seeds' arm swing spread like
+// takes' in 16 -> 16 of 16 and 17 -> 19 of 19 (wide clumsy 8.86 -> 9.93 cm
+// against 9.32, musical 20.30 -> 21.15 against 20.33), accuracy 95.0 ->
+// 93.8 % and 66.2 -> 65.0 %, issue bars unchanged. Seed 0, or a model
+// without take spreads: no variation.
+constexpr double kMinSwingGain = 0.3, kMaxSwingGain = 1.5, kTakeClamp = 2.0, kTakeSpread = 0.85, kSwingSpread = 1.0;
 TakeVariation style_take(const Model& m, const std::vector<float>& weights, uint32_t seed);
 // The style of a walk of `frames` frames: w and wo->w_track (style_w and
 // style_track of the coarse mix), wo->take (style_take of the coarse mix),

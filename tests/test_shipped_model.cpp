@@ -604,6 +604,26 @@ TEST_CASE("shipped model: a take's arm swing gain scales the walk's arm swing", 
   }
 }
 
+// Issue 11's bar for seeds: over 16 seeds on the line at the natural speed,
+// arm swing spreads at least half as much as the style's real takes at one
+// speed (mg eval, wide model: clumsy's takes 18.63 cm, musical's 40.66).
+// With the arm gain's spread at 0.85 of the takes' the seeds gave 8.86 and
+// 20.30 cm.
+TEST_CASE("shipped model: seeds spread in arm swing like the style's takes", "[shipped][take]") {
+  DrawnWalks walks("wide");
+  for (auto [style, takes_sd] : {std::pair<const char*, double>{"clumsy", 18.63}, {"musical", 40.66}}) {
+    double s1 = 0, s2 = 0;
+    const int n = 16;
+    for (uint32_t seed = 1; seed <= n; ++seed) {
+      const double a = walks.walk(style, "line", 0, seed).g15.arm_swing;
+      s1 += a, s2 += a * a;
+    }
+    const double sd = std::sqrt((s2 - s1 * s1 / n) / (n - 1));
+    INFO(style << ": arm swing sd over " << n << " seeds " << sd << " cm, takes " << takes_sd);
+    CHECK(sd >= 0.5 * takes_sd);
+  }
+}
+
 // The cleanup lifted feet straight up and lowered them in place (its lock
 // holds a lifting toe's ground position): mg eval's toe hover, the share of
 // toe frames a toe is 2-6 cm up moving slower than 20 cm/s, was 9.1 % for

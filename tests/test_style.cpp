@@ -256,7 +256,7 @@ TEST_CASE("style: a seed's take leans and swings its arms by the model's take sp
   const double lean_sd = std::sqrt(l2 / N - (l1 / N) * (l1 / N));
   // A standard normal clamped to +-2 has a standard deviation of 0.96.
   CHECK(lean_sd == Approx(0.96 * mg::kTakeSpread * m.gait[old].lean_sd).epsilon(0.1));
-  CHECK(std::sqrt(s2 / N - (s1 / N) * (s1 / N)) > 0.3 * mg::kTakeSpread * m.gait[old].swing_sd);
+  CHECK(std::sqrt(s2 / N - (s1 / N) * (s1 / N)) > 0.3 * mg::kSwingSpread * m.gait[old].swing_sd);
   // A mix's spreads are its styles' weighted: half old, half normal leans less.
   std::vector<float> half(S, 0.f);
   half[old] = half[normal] = 0.5f;
@@ -277,7 +277,7 @@ TEST_CASE("style: any few seeds in a row differ in lean and arm swing as takes d
   const int S = static_cast<int>(m.styles.size()), old = m.style_index("old"), normal = m.style_index("normal");
   std::vector<float> mix_old(S, 0.f), mix_normal(S, 0.f);
   mix_old[old] = 1, mix_normal[normal] = 1;
-  const double lean = mg::kTakeSpread * m.gait[old].lean_sd, swing = mg::kTakeSpread * m.gait[normal].swing_sd;
+  const double lean = mg::kTakeSpread * m.gait[old].lean_sd, swing = mg::kSwingSpread * m.gait[normal].swing_sd;
   REQUIRE(std::exp(2 * swing) < mg::kMaxSwingGain);  // normal's gain is never clamped
   double lean_low = 1e9, swing_low = 1e9;
   for (int n : {5, 16})
