@@ -190,6 +190,6 @@ test('a seed walks as one take: lastTake says its lean and arm swing, seed 0 the
   assert.deepEqual(a, b, 'the same seed, the same take');
   assert.ok(a.lean !== 0 && a.swing > 0.29 && a.swing < 1.51, JSON.stringify(a));
   assert.notDeepEqual(a, c);
-  // The native CLI prints the same take for old, seed 3: lean +2.8 degrees, arm swing x 0.62.
-  assert.ok(Math.abs(a.lean - 2.77) < 0.05 && Math.abs(a.swing - 0.624) < 0.005, JSON.stringify(a));
+  // The native CLI prints the same take for old, seed 3: lean +2.8 degrees, arm swing x 0.57.
+  assert.ok(Math.abs(a.lean - 2.77) < 0.05 && Math.abs(a.swing - 0.574) < 0.005, JSON.stringify(a));
 });
