@@ -181,7 +181,7 @@ struct Agg {
 };
 
 struct GaitAgg {
-  Agg speed, cadence, cadence_speed, knee, still, cspeed, spikes, acc, rep, crep, swing, lean, pen, flt, scuff, hover, tiptoe, lift, ankle;
+  Agg speed, cadence, cadence_speed, knee, still, cspeed, spikes, acc, rep, crep, swing, lean, pen, flt, scuff, hover, tiptoe, lift, ankle, flight;
   void add(const GaitMeasures& g) {
     speed.add(g.speed);
     if (g.steps >= 4) cadence.add(g.cadence), cadence_speed.add(g.speed);  // cadence and the speed of the same takes
@@ -201,6 +201,7 @@ struct GaitAgg {
     tiptoe.add(g.tiptoe);
     lift.add(g.swing_height);  // NaN (no fast toe) left out
     ankle.add(g.ankle_low);
+    flight.add(g.flight);
   }
 };
 
@@ -372,7 +373,8 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
                 {"feet leave and meet the floor moving: toe hover at 30 fps <= the style's real takes' (largest)"},
                 {"no foot on tiptoe: tiptoe share at 30 fps <= the style's real takes' (largest)"},
                 {"swings as high as real ones: swing height at 30 fps >= the style's real takes' (lowest)"},
-                {"heels above the floor: ankle height (1st percentile) at 30 fps >= the style's real takes' (lowest)"}};
+                {"heels above the floor: ankle height (1st percentile) at 30 fps >= the style's real takes' (lowest)"},
+                {"a foot on the floor: frames with both toes more than 3 cm up at 30 fps <= the style's real takes' share (largest) + 2 %"}};
   constexpr int kBars = sizeof(bars) / sizeof(bars[0]);
   std::vector<std::array<int, kBars>> style_miss(S);  // per style, walks missing each bar
   std::vector<int> style_walks(S, 0), style_all(S, 0);
@@ -388,7 +390,8 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
                        g.closest_repetition >= 0.7 * real[s].crep.median(), g30.penetration <= real[s].pen.max(),
                        g30.float_height <= real[s].flt.max(), g30.knee_range >= 0.7 * real[s].knee.median(),
                        g30.scuff <= real[s].scuff.max(), g30.hover <= real[s].hover.max(), g30.tiptoe <= real[s].tiptoe.max(),
-                       !(g30.swing_height < real[s].lift.min()), g30.ankle_low >= real[s].ankle.min()};  // a walk without a fast toe has no swing to judge
+                       !(g30.swing_height < real[s].lift.min()), g30.ankle_low >= real[s].ankle.min(),  // a walk without a fast toe has no swing to judge
+                       g30.flight <= real[s].flight.max() + 2};
     static_assert(sizeof(ok) / sizeof(ok[0]) == kBars, "one test per bar");
     bool all_ok = true;
     for (int b = 0; b < kBars; ++b) {
@@ -429,7 +432,9 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
                                                   {"swing_height_cm", g30.swing_height},
                                                   {"real_swing_height_min_cm", real[s].lift.min()},
                                                   {"ankle_low_cm", g30.ankle_low},
-                                                  {"real_ankle_low_min_cm", real[s].ankle.min()}};
+                                                  {"real_ankle_low_min_cm", real[s].ankle.min()},
+                                                  {"flight_pct", g30.flight},
+                                                  {"real_flight_max_pct", real[s].flight.max()}};
     if (csv.empty()) {
       csv = "style,path,speed_mps,natural,seed";
       for (const auto& f : fig) csv += std::string(",") + f.first;
@@ -449,7 +454,7 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
   r += " m/s. Each walk is measured as exported at 30 fps (cleanup on), with the same code that measures the real clips (`shared/gait.h`): "
        "cadence from the fore-aft extremes of the feet, knee flexion range (p95 - p5), the share of frames a toe moves slower than 15 cm/s, "
        "the median horizontal toe speed while the toe is within 3 cm of the floor (height only: no speed gate), frames with a joint accelerating past 100 m/s^2, "
-       "the acceleration p99 at 30 fps and at the generated 15 fps, floor penetration (the mean depth of the lower toe below the floor) and toe float (the median height of the lower toe), toe scuff (of the frames a toe moves faster than " + fmt(kScuffSpeed, 0) + " m/s, the share it is within " + fmt(100 * kScuffHeight, 2) + " cm of the floor: a swing dragging along it), toe hover (the share of toe frames a toe is " + fmt(100 * kHoverLow, 0) + "-" + fmt(100 * kHoverHigh, 0) + " cm up moving slower than " + fmt(100 * kHoverSpeed, 0) + " cm/s horizontally: a foot lifted or lowered in place), tiptoe (the share of toe frames a toe is under " + fmt(100 * kTiptoeHeight, 0) + " cm with the foot, ankle to toe, pitched more than " + fmt(kMaxFootPitch, 0) + " degrees down), swing height (the lower quartile of a toe's height while it moves faster than " + fmt(kSwingFast, 0) + " m/s: how high swings go; a foot skimming the floor is low), ankle height (the 1st percentile of the ankles' height: a foot turned heel-down past flat, its heel through the floor, is low), and self-repetition: the median over frames of the largest root-relative joint move between t and t + " +
+       "the acceleration p99 at 30 fps and at the generated 15 fps, floor penetration (the mean depth of the lower toe below the floor) and toe float (the median height of the lower toe), flight (the share of frames with both toes more than " + fmt(100 * kFlightHeight, 0) + " cm up: no foot on the floor), toe scuff (of the frames a toe moves faster than " + fmt(kScuffSpeed, 0) + " m/s, the share it is within " + fmt(100 * kScuffHeight, 2) + " cm of the floor: a swing dragging along it), toe hover (the share of toe frames a toe is " + fmt(100 * kHoverLow, 0) + "-" + fmt(100 * kHoverHigh, 0) + " cm up moving slower than " + fmt(100 * kHoverSpeed, 0) + " cm/s horizontally: a foot lifted or lowered in place), tiptoe (the share of toe frames a toe is under " + fmt(100 * kTiptoeHeight, 0) + " cm with the foot, ankle to toe, pitched more than " + fmt(kMaxFootPitch, 0) + " degrees down), swing height (the lower quartile of a toe's height while it moves faster than " + fmt(kSwingFast, 0) + " m/s: how high swings go; a foot skimming the floor is low), ankle height (the 1st percentile of the ankles' height: a foot turned heel-down past flat, its heel through the floor, is low), and self-repetition: the median over frames of the largest root-relative joint move between t and t + " +
        std::to_string(lag) + " generated frames (the network's time multiple), and the closest self-repetition: the same at the lag between " + fmt(kRepeatMinSeconds, 2) + " and " + fmt(kRepeatMaxSeconds, 1) + " s where it is smallest (strides that are copies of each other give near 0; real strides never repeat exactly). Real clips: every Bandai-Namco take (train and test), as captured (at the dataset's " + fmt(d.fps, 0) + " fps). "
        "The real style's cadence at another speed is its median cadence times (v / its median speed)^" + fmt(beta, 2) +
        ", its knee flexion range its median range times (v / its median speed)^" + fmt(knee_beta, 2) +

@@ -261,11 +261,14 @@ GaitMeasures gait_measure(const Skeleton& sk, const Vec3* p, int T, double fps, 
   m.hover = 100.0 * hover_frames / (2.0 * T);
   m.tiptoe = 100.0 * tiptoe_frames / (2.0 * T);
   double pen = 0;
+  int flight = 0;
   std::vector<double> above(T);
   for (int t = 0; t < T; ++t) {
     pen += std::max(0.0, -lowest[t]);
     above[t] = std::max(0.0, lowest[t]);
+    flight += lowest[t] > kFlightHeight;
   }
+  m.flight = 100.0 * flight / T;
   m.penetration = pen / T * 100;
   m.float_height = percentile(above, 0.5) * 100;
 

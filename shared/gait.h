@@ -157,6 +157,8 @@ constexpr double kHoverLow = 0.02, kHoverHigh = 0.06, kHoverSpeed = 0.2;
 // 50-72); steeper than 72 in 0-2.4 % of toe frames (the median take per
 // style; the largest take 4.7 %, most styles 0).
 constexpr double kTiptoeHeight = 0.01, kMaxFootPitch = 72;
+// m: a toe higher than this is off the floor (GaitMeasures::flight).
+constexpr double kFlightHeight = 0.03;
 // Degrees the foot (ankle to toe) points below the horizontal (negative: up).
 double foot_pitch(Vec3 ankle, Vec3 toe);
 struct GaitMeasures {
@@ -173,6 +175,7 @@ struct GaitMeasures {
   double contact_share = 0;  // share of frames a toe is within 3 cm of the floor
   double penetration = 0;    // cm: mean depth of the lowest toe below the floor
   double float_height = 0;   // cm: median height of the lower toe above the floor
+  double flight = 0;         // %: frames with both toes higher than kFlightHeight (no foot down; a walk has one down)
   double swing_height = 0;   // cm: the lower quartile of the toes' height while they move faster than kSwingFast (how high swings go; NaN: none)
   double ankle_low = 0;      // cm: the 1st percentile of the ankles' height (a heel through the floor is low)
   double scuff = 0;          // %: of the frames a toe moves faster than kScuffSpeed (horizontally), those it is lower than kScuffHeight (a swing dragging on the floor)

@@ -172,6 +172,16 @@ TEST_CASE("gait: measures see sliding, spikes and loops", "[gait]") {
   INFO("toe hover: planted " << a.hover << " %, raised " << up.hover << " %");
   CHECK(a.hover < 1);
   CHECK(up.hover > 100 * a.toe_still - 10);
+  // Feet held 4 cm up have none on the floor but where a toe is between
+  // 1.5 and 3 cm up (float, the lower toe's median height, sees it only
+  // past half the frames); both toes raised 5 cm every tenth frame, 10 %.
+  INFO("flight: planted " << a.flight << " %, raised " << up.flight << " %");
+  CHECK(a.flight == 0);
+  CHECK(up.flight > 80);
+  std::vector<mg::Vec3> hops = planted;
+  for (int f = 0; f < T; f += 10)
+    for (const char* toe : {"LeftToe", "RightToe"}) hops[static_cast<size_t>(f) * s.size() + s.find(toe)].y += 0.05;
+  CHECK(mg::gait_measure(s, hops.data(), T, fps, 16).flight == Approx(10));
   // A foot standing on its toe (pointing straight down) is on tiptoe; the
   // stick walk's feet, 34 degrees down, are not.
   std::vector<mg::Vec3> tiptoe = planted;
