@@ -78,6 +78,17 @@ void leg_move(const GaitJoints& gj, int side, Vec3* P, Vec3 d) {
   P[gj.toe[side]] = P[gj.toe[side]] + (P[gj.ankle[side]] - old_ankle);
 }
 
+// Raises side's ankle by up to dy (not above the toe by more than the foot's
+// length) by turning the foot about its toe, the knee by two-bone IK.
+void heel_up(const GaitJoints& gj, int side, Vec3* P, double dy) {
+  const int ankle = gj.ankle[side], toe = gj.toe[side];
+  const Vec3 t = P[toe], an = P[ankle], flat = Vec3{an.x - t.x, 0, an.z - t.z};
+  const double len = norm(an - t), h = norm(flat), y = std::min(an.y + dy, t.y + len) - t.y;
+  if (h < 1e-9 || !(dy > 0)) return;
+  two_bone_ik(P[gj.hip[side]], &P[gj.knee[side]], &P[ankle], t + flat * (std::sqrt(std::max(0.0, len * len - y * y)) / h) + Vec3{0, y, 0}, nullptr, &t);
+  P[toe] = P[ankle] + unitv(t - P[ankle]) * len;
+}
+
 // A toe rising faster than kStanceRise (m/s) is not locked at phases
 // where its style's real takes have that foot planted in less than
 // kStanceGate of their frames, now and kStanceLead cycles later (GaitStyle::
@@ -108,6 +119,35 @@ constexpr double kHeightResidual = 0.1;
 // 1.8 m/s on the circle: 15.0 and 15.5 cm/s, happy's real takes 15.4;
 // angry's miss at 1.9 m/s went), the rest unchanged.
 constexpr int kSupportTail = 2;
+
+// A walk always has a foot down: where neither toe is planted for more than
+// kMaxFlight generated frames, the slower toe (over that run) is planted in
+// the run's frames where it is below kSupportReach and slower than
+// contact_speed, and the lock then holds it on the floor as the support.
+// The network hovered a foot for whole steps in styles whose takes never
+// leave the floor (wide model, 30 fps frames with both toes above 3 cm:
+// marching 25-36 % in runs of up to 23 frames, its takes 2.7 %, at most 2
+// frames at 15 fps; depressed 7-40 %, its takes 0).
+constexpr int kMaxFlight = 2;
+constexpr double kSupportReach = 0.15;  // m
+void support_flights(const GaitJoints& gj, const Vec3* P, int T, int J, const std::vector<double>* speed, double contact_speed,
+                     std::vector<uint8_t>* planted, std::vector<uint8_t>* filled) {
+  filled[0].assign(T, 0);
+  filled[1].assign(T, 0);
+  auto y = [&](int f, int side) { return P[static_cast<size_t>(f) * J + gj.toe[side]].y; };
+  for (int a = 0; a < T;) {
+    if (planted[0][a] || planted[1][a]) { ++a; continue; }
+    int b = a;
+    while (b < T && !planted[0][b] && !planted[1][b]) ++b;
+    if (b - a > kMaxFlight) {
+      double v[2] = {0, 0};
+      for (int f = a; f < b; ++f) v[0] += speed[0][f], v[1] += speed[1][f];
+      const int k = v[1] < v[0];
+      for (int f = a; f < b; ++f) planted[k][f] = filled[k][f] = y(f, k) < kSupportReach && speed[k][f] < contact_speed;
+    }
+    a = b;
+  }
+}
 
 // The toe at offset o from ankle a turned about it (its heading kept) to
 // height oy above the ankle, the bone's length kept (o not vertical).
@@ -488,7 +528,7 @@ constexpr double kHeelToeSpeed = 1.0;
 bool heels_above_floor(const GaitJoints& gj, int side, Vec3* positions, int T, int J, double fps, double floor) {
   if (!(floor > 0)) return false;
   auto P = [&](int f, int j) -> Vec3& { return positions[static_cast<size_t>(f) * J + j]; };
-  const int hip = gj.hip[side], knee = gj.knee[side], ankle = gj.ankle[side], toe = gj.toe[side];
+  const int knee = gj.knee[side], ankle = gj.ankle[side], toe = gj.toe[side];
   std::vector<double> need(T, 0.0), swing(T, 0.0);
   for (int f = 0; f < T; ++f) {
     const Vec3 v = joint_velocity(positions, J, toe, T, f, fps);
@@ -512,13 +552,7 @@ bool heels_above_floor(const GaitJoints& gj, int side, Vec3* positions, int T, i
     }
   };
   for_each_run(need, [&](int a, int b) {
-    guarded(a, b, [&](int f, double scale) {
-      const Vec3 t = P(f, toe), an = P(f, ankle), flat = Vec3{an.x - t.x, 0, an.z - t.z};
-      const double len = norm(an - t), h = norm(flat), y = std::min(an.y + scale * need[f], t.y + len) - t.y;
-      if (h < 1e-9) return;
-      two_bone_ik(P(f, hip), &P(f, knee), &P(f, ankle), t + flat * (std::sqrt(std::max(0.0, len * len - y * y)) / h) + Vec3{0, y, 0}, nullptr, &t);
-      P(f, toe) = P(f, ankle) + unitv(t - P(f, ankle)) * len;
-    });
+    guarded(a, b, [&](int f, double scale) { heel_up(gj, side, &P(f, 0), scale * need[f]); });
   });
   for_each_run(swing, [&](int a, int b) { guarded(a, b, [&](int f, double scale) { leg_move(gj, side, &P(f, 0), Vec3{0, scale * swing[f], 0}); }); });
   return moved;
@@ -850,10 +884,21 @@ void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w) {
                         std::max(gait_planted(opt.gait.gait.stance, side, w->phase[f]), gait_planted(opt.gait.gait.stance, side, w->phase[f] + kStanceLead)) >= kStanceGate;
       c[f] = P(f, toe).y < opt.contact_height && speed[f] < opt.contact_speed && when;
     }
-    for (int f = 1; f + 1 < T; ++f)  // fill one-frame gaps, drop one-frame contacts
+  }
+  auto mend = [&](std::vector<uint8_t>& c) {  // fill one-frame gaps, drop one-frame contacts
+    for (int f = 1; f + 1 < T; ++f)
       if (!c[f] && c[f - 1] && c[f + 1]) c[f] = 1;
     for (int f = 1; f + 1 < T; ++f)
       if (c[f] && !c[f - 1] && !c[f + 1]) c[f] = 0;
+  };
+  for (std::vector<uint8_t>& c : planted) mend(c);
+  std::vector<uint8_t> filled[2];
+  if (opt.foot_cleanup) {
+    support_flights(gj, w->positions.data(), T, J, speeds, opt.contact_speed, planted, filled);
+    for (std::vector<uint8_t>& c : planted) mend(c);
+  }
+  for (int side = 0; side < 2; ++side) {
+    const std::vector<uint8_t>& c = planted[side];
     for (int f = 0; f < T;) {
       if (!c[f]) { ++f; continue; }
       int e = f;
@@ -899,9 +944,13 @@ void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w) {
     // speed 448 -> 447, wide 648 -> 645 (old at 1.4 m/s on the circle 11.5
     // -> 21.3 cm/s).
     std::vector<Vec3> shift(T);
-    std::vector<double> weight(T, 0.0), held(T, 0.0);
+    std::vector<double> weight(T, 0.0), held(T, 0.0), flat(T, 0.0);
     auto lock = [&](size_t i, bool short_out) {
       const int f = seg[i].first, e = seg[i].second;
+      // A support the flight fill planted: a hovering foot is often turned
+      // heel-down, so brought down its heel goes through the floor; its
+      // ankle is raised to the style's lowest (as heels_above_floor).
+      const bool fill = std::any_of(filled[side].begin() + f, filled[side].begin() + e, [](uint8_t x) { return x != 0; });
       const int gap_before = i > 0 ? f - seg[i - 1].second : T, gap_after = i + 1 < seg.size() ? seg[i + 1].first - e : T;
       const int rin = std::min(opt.blend_frames, gap_before / 2), rout = std::min(opt.blend_frames, short_out ? gap_after / 3 : gap_after / 2);
       Vec3 anchor;
@@ -910,6 +959,7 @@ void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w) {
       for (int k = std::max(0, f - rin); k < std::min(T, e + rout); ++k) {
         double x = k < f ? 1.0 - double(f - k) / (rin + 1) : k >= e ? 1.0 - double(k - e + 1) / (rout + 1) : 1.0;
         weight[k] = x * x * (3 - 2 * x);
+        flat[k] = fill ? weight[k] : 0.0;
         // The toe keeps the network's own small motion about the anchor (a
         // foot rolls and pivots: real toes move 1-15 cm/s while down), softly
         // bounded to lock_residual: o' = o r / sqrt(r^2 + |o|^2). Its height
@@ -966,6 +1016,7 @@ void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w) {
         if (norm(back) < 1e-6) break;
         leg_move(gj, side, &P(f, 0), back);
       }
+      if (flat[f] > 0) heel_up(gj, side, &P(f, 0), flat[f] * (w->ankle_floor - P(f, gj.ankle[side]).y));
     };
     LegFrames before(gj, side, w->positions.data(), J);
     before.save(0, T);

@@ -624,6 +624,26 @@ TEST_CASE("shipped model: seeds spread in arm swing like the style's takes", "[s
   }
 }
 
+// A walk keeps a foot down: the wide model's marching hovered one foot
+// 4-12 cm up for whole steps while the other swung (on the line at its
+// natural speed both toes were off the floor in 29 % of the frames; its
+// real takes at most 11 %), and at 0.6 m/s on the circle its toes were
+// still in 26.3 % of the frames against the issue's 27.5. The cleanup now
+// plants the slower toe through such a flight (walk.cpp, support_flights).
+TEST_CASE("shipped model: a walk keeps a foot on the floor", "[shipped][gait]") {
+  DrawnWalks walks("wide");
+  const double real_flight = 10.98, real_still_06 = 45.79;  // mg eval: marching's real takes (largest flight share; toes still at 0.6 m/s)
+  for (auto [path, speed] : {std::pair<const char*, double>{"line", 0}, {"circle", 0}, {"circle", 0.6}}) {
+    const mg::DrawnWalk d = walks.walk("marching", path, speed);
+    INFO("marching on the " << path << " at " << d.speed << " m/s: both toes up in " << d.g30.flight << " % of the frames, toes still " << 100 * d.g30.toe_still
+                            << " %, ankle p1 " << d.g30.ankle_low << " cm");
+    CHECK(d.g30.flight <= real_flight);
+    if (speed > 0) CHECK(100 * d.g30.toe_still >= 0.6 * real_still_06);
+    CHECK(d.g30.spike_frames == 0);
+    CHECK(d.g30.ankle_low > 0);  // a foot brought down is turned flat, its heel not through the floor
+  }
+}
+
 // The cleanup lifted feet straight up and lowered them in place (its lock
 // holds a lifting toe's ground position): mg eval's toe hover, the share of
 // toe frames a toe is 2-6 cm up moving slower than 20 cm/s, was 9.1 % for
