@@ -127,7 +127,14 @@ constexpr int kSupportTail = 2;
 // The network hovered a foot for whole steps in styles whose takes never
 // leave the floor (wide model, 30 fps frames with both toes above 3 cm:
 // marching 25-36 % in runs of up to 23 frames, its takes 2.7 %, at most 2
-// frames at 15 fps; depressed 7-40 %, its takes 0).
+// frames at 15 fps; depressed 7-40 %, its takes 0). The lower toe over the
+// run picked the swinging foot where it started and ended low; the slower
+// one is the support. mg eval, wide model: flight (bar 17) 591 -> 623 of
+// 672 walks (marching's misses 23 -> 4: at 1.4-1.8 m/s it jogs, toes past
+// contact_speed), toe float 613 -> 632, toes still 666 -> 668, contact
+// speed 646 -> 650, the >= 20 s styles' issue bars 416 -> 418 of 420, but
+// heels 431 -> 426 (marching 9 -> 17 walks, most by under 5 mm; without
+// heel_up 414, ankles to -3 cm); default model: no walk changed.
 constexpr int kMaxFlight = 2;
 constexpr double kSupportReach = 0.15;  // m
 void support_flights(const GaitJoints& gj, const Vec3* P, int T, int J, const std::vector<double>* speed, double contact_speed,
