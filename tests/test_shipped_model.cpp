@@ -604,6 +604,34 @@ TEST_CASE("shipped model: a take's arm swing gain scales the walk's arm swing", 
   }
 }
 
+// A take's arm gain is made partly by boosting the arms' own turn (the
+// trunk's part of the swing stays); boosted in full it jerked the hands:
+// default happy seed 4 (x 1.5) had its hands' acceleration p99 at 15 fps
+// go from 33 to 68 m/s^2 (the real happy takes' 25-29).
+TEST_CASE("shipped model: a take's arm gain does not jerk the hands", "[shipped][take]") {
+  DrawnWalks walks;
+  const mg::Model& m = walks.m;
+  const int J = m.skeleton.size();
+  double p99[2] = {0, 0}, gain = 1;
+  for (int pass = 0; pass < 2; ++pass) {
+    LineWalk l = line_walk(m, walks.walker, walks.mix("happy"), 4);
+    gain = l.options.take.swing_gain;
+    if (pass == 1) l.options.take.swing_gain = 1;
+    mg::Walk walk;
+    REQUIRE(walks.walker.generate(l.curve, l.w.data(), l.options, &walk).ok());
+    std::vector<double> a;
+    for (const char* hand : {"LeftHand", "RightHand"})
+      for (int f = 1; f + 1 < walk.frames; ++f) {
+        const size_t i = static_cast<size_t>(f) * J + m.skeleton.find(hand);
+        a.push_back(mg::norm(walk.raw[i + J] - walk.raw[i] * 2.0 + walk.raw[i - J]) * walk.fps * walk.fps);
+      }
+    p99[pass] = mg::percentile(a, 0.99);
+  }
+  INFO("happy seed 4: gain " << gain << ", hands' acceleration p99 " << p99[0] << " m/s^2, without the take's arms " << p99[1]);
+  REQUIRE(gain > 1.3);
+  CHECK(p99[0] <= 1.3 * gain * p99[1]);
+}
+
 // Issue 11's bar for seeds: over 16 seeds on the line at the natural speed,
 // arm swing spreads at least half as much as the style's real takes at one
 // speed (mg eval, wide model: clumsy's takes 18.63 cm, musical's 40.66).
