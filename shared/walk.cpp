@@ -885,11 +885,11 @@ void walk_take_variation(const Skeleton& s, const TakeVariation& take, double fp
   // 422 -> 423 of 448, drawn-path accuracy 93.8 -> 94.7 %, the rest
   // unchanged; without the 1.25, wide musical's seeds' arm swing spread
   // 21.15 -> 19.79 cm, under half its takes' (20.33).
-  const double most = 1.25 * hands_accel(s, T, fps, L) * take.swing_gain;
+  const double most = take.swing_gain > 1 && boost > 1 ? 1.25 * hands_accel(s, T, fps, L) * take.swing_gain : INFINITY;
   for (int k = 0;; ++k) {
     trial.assign(L, L + static_cast<size_t>(T) * J);
     scale_arm_swing(s, std::clamp(1 + (take.swing_gain - 1) * boost, kMinArmGain, kMaxArmGain), fps, T, trial.data());
-    if (k == 3 || boost <= 1 || take.swing_gain <= 1 || hands_accel(s, T, fps, trial.data()) <= most) break;
+    if (k == 3 || boost <= 1 || hands_accel(s, T, fps, trial.data()) <= most) break;
     boost = 1 + (boost - 1) / 2;
   }
   std::copy(trial.begin(), trial.end(), L);
