@@ -360,6 +360,9 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
   double acc_lo = INFINITY, acc_hi = 0;
   for (const GaitAgg& g : real)
     if (!g.acc.v.empty()) acc_lo = std::min(acc_lo, g.acc.min()), acc_hi = std::max(acc_hi, g.acc.max());
+  constexpr double kFlightSlack = 2;  // %: a frame or so per take at 30 fps
+  const std::string flight_bar = "a foot on the floor: frames with both toes more than " + fmt(100 * kFlightHeight, 0) +
+                                 " cm up at 30 fps <= the style's real takes' share (largest) + " + fmt(kFlightSlack, 0) + " %";
   const std::string acc_range = "acceleration p99 at " + fmt(d.fps, 0) + " fps within the real takes' range there (" + fmt(acc_lo, 1) + "-" + fmt(acc_hi, 1) + " m/s^2, every take; bar 7 holds 30 fps to it)";
   // The bars, per walk.
   struct Bar {
@@ -379,7 +382,7 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
                 {"no foot on tiptoe: tiptoe share at 30 fps <= the style's real takes' (largest)"},
                 {"swings as high as real ones: swing height at 30 fps >= the style's real takes' (lowest)"},
                 {"heels above the floor: ankle height (1st percentile) at 30 fps >= the style's real takes' (lowest)"},
-                {"a foot on the floor: frames with both toes more than 3 cm up at 30 fps <= the style's real takes' share (largest) + 2 %"},
+                {flight_bar.c_str()},
                 {acc_range.c_str()}};
   constexpr int kBars = sizeof(bars) / sizeof(bars[0]);
   std::vector<std::array<int, kBars>> style_miss(S);  // per style, walks missing each bar
@@ -397,7 +400,7 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
                        g30.float_height <= real[s].flt.max(), g30.knee_range >= 0.7 * real[s].knee.median(),
                        g30.scuff <= real[s].scuff.max(), g30.hover <= real[s].hover.max(), g30.tiptoe <= real[s].tiptoe.max(),
                        !(g30.swing_height < real[s].lift.min()), g30.ankle_low >= real[s].ankle.min(),  // a walk without a fast toe has no swing to judge
-                       g30.flight <= real[s].flight.max() + 2, g.accel_p99 >= acc_lo && g.accel_p99 <= acc_hi};
+                       g30.flight <= real[s].flight.max() + kFlightSlack, g.accel_p99 >= acc_lo && g.accel_p99 <= acc_hi};
     static_assert(sizeof(ok) / sizeof(ok[0]) == kBars, "one test per bar");
     bool all_ok = true;
     for (int b = 0; b < kBars; ++b) {
