@@ -886,9 +886,10 @@ void walk_take_variation(const Skeleton& s, const TakeVariation& take, double fp
   // unchanged; without the 1.25, wide musical's seeds' arm swing spread
   // 21.15 -> 19.79 cm, under half its takes' (20.33).
   const double most = take.swing_gain > 1 && boost > 1 ? 1.25 * hands_accel(s, T, fps, L) * take.swing_gain : INFINITY;
-  for (int k = 0;; ++k) {
+  auto arm_gain = [&] { return std::clamp(1 + (take.swing_gain - 1) * boost, kMinArmGain, kMaxArmGain); };
+  for (int k = 0; arm_gain() != take.swing_gain; ++k) {  // else trial holds the walk at that gain already
     trial.assign(L, L + static_cast<size_t>(T) * J);
-    scale_arm_swing(s, std::clamp(1 + (take.swing_gain - 1) * boost, kMinArmGain, kMaxArmGain), fps, T, trial.data());
+    scale_arm_swing(s, arm_gain(), fps, T, trial.data());
     if (k == 3 || boost <= 1 || hands_accel(s, T, fps, trial.data()) <= most) break;
     boost = 1 + (boost - 1) / 2;
   }
