@@ -1,6 +1,7 @@
 // Tests of the shipped models (models/default.safetensors and models/wide.safetensors, F16).
 #include <catch2/catch.hpp>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <map>
 #include <tuple>
@@ -251,6 +252,19 @@ LineWalk line_walk(const mg::Model& m, mg::Walker& walker, const std::vector<flo
   REQUIRE(mg::curve_resample(xz.data(), 2, co, &l.curve).ok());
   mg::style_walk(walker.generator(), m, mg::StyleSpec{mix}, seed, 1.0f, l.curve.num_frames(), &l.w, &l.options);
   return l;
+}
+
+// A seed's line walk and the same walk without its take's arm swing gain
+// (walks[1]); gain: the take's.
+std::array<mg::Walk, 2> with_and_without_arm_gain(mg::Walker& walker, const mg::Model& m, const std::vector<float>& mix, uint32_t seed, double* gain) {
+  std::array<mg::Walk, 2> walks;
+  for (int pass = 0; pass < 2; ++pass) {
+    LineWalk l = line_walk(m, walker, mix, seed);
+    *gain = l.options.take.swing_gain;
+    if (pass == 1) l.options.take.swing_gain = 1;
+    REQUIRE(walker.generate(l.curve, l.w.data(), l.options, &walks[pass]).ok());
+  }
+  return walks;
 }
 }  // namespace
 
@@ -588,13 +602,9 @@ TEST_CASE("shipped model: a take's arm swing gain scales the walk's arm swing", 
     DrawnWalks walks(k.model);
     const mg::Model& m = walks.m;
     double arm[2] = {0, 0}, gain = 1;
+    const std::array<mg::Walk, 2> walk = with_and_without_arm_gain(walks.walker, m, walks.mix(k.style), k.seed, &gain);
     for (int pass = 0; pass < 2; ++pass) {
-      LineWalk l = line_walk(m, walks.walker, walks.mix(k.style), k.seed);
-      gain = l.options.take.swing_gain;
-      if (pass == 1) l.options.take.swing_gain = 1;  // the same walk without the take's arms
-      mg::Walk walk;
-      REQUIRE(walks.walker.generate(l.curve, l.w.data(), l.options, &walk).ok());
-      const mg::GaitMeasures g = mg::gait_measure(m.skeleton, walk.positions.data(), walk.frames, walk.fps, 8);
+      const mg::GaitMeasures g = mg::gait_measure(m.skeleton, walk[pass].positions.data(), walk[pass].frames, walk[pass].fps, 8);
       arm[pass] = g.arm_swing;
       if (pass == 0) CHECK(g.spike_frames == 0);
     }
@@ -613,17 +623,14 @@ TEST_CASE("shipped model: a take's arm gain does not jerk the hands", "[shipped]
   const mg::Model& m = walks.m;
   const int J = m.skeleton.size();
   double p99[2] = {0, 0}, gain = 1;
+  const std::array<mg::Walk, 2> walk = with_and_without_arm_gain(walks.walker, m, walks.mix("happy"), 4, &gain);
   for (int pass = 0; pass < 2; ++pass) {
-    LineWalk l = line_walk(m, walks.walker, walks.mix("happy"), 4);
-    gain = l.options.take.swing_gain;
-    if (pass == 1) l.options.take.swing_gain = 1;
-    mg::Walk walk;
-    REQUIRE(walks.walker.generate(l.curve, l.w.data(), l.options, &walk).ok());
+    const mg::Walk& w = walk[pass];
     std::vector<double> a;
     for (const char* hand : {"LeftHand", "RightHand"})
-      for (int f = 1; f + 1 < walk.frames; ++f) {
+      for (int f = 1; f + 1 < w.frames; ++f) {
         const size_t i = static_cast<size_t>(f) * J + m.skeleton.find(hand);
-        a.push_back(mg::norm(walk.raw[i + J] - walk.raw[i] * 2.0 + walk.raw[i - J]) * walk.fps * walk.fps);
+        a.push_back(mg::norm(w.raw[i + J] - w.raw[i] * 2.0 + w.raw[i - J]) * w.fps * w.fps);
       }
     p99[pass] = mg::percentile(a, 0.99);
   }
@@ -640,15 +647,10 @@ TEST_CASE("shipped model: a take's arm gain does not jerk the hands", "[shipped]
 TEST_CASE("shipped model: seeds spread in arm swing like the style's takes", "[shipped][take]") {
   DrawnWalks walks("wide");
   for (auto [style, takes_sd] : {std::pair<const char*, double>{"clumsy", 18.63}, {"musical", 40.66}}) {
-    double s1 = 0, s2 = 0;
-    const int n = 16;
-    for (uint32_t seed = 1; seed <= n; ++seed) {
-      const double a = walks.walk(style, "line", 0, seed).g15.arm_swing;
-      s1 += a, s2 += a * a;
-    }
-    const double sd = std::sqrt((s2 - s1 * s1 / n) / (n - 1));
-    INFO(style << ": arm swing sd over " << n << " seeds " << sd << " cm, takes " << takes_sd);
-    CHECK(sd >= 0.5 * takes_sd);
+    std::vector<double> swing;
+    for (uint32_t seed = 1; seed <= 16; ++seed) swing.push_back(walks.walk(style, "line", 0, seed).g15.arm_swing);
+    INFO(style << ": arm swing sd over " << swing.size() << " seeds " << sd(swing) << " cm, takes " << takes_sd);
+    CHECK(sd(swing) >= 0.5 * takes_sd);
   }
 }
 
