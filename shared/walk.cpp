@@ -260,6 +260,8 @@ void ground_body(const GaitJoints& gj, Vec3* positions, int frames, int J) {
 // every bar in the styles with >= 20 s of data 243 -> 249 of 280, drawn-
 // path style accuracy 89.1 -> 88.4 %, the rest unchanged.
 constexpr double kSwingAccel = 40, kLiftAccel = 80;
+// m/s^2: a lock's blend-in that accelerates the leg past this is eased (see walk_foot_cleanup).
+constexpr double kLandAccel = 40;
 
 // The largest acceleration (m/s^2) of `joints` inside frames a..b.
 double peak_accel(const Vec3* positions, int J, double fps, int a, int b, std::initializer_list<int> joints) {
@@ -983,6 +985,9 @@ void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w) {
     // -> 21.3 cm/s).
     std::vector<Vec3> shift(T);
     std::vector<double> weight(T, 0.0), held(T, 0.0), flat(T, 0.0);
+    std::vector<Vec3> landing(T);           // the eased landings' horizontal corrections
+    std::vector<int> land_from(seg.size());  // each lock's first blend-in frame
+    std::vector<uint8_t> eased(T, 0);
     auto lock = [&](size_t i, bool short_out) {
       const int f = seg[i].first, e = seg[i].second;
       // A support the flight fill planted: a hovering foot is often turned
@@ -1017,6 +1022,15 @@ void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w) {
         const double still = support ? 1.0 : 1.0 - std::clamp((speed[k] - kToeStillSpeed) / (kLiftSpeed - kToeStillSpeed), 0.0, 1.0);
         shift[k].y = h * (keep(h, kHeightResidual * opt.lock_residual) - 1) * still * still * (3 - 2 * still);
       }
+      // The eased landing (below): the correction C and its change per
+      // frame V at the contact's first frame, reached from none along the
+      // blend-in frames by a cubic Hermite.
+      const Vec3 C{shift[f].x, 0, shift[f].z}, V = f + 1 < e ? Vec3{shift[f + 1].x - shift[f].x, 0, shift[f + 1].z - shift[f].z} : Vec3{};
+      land_from[i] = std::max(0, f - rin);
+      for (int k = land_from[i]; k < f; ++k) {
+        const double x = double(k - (f - rin - 1)) / (rin + 1);
+        landing[k] = C * (x * x * (3 - 2 * x)) + V * (x * x * (x - 1) * (rin + 1));
+      }
     };
     for (size_t i = 0; i < seg.size(); ++i) {
       lock(i, true);
@@ -1043,6 +1057,7 @@ void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w) {
     held = triangle_smooth(held, w->fps);
     auto apply = [&](int f) {
       Vec3 d = shift[f] * weight[f];
+      if (eased[f]) d.x = landing[f].x, d.z = landing[f].z;
       const double y = P(f, toe).y;
       d.y = std::max(y + d.y, 0.0) - y;  // and never below the floor
       if (norm(d) >= 1e-9) leg_move(gj, side, &P(f, 0), d);
@@ -1066,6 +1081,44 @@ void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w) {
       before.restore(e, b);
       lock(i, false);
       for (int f = e; f < b; ++f) apply(f);
+    }
+    // A blend-in pulls the still swinging toe onto its anchor before the
+    // contact, and a leg reaching for it snaps straight (angry at 1.9 m/s:
+    // knees at 40-47 m/s^2 at 15 fps mid-swing, the network's 10-15, and
+    // the toe lifted 2-3 cm where the IK fell short). A blend-in that
+    // accelerates the leg past kLandAccel eases the toe's horizontal
+    // correction in along the swing's own approach instead (the Hermite in
+    // lock), kept where that is calmer, under kLiftAccel, and the toe meets
+    // the contact no faster than it did or than kLiftSpeed. mg eval,
+    // default model: walks whose 30 fps acceleration p99 is above 51 m/s^2
+    // 9 -> 7 of 448 (median p99 30.3 -> 30.0), bar 18 423 -> 429, heels 384
+    // -> 396, hover 294 -> 297, but strides 429 -> 428, scuff 447 -> 446,
+    // swing height 445 -> 444; wide: heels 426 -> 445, strides 574 -> 578,
+    // hover 410 -> 412, float 632 -> 631, swing height 623 -> 622. Meeting
+    // the contact at any speed: 6 walks above 51 but contact speed 448 ->
+    // 444 and scuff 447 -> 443 (fast walks' toes slid in); at no more than
+    // before: hardly a landing eased (9 walks). The blend-in moved by the
+    // contact's first offset alone (no Hermite, no guard): contact speed
+    // 395, spike-free 417 (toes reached the floor sliding).
+    for (size_t i = 0; i < seg.size(); ++i) {
+      const int f = seg[i].first, a = land_from[i], lo = std::max(a - 2, 0), hi = std::min(f + 1, T - 1);
+      if (a >= f) continue;
+      auto peak = [&] { return peak_accel(w->positions.data(), J, w->fps, lo, hi, {gj.knee[side], gj.ankle[side], toe}); };
+      auto arrival = [&] {  // the toe's speed at the contact's first frame
+        const Vec3 d = P(std::min(f + 1, T - 1), toe) - P(std::max(f - 1, 0), toe);
+        return std::hypot(d.x, d.z) * w->fps / 2;
+      };
+      const double pulled = peak();
+      if (pulled <= kLandAccel) continue;
+      const double arrived = std::max(arrival(), kLiftSpeed);
+      LegFrames kept(gj, side, w->positions.data(), J);
+      kept.save(a, f);
+      before.restore(a, f);
+      for (int k = a; k < f; ++k) eased[k] = 1, apply(k);
+      const double calmer = peak();
+      if (calmer < pulled && calmer <= kLiftAccel && arrival() <= arrived) continue;
+      kept.restore();
+      for (int k = a; k < f; ++k) eased[k] = 0;
     }
     steep_toes(gj, side, w->positions.data(), T, J, w->fps);
     flat_tiptoes(gj, side, w->positions.data(), T, J, w->fps);
