@@ -273,6 +273,7 @@ void train_take_spreads(const TrainData& td, const Skeleton& sk, double fps, std
   // (log speed, log cadence), (log speed, lean in degrees), (log speed, log arm swing)
   StyleGroups cadence(S), lean(S), swing(S);
   std::vector<std::vector<double>> step_cv(S), swing_heights(S), mid_swings(S), ankles(S);
+  std::vector<double> accel(S, 0.0);
   for (const TrainData::Entry& e : td.entries) {
     double v = 0, cad = 0;
     if (e.style >= S || !take_gait(e, fps, &v, &cad)) continue;
@@ -284,6 +285,7 @@ void train_take_spreads(const TrainData& td, const Skeleton& sk, double fps, std
     gait_swing_heights(sk, e.world.data(), e.frames, fps, &swing_heights[e.style]);
     gait_swing_heights(sk, e.world.data(), e.frames, fps, &mid_swings[e.style], kSwingFast);
     gait_ankle_heights(sk, e.world.data(), e.frames, &ankles[e.style]);
+    accel[e.style] = std::max(accel[e.style], g.accel_p99);
   }
   // Slopes fitted within styles over these takes, as mg eval puts takes at one speed.
   const std::vector<double> cadence_sd = within_style_sd(cadence, within_style_slope(cadence, 0.2, 1.0, 0.5)),
@@ -301,6 +303,7 @@ void train_take_spreads(const TrainData& td, const Skeleton& sk, double fps, std
     (*gait)[s].swing_clear = h.empty() ? 0 : std::clamp(h[h.size() / 20], 0.0, 0.2);
     (*gait)[s].swing_height = std::clamp(percentile(mid_swings[s], 0.25), 0.0, 0.3);  // as GaitMeasures::swing_height
     (*gait)[s].ankle_floor = std::clamp(percentile(ankles[s], 0.01), 0.0, 0.3);         // as GaitMeasures::ankle_low
+    (*gait)[s].accel_top = std::clamp(accel[s], 0.0, 1000.0);
   }
 }
 

@@ -144,7 +144,8 @@ void train_gait_stats(const TrainData& td, int num_styles, double fps, std::vect
 // How a style's takes differ at one speed, over td's captured takes, each
 // feature about its slope in log speed fitted within styles over them
 // (GaitStyle's spread: log cadence, 5 % for a style with one take; lean_sd,
-// swing_sd: 0 for one take; step_sd).
+// swing_sd: 0 for one take; step_sd; accel_top, the fastest take's
+// acceleration p99).
 void train_take_spreads(const TrainData& td, const Skeleton& skeleton, double fps, std::vector<GaitStyle>* gait);
 // Per style, foot and phase bin (kStanceBins per cycle), [S][2][bins]: the
 // share of td's captured-rate frames that foot is planted in (its toe

@@ -71,6 +71,9 @@ struct GaitStyle {
   // m: how low its ankles go, GaitMeasures::ankle_low of its takes pooled
   // (0: not known).
   double ankle_floor = 0;
+  // m/s^2: how fast it moves, GaitMeasures::accel_p99 of its takes at the
+  // model's rate, the largest (0: not known).
+  double accel_top = 0;
   // When each foot is planted: per foot (left, right) and phase bin
   // (kStanceBins per cycle, bin 0 from phase 0), the share of the real
   // takes' frames the foot is planted in (its toe under 2 cm, slower than

@@ -48,8 +48,8 @@ struct Model {
 };
 
 Status model_load(const uint8_t* bytes, size_t size, Model* out);
-// The 'gait' metadata (an object of per-style lists; lean_sd and swing_sd
-// optional) read, checked, and written.
+// The 'gait' metadata (an object of per-style lists; lean_sd, swing_sd and
+// the rest after spread optional) read, checked, and written.
 Status model_gait_parse(const std::string& text, int styles, std::vector<GaitStyle>* gait, double* exponent);
 std::string model_gait_format(const std::vector<GaitStyle>& gait, double exponent);
 

@@ -334,6 +334,7 @@ TakeVariation style_take(const Model& m, const std::vector<float>& a, uint32_t s
   even_noise(seed, n);
   t.lean = kTakeSpread * lean * std::clamp(n[0], -kTakeClamp, kTakeClamp);
   t.swing_gain = std::clamp(std::exp(kSwingSpread * swing * std::clamp(n[1], -kTakeClamp, kTakeClamp)), kMinSwingGain, kMaxSwingGain);
+  for (const GaitStyle& g : m.gait) t.hands_accel = std::max(t.hands_accel, g.accel_top);
   return t;
 }
 

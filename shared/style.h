@@ -139,7 +139,8 @@ bool style_gait(const Model& m, const StyleSpec& s, uint32_t seed, float strengt
 // spread, 0.85 -> 1 (the takes' whole spread): seeds' arm swing spread like
 // takes' in 16 -> 16 of 16 and 17 -> 19 of 19 (wide clumsy 8.86 -> 9.93 cm
 // against 9.32, musical 20.30 -> 21.15 against 20.33), accuracy 95.0 ->
-// 93.8 % and 66.2 -> 65.0 %, issue bars unchanged. Seed 0, or a model
+// 93.8 % and 66.2 -> 65.0 %, issue bars unchanged. Its hands_accel is the
+// model's fastest real take (GaitStyle::accel_top). Seed 0, or a model
 // without take spreads: no variation.
 constexpr double kMinSwingGain = 0.3, kMaxSwingGain = 1.5, kTakeClamp = 2.0, kTakeSpread = 0.85, kSwingSpread = 1.0;
 TakeVariation style_take(const Model& m, const std::vector<float>& weights, uint32_t seed);

@@ -895,6 +895,27 @@ void walk_take_variation(const Skeleton& s, const TakeVariation& take, double fp
     if (k == 3 || boost <= 1 || hands_accel(s, T, fps, trial.data()) <= most) break;
     boost = 1 + (boost - 1) / 2;
   }
+  // Nor do a wider take's hands move faster than any real take does (the
+  // model's largest GaitStyle::accel_top, in TakeVariation::hands_accel) or
+  // than the take-free walk's where that is faster: the gain's excess is
+  // halved, up to four times. At angry's 1.9 m/s the take-free hands reach
+  // 47 m/s^2 (p99 at 15 fps), seed 4's (x 1.28) 58, the Bandai-Namco takes'
+  // fastest joints 45. mg eval, default model (with the eased landings):
+  // walks whose 30 fps acceleration p99 is above 51 m/s^2 (issue 11's real
+  // range, 14-51) 7 -> 0 of 448 (angry seeds 2 and 4), bar 18 429 -> 432,
+  // seeds spreading like takes 16 of 16 still, the rest unchanged; wide
+  // (fastest take 67.6): no walk changed. Capped at each style's own
+  // fastest take instead: proud's and sad's seeds no longer spread their
+  // arm swing like their takes (default 14 of 16 styles, wide 17 of 19).
+  if (take.swing_gain > 1 && take.hands_accel > 0) {
+    const double most_real = std::max(hands_accel(s, T, fps, L), take.hands_accel);
+    double gain = arm_gain();
+    for (int k = 0; k < 4 && hands_accel(s, T, fps, trial.data()) > most_real; ++k) {
+      gain = 1 + (gain - 1) / 2;
+      trial.assign(L, L + static_cast<size_t>(T) * J);
+      scale_arm_swing(s, gain, fps, T, trial.data());
+    }
+  }
   std::copy(trial.begin(), trial.end(), L);
 }
 

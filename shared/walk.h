@@ -35,6 +35,7 @@ namespace mg {
 struct TakeVariation {
   double lean = 0;        // degrees forward (negative: back)
   double swing_gain = 1;  // arm swing times this
+  double hands_accel = 0;  // m/s^2: a wider swing's hands no faster than this or the take-free walk's (0: unbounded)
 };
 
 struct WalkOptions {

@@ -123,10 +123,17 @@ TEST_CASE("model file: gait metadata is checked, and a phase model needs it", "[
   CHECK(m.gait[4].swing_height == 0);
   const std::string height_ok = with_gait(good.substr(0, good.size() - 1) + ",\"swing_clear\":" + nlohmann::json(std::vector<double>(16, 0.03)).dump() +
                                           ",\"swing_height\":" + nlohmann::json(std::vector<double>(16, 0.045)).dump() +
-                                          ",\"ankle_floor\":" + nlohmann::json(std::vector<double>(16, 0.07)).dump() + "}");
+                                          ",\"ankle_floor\":" + nlohmann::json(std::vector<double>(16, 0.07)).dump() +
+                                          ",\"accel_top\":" + nlohmann::json(std::vector<double>(16, 45.0)).dump() + "}");
   REQUIRE(mg::model_load(reinterpret_cast<const uint8_t*>(height_ok.data()), height_ok.size(), &m).ok());
   CHECK(m.gait[4].swing_height == Approx(0.045));
   CHECK(m.gait[4].ankle_floor == Approx(0.07));
+  CHECK(m.gait[4].accel_top == Approx(45.0));  // how fast its takes move (optional): m/s^2 in [0, 1000]
+  for (double bad : {-1.0, 1001.0, 1e300}) {
+    mg::Status st = load(with_gait(good.substr(0, good.size() - 1) + ",\"accel_top\":" + nlohmann::json(std::vector<double>(16, bad)).dump() + "}"));
+    INFO(bad << " -> " << st.message());
+    CHECK(st.message().find("accel_top") != std::string::npos);
+  }
   for (const char* key : {"swing_clear", "swing_height", "ankle_floor"})
     for (double bad : {-0.01, 0.5, 1e300}) {
       mg::Status st = load(with_gait(good.substr(0, good.size() - 1) + ",\"" + key + "\":" + nlohmann::json(std::vector<double>(16, bad)).dump() + "}"));
@@ -140,6 +147,7 @@ TEST_CASE("model file: gait metadata is checked, and a phase model needs it", "[
     CHECK(back[4].swing_clear == Approx(0.03));
     CHECK(back[4].swing_height == Approx(0.045));
     CHECK(back[4].ankle_floor == Approx(0.07));
+    CHECK(back[4].accel_top == Approx(45.0));
   }
   REQUIRE(mg::model_load(reinterpret_cast<const uint8_t*>(spread_ok.data()), spread_ok.size(), &m).ok());
   std::vector<mg::GaitStyle> back;

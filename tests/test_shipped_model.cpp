@@ -639,6 +639,23 @@ TEST_CASE("shipped model: a take's arm gain does not jerk the hands", "[shipped]
   CHECK(p99[0] <= 1.3 * gain * p99[1]);
 }
 
+// Issue 11's bar for smooth output: acceleration p99 at 30 fps within the
+// real range (14-51 m/s^2). The furthest out were angry's walks at its
+// natural 1.9 m/s (mg eval: 9 of 448 drawn walks above 51, up to 61.5):
+// the locks pulled landing toes onto their anchors (knees and toes past 50
+// m/s^2 at 15 fps) and wider takes swung the hands faster than any real
+// take (seed 4: 58 against 45).
+TEST_CASE("shipped model: walks accelerate within the real range at 30 fps", "[shipped][accel]") {
+  DrawnWalks walks;
+  for (const char* path : {"line", "circle"})
+    for (uint32_t seed : {2u, 4u, 5u}) {
+      const mg::DrawnWalk w = walks.walk("angry", path, 0, seed);
+      INFO("angry, " << path << ", seed " << seed << ": acceleration p99 at 30 fps " << w.g30.accel_p99 << " m/s^2");
+      CHECK(w.g30.accel_p99 >= 14);
+      CHECK(w.g30.accel_p99 <= 51);
+    }
+}
+
 // Issue 11's bar for seeds: over 16 seeds on the line at the natural speed,
 // arm swing spreads at least half as much as the style's real takes at one
 // speed (mg eval, wide model: clumsy's takes 18.63 cm, musical's 40.66).
