@@ -278,6 +278,7 @@ int cmd_generate(const GenerateArgs& a) {
   std::printf("speed %.2f m/s (%s)", co.speed, a.speed > 0 ? "--speed" : natural ? "the mix's natural speed" : "default; the model stores no natural speed");
   if (model.config.phase) std::printf(", cadence %.2f steps/s", mg::gait_plan_cadence(wo.gait, co.speed));
   if (wo.take.lean != 0 || wo.take.swing_gain != 1) std::printf(", take: lean %+.1f degrees, arm swing x %.2f", wo.take.lean, wo.take.swing_gain);
+  if (walk.swing_held > 0) std::printf(" (x %.2f as walked: its hands held to the fastest real take's acceleration)", walk.swing_held);
   std::printf("\n");
   if (a.timings) {
     std::printf("timings:");

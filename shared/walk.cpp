@@ -853,7 +853,7 @@ void scale_arm_swing(const Skeleton& s, double gain, double fps, int T, Vec3* L)
 
 }  // namespace
 
-void walk_take_variation(const Skeleton& s, const TakeVariation& take, double fps, int T, Vec3* L) {
+double walk_take_variation(const Skeleton& s, const TakeVariation& take, double fps, int T, Vec3* L) {
   const int J = s.size();
   const int spine = s.find("Spine");
   if (take.lean != 0 && spine > 0) {
@@ -866,7 +866,7 @@ void walk_take_variation(const Skeleton& s, const TakeVariation& take, double fp
         if (in[j]) P[j] = pivot + tilt(P[j] - pivot, a);
     }
   }
-  if (take.swing_gain == 1 || T < 2) return;
+  if (take.swing_gain == 1 || T < 2) return 0;
   // The hands' swing about the hips is the arms' about the shoulders plus
   // the trunk's: the arms' gain that moves the first by swing_gain, from
   // one secant step on the measured range.
@@ -907,6 +907,7 @@ void walk_take_variation(const Skeleton& s, const TakeVariation& take, double fp
   // (fastest take 67.6): no walk changed. Capped at each style's own
   // fastest take instead: proud's and sad's seeds no longer spread their
   // arm swing like their takes (default 14 of 16 styles, wide 17 of 19).
+  bool held = false;
   if (take.swing_gain > 1 && take.hands_accel > 0) {
     const double most_real = std::max(hands_accel(s, T, fps, L), take.hands_accel);
     double gain = arm_gain();
@@ -914,9 +915,11 @@ void walk_take_variation(const Skeleton& s, const TakeVariation& take, double fp
       gain = 1 + (gain - 1) / 2;
       trial.assign(L, L + static_cast<size_t>(T) * J);
       scale_arm_swing(s, gain, fps, T, trial.data());
+      held = true;
     }
   }
   std::copy(trial.begin(), trial.end(), L);
+  return held && a0 > 0 ? arm_swing_range(s, T, L) / a0 : 0;
 }
 
 void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w) {
@@ -1254,7 +1257,7 @@ Status Walker::generate(const CurveSamples& curve, const float* w, const WalkOpt
         return errorf("the network's output is not a pose (joint %d %g m from the root at frame %d): a damaged weight file?", j, norm(l), f);
       wk.raw[static_cast<size_t>(f) * J + j] = l;
     }
-  walk_take_variation(m.skeleton, opt.take, c.fps, T, wk.raw.data());
+  wk.swing_held = walk_take_variation(m.skeleton, opt.take, c.fps, T, wk.raw.data());
   for (int f = 0; f < T; ++f)
     for (int j = 0; j < J; ++j) {
       Vec3& p = wk.raw[static_cast<size_t>(f) * J + j];

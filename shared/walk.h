@@ -81,6 +81,7 @@ struct Walk {
   double swing_clear = kSwingClearance;  // m: with cleaned, how high the cleanup kept fast swinging toes
   double swing_height = 0;      // m: with cleaned, the swing height the export raises swings to (gait_swing_height at the walk's speed; 0: none)
   double ankle_floor = 0;       // m: with cleaned, the least ankle height the cleanup kept under slow toes (GaitStyle::ankle_floor; 0: none)
+  double swing_held = 0;        // a take's wider arm swing held to TakeVariation::hands_accel: the hands' range as walked over the take-free walk's (0: not held)
   std::vector<Vec3> rest;       // J: rest offsets (the model's mean pose)
   const Vec3& at(int f, int j) const { return positions[static_cast<size_t>(f) * joints + j]; }
 };
@@ -116,8 +117,9 @@ class Walker {
 // the hips by take.lean; each forearm and hand turn about their shoulder so
 // that the hands' fore-aft range about the hips (gait's arm swing) is about
 // swing_gain times as wide. Rigid turns of whole sub-chains: bone lengths
-// stay.
-void walk_take_variation(const Skeleton& s, const TakeVariation& take, double fps, int frames, Vec3* local);
+// stay. Returns, where a wider swing was held to take.hands_accel, the
+// hands' range as walked over the take-free walk's (else 0).
+double walk_take_variation(const Skeleton& s, const TakeVariation& take, double fps, int frames, Vec3* local);
 
 // Foot cleanup alone, on a walk's positions (used by generate; public for
 // tests): the body lowered onto its lower toe, planted toes locked, fast

@@ -654,6 +654,15 @@ TEST_CASE("shipped model: walks accelerate within the real range at 30 fps", "[s
       CHECK(w.g30.accel_p99 >= 14);
       CHECK(w.g30.accel_p99 <= 51);
     }
+  // A take whose hands were held says how wide it walked (mg generate and
+  // the page print it): angry seed 4 (x 1.28) walks about as wide as the
+  // take-free walk; proud seed 2 (x 1.5 at 0.74 m/s) is not held.
+  const mg::DrawnWalk held = walks.walk("angry", "line", 0, 4), free = walks.walk("proud", "line", 0, 2);
+  CHECK(mg::style_take(walks.m, walks.mix("angry"), 4).swing_gain > 1.2);
+  CHECK(held.walk.swing_held > 0.9);
+  CHECK(held.walk.swing_held < 1.15);
+  CHECK(mg::style_take(walks.m, walks.mix("proud"), 2).swing_gain > 1.4);
+  CHECK(free.walk.swing_held == 0);
 }
 
 // Issue 11's bar for seeds: over 16 seeds on the line at the natural speed,

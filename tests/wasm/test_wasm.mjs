@@ -185,11 +185,18 @@ test('a seed walks as one take: lastTake says its lean and arm swing, seed 0 the
   assert.equal(mg.load(bytes('models/default.safetensors')), true, mg.lastError());
   const path = [0, 0, 6, 0];
   const take = (seed) => { assert.ok(mg.generate(path, 'old', 0, seed, 1, true) > 0, mg.lastError()); return mg.lastTake(); };
-  assert.deepEqual(take(0), { lean: 0, swing: 1 });
+  assert.deepEqual(take(0), { lean: 0, swing: 1, held: 0 });
   const a = take(3), b = take(3), c = take(4);
   assert.deepEqual(a, b, 'the same seed, the same take');
   assert.ok(a.lean !== 0 && a.swing > 0.29 && a.swing < 1.51, JSON.stringify(a));
   assert.notDeepEqual(a, c);
   // The native CLI prints the same take for old, seed 3: lean +2.8 degrees, arm swing x 0.57.
   assert.ok(Math.abs(a.lean - 2.77) < 0.05 && Math.abs(a.swing - 0.574) < 0.005, JSON.stringify(a));
+  assert.equal(a.held, 0, 'a narrower swing is not held');
+  // A wider take whose hands were held to the fastest real take's
+  // acceleration says how wide it walked; the CLI, angry seed 4 on the 12 m
+  // line: arm swing x 1.28 (x 1.02 as walked).
+  assert.ok(mg.generate([0, 0, 12, 0], 'angry', 0, 4, 1, true) > 0, mg.lastError());
+  const h = mg.lastTake();
+  assert.ok(Math.abs(h.swing - 1.28) < 0.005 && Math.abs(h.held - 1.02) < 0.01, JSON.stringify(h));
 });
