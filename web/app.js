@@ -463,7 +463,7 @@ function regenerate() {
   $('ms').textContent = `${n} frames (${((n - 1) / fps).toFixed(1)} s) generated in ${ms.toFixed(1)} ms`;
   const take = mg.lastTake();
   hook.take = take;
-  $('take').textContent = state.seed === 0 ? ' the mean take' : ` leans ${take.lean >= 0 ? '+' : ''}${take.lean.toFixed(1)}°, arm swing ×${take.swing.toFixed(2)}${take.held > 0 ? ` (×${take.held.toFixed(2)} as walked: hands held to the fastest real take's speed-up)` : ''}`;
+  $('take').textContent = state.seed === 0 ? ' the mean take' : ` leans ${take.lean >= 0 ? '+' : ''}${take.lean.toFixed(1)}°, arm swing ×${take.swing.toFixed(2)}${take.held > 0 ? ` (×${take.held.toFixed(2)} as walked: hands held to the fastest real take's acceleration)` : ''}`;
   $('scrub').max = n - 1;
   frame = Math.min(frame, n - 1);
   playStart = null;  // the clock restarts at this frame of the new walk
