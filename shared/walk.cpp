@@ -887,7 +887,8 @@ double walk_take_variation(const Skeleton& s, const TakeVariation& take, double 
   // 422 -> 423 of 448, drawn-path accuracy 93.8 -> 94.7 %, the rest
   // unchanged; without the 1.25, wide musical's seeds' arm swing spread
   // 21.15 -> 19.79 cm, under half its takes' (20.33).
-  const double most = take.swing_gain > 1 && boost > 1 ? 1.25 * hands_accel(s, T, fps, L) * take.swing_gain : INFINITY;
+  const double acc0 = take.swing_gain > 1 ? hands_accel(s, T, fps, L) : 0;  // the take-free walk's hands
+  const double most = take.swing_gain > 1 && boost > 1 ? 1.25 * acc0 * take.swing_gain : INFINITY;
   auto arm_gain = [&] { return std::clamp(1 + (take.swing_gain - 1) * boost, kMinArmGain, kMaxArmGain); };
   for (int k = 0; arm_gain() != take.swing_gain; ++k) {  // else trial holds the walk at that gain already
     trial.assign(L, L + static_cast<size_t>(T) * J);
@@ -909,7 +910,7 @@ double walk_take_variation(const Skeleton& s, const TakeVariation& take, double 
   // arm swing like their takes (default 14 of 16 styles, wide 17 of 19).
   bool held = false;
   if (take.swing_gain > 1 && take.hands_accel > 0) {
-    const double most_real = std::max(hands_accel(s, T, fps, L), take.hands_accel);
+    const double most_real = std::max(acc0, take.hands_accel);
     double gain = arm_gain();
     for (int k = 0; k < 4 && hands_accel(s, T, fps, trial.data()) > most_real; ++k) {
       gain = 1 + (gain - 1) / 2;
