@@ -464,7 +464,7 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
        "cadence from the fore-aft extremes of the feet, knee flexion range (p95 - p5), the share of frames a toe moves slower than 15 cm/s, "
        "the median horizontal toe speed while the toe is within 3 cm of the floor (height only: no speed gate), frames with a joint accelerating past 100 m/s^2, "
        "the acceleration p99 at 30 fps and at the generated 15 fps, floor penetration (the mean depth of the lower toe below the floor) and toe float (the median height of the lower toe), flight (the share of frames with both toes more than " + fmt(100 * kFlightHeight, 0) + " cm up: no foot on the floor), toe scuff (of the frames a toe moves faster than " + fmt(kScuffSpeed, 0) + " m/s, the share it is within " + fmt(100 * kScuffHeight, 2) + " cm of the floor: a swing dragging along it), toe hover (the share of toe frames a toe is " + fmt(100 * kHoverLow, 0) + "-" + fmt(100 * kHoverHigh, 0) + " cm up moving slower than " + fmt(100 * kHoverSpeed, 0) + " cm/s horizontally: a foot lifted or lowered in place), tiptoe (the share of toe frames a toe is under " + fmt(100 * kTiptoeHeight, 0) + " cm with the foot, ankle to toe, pitched more than " + fmt(kMaxFootPitch, 0) + " degrees down), swing height (the lower quartile of a toe's height while it moves faster than " + fmt(kSwingFast, 0) + " m/s: how high swings go; a foot skimming the floor is low), ankle height (the 1st percentile of the ankles' height: a foot turned heel-down past flat, its heel through the floor, is low), and self-repetition: the median over frames of the largest root-relative joint move between t and t + " +
-       std::to_string(lag) + " generated frames (the network's time multiple), and the closest self-repetition: the same at the lag between " + fmt(kRepeatMinSeconds, 2) + " and " + fmt(kRepeatMaxSeconds, 1) + " s where it is smallest (strides that are copies of each other give near 0; real strides never repeat exactly). Real clips: every Bandai-Namco take (train and test), as captured (at the dataset's " + fmt(d.fps, 0) + " fps). "
+       std::to_string(lag) + " generated frames (the network's time multiple), and the closest self-repetition: the same at the lag between " + fmt(kRepeatMinSeconds, 2) + " and " + fmt(kRepeatMaxSeconds, 1) + " s where it is smallest (strides that are copies of each other give near 0; real strides never repeat exactly). Real clips: every take of the dataset (train and test), at the dataset's " + fmt(d.fps, 0) + " fps. "
        "The real style's cadence at another speed is its median cadence times (v / its median speed)^" + fmt(beta, 2) +
        ", its knee flexion range its median range times (v / its median speed)^" + fmt(knee_beta, 2) +
        " and its toe-still share its median share times (v / its median speed)^" + fmt(still_beta, 2) +
@@ -472,6 +472,13 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
        "The last bar, in brackets, holds every speed to the style's own median range.\n\n";
   r += "| bar (from the issue) | walks that pass |\n|---|---|\n";
   for (int b = 0; b < kBars; ++b) r += "| " + std::to_string(b + 1) + ". " + bars[b].what + " | " + std::to_string(bars[b].pass) + " / " + std::to_string(bars[b].n) + " |\n";
+  {  // issue 11 holds the 30 fps export itself to the real clips' range (measured at their 30 fps: 14-51 m/s^2 for Bandai-Namco)
+    std::vector<double> a30;
+    for (const Row& row : rows) a30.push_back(row.w.g30.accel_p99);
+    if (!a30.empty())
+      r += "\nAcceleration p99 as exported at 30 fps, over the " + std::to_string(a30.size()) + " drawn walks: " + fmt(*std::min_element(a30.begin(), a30.end()), 1) + "-" +
+           fmt(*std::max_element(a30.begin(), a30.end()), 1) + " m/s^2 (median " + fmt(median(a30), 1) + ").\n";
+  }
   r += "\nEvery walk's figures, the bounds it is held to and the bars it misses: `walks.csv` in this folder.\n";
   {  // per style, with its seconds of data (the wide model's issue holds every style with at least 20 s to every bar)
     std::vector<double> seconds(S, 0.0);

@@ -49,7 +49,7 @@ foreach(want "## Definitions" "## Walks on drawn paths" "walks that pass" "caden
              "Style accuracy of the independent classifier on the drawn-path walks" "### Straight line" "### Seeds that differ like takes"
              "### Real clips, per style" "## Headline" "style accuracy" "trajectory error" "bone error" "speed-gated skate" "Frechet distance"
              "diversity over seeds" "## Per style" "## Confusion matrix" "## Style map" "## Interpolation" "## Arithmetic"
-             "## Layer mixing" "| split (fine levels) |")
+             "## Layer mixing" "| split (fine levels) |" "Acceleration p99 as exported at 30 fps, over the")
   string(FIND "${report}" "${want}" at)
   if(at EQUAL -1)
     message(FATAL_ERROR "the eval report lacks '${want}'")
