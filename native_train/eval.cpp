@@ -473,11 +473,11 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
   r += "| bar (from the issue) | walks that pass |\n|---|---|\n";
   for (int b = 0; b < kBars; ++b) r += "| " + std::to_string(b + 1) + ". " + bars[b].what + " | " + std::to_string(bars[b].pass) + " / " + std::to_string(bars[b].n) + " |\n";
   {  // issue 11 holds the 30 fps export itself to the real clips' range (measured at their 30 fps: 14-51 m/s^2 for Bandai-Namco)
-    std::vector<double> a30;
-    for (const Row& row : rows) a30.push_back(row.w.g30.accel_p99);
-    if (!a30.empty())
-      r += "\nAcceleration p99 as exported at 30 fps, over the " + std::to_string(a30.size()) + " drawn walks: " + fmt(*std::min_element(a30.begin(), a30.end()), 1) + "-" +
-           fmt(*std::max_element(a30.begin(), a30.end()), 1) + " m/s^2 (median " + fmt(median(a30), 1) + ").\n";
+    Agg a30;
+    for (const Row& row : rows) a30.add(row.w.g30.accel_p99);
+    if (!a30.v.empty())
+      r += "\nAcceleration p99 as exported at 30 fps, over the " + std::to_string(a30.v.size()) + " drawn walks: " + fmt(a30.min(), 1) + "-" + fmt(a30.max(), 1) +
+           " m/s^2 (median " + fmt(a30.median(), 1) + ").\n";
   }
   r += "\nEvery walk's figures, the bounds it is held to and the bars it misses: `walks.csv` in this folder.\n";
   {  // per style, with its seconds of data (the wide model's issue holds every style with at least 20 s to every bar)
