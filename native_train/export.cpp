@@ -183,13 +183,14 @@ Status model_gait_restamp(const GaitRestampOptions& o) {
   }
   if (rc.model.phase) train_stance_set(train_stance_table(takes, data.skeleton, data.fps, static_cast<int>(data.styles.size())), &gait);
   train_data_add_test(data, captured, window, &takes);
-  train_take_spreads(takes, data.skeleton, data.fps, &gait);
+  train_take_spreads(takes, data.skeleton, data.fps, train_top_factor(rc.train), &gait);
   std::printf("gait of %s%s%s: cadence ~ speed^%.2f\n", o.data_path.c_str(), m.gait.empty() ? "" : " (speed, cadence as in ",
               m.gait.empty() ? "" : (o.model_in + ")").c_str(), exponent);
-  std::printf("%-16s %8s %9s %8s %9s %9s %8s %9s %9s %9s %11s\n", "style", "speed", "cadence", "cad sd", "lean sd", "swing sd", "step sd", "clear cm", "swing cm", "ankle cm", "accel m/s2");
+  if (!gait.empty()) std::printf("knee range ~ speed^%.2f past the fastest seen (top m/s)\n", gait[0].knee_exponent);
+  std::printf("%-16s %8s %9s %8s %9s %9s %8s %9s %9s %9s %11s %6s\n", "style", "speed", "cadence", "cad sd", "lean sd", "swing sd", "step sd", "clear cm", "swing cm", "ankle cm", "accel m/s2", "top");
   for (size_t s = 0; s < gait.size(); ++s)
-    std::printf("%-16s %8.2f %9.2f %8.3f %9.2f %9.3f %8.3f %9.1f %9.1f %9.1f %11.1f\n", data.styles[s].c_str(), gait[s].speed, gait[s].cadence, gait[s].spread, gait[s].lean_sd,
-                gait[s].swing_sd, gait[s].step_sd, 100 * gait[s].swing_clear, 100 * gait[s].swing_height, 100 * gait[s].ankle_floor, gait[s].accel_top);
+    std::printf("%-16s %8.2f %9.2f %8.3f %9.2f %9.3f %8.3f %9.1f %9.1f %9.1f %11.1f %6.2f\n", data.styles[s].c_str(), gait[s].speed, gait[s].cadence, gait[s].spread, gait[s].lean_sd,
+                gait[s].swing_sd, gait[s].step_sd, 100 * gait[s].swing_clear, 100 * gait[s].swing_height, 100 * gait[s].ankle_floor, gait[s].accel_top, gait[s].speed_top);
   if (o.model_in.empty()) return Status();
   StFile f;
   MG_TRY(safetensors_parse(reinterpret_cast<const uint8_t*>(mb.data()), mb.size(), &f));

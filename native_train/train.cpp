@@ -268,12 +268,18 @@ void train_gait_stats(const TrainData& td, int S, double fps, std::vector<GaitSt
   }
 }
 
-void train_take_spreads(const TrainData& td, const Skeleton& sk, double fps, std::vector<GaitStyle>* gait) {
+double train_top_factor(const TrainConfig& tc) {
+  double top = 1;
+  for (double f : tc.speed_factors) top = std::max(top, f);
+  return top;
+}
+
+void train_take_spreads(const TrainData& td, const Skeleton& sk, double fps, double top_factor, std::vector<GaitStyle>* gait) {
   const int S = static_cast<int>(gait->size());
-  // (log speed, log cadence), (log speed, lean in degrees), (log speed, log arm swing)
-  StyleGroups cadence(S), lean(S), swing(S);
+  // (log speed, log cadence), (log speed, lean in degrees), (log speed, log arm swing), (log speed, log knee range)
+  StyleGroups cadence(S), lean(S), swing(S), knee(S);
   std::vector<std::vector<double>> step_cv(S), swing_heights(S), mid_swings(S), ankles(S);
-  std::vector<double> accel(S, 0.0);
+  std::vector<double> accel(S, 0.0), fastest(S, 0.0);
   for (const TrainData::Entry& e : td.entries) {
     double v = 0, cad = 0;
     if (e.style >= S || !take_gait(e, fps, &v, &cad)) continue;
@@ -281,6 +287,8 @@ void train_take_spreads(const TrainData& td, const Skeleton& sk, double fps, std
     const GaitMeasures g = gait_measure(sk, e.world.data(), e.frames, fps, 0);
     lean[e.style].push_back({std::log(v), g.lean});
     swing[e.style].push_back({std::log(v), std::log(std::max(g.arm_swing, 1.0))});
+    knee[e.style].push_back({std::log(v), std::log(std::max(g.knee_range, 1.0))});  // as mg eval fits it
+    fastest[e.style] = std::max(fastest[e.style], v);
     if (std::isfinite(g.step_cv)) step_cv[e.style].push_back(g.step_cv);
     gait_swing_heights(sk, e.world.data(), e.frames, fps, &swing_heights[e.style]);
     gait_swing_heights(sk, e.world.data(), e.frames, fps, &mid_swings[e.style], kSwingFast);
@@ -291,6 +299,7 @@ void train_take_spreads(const TrainData& td, const Skeleton& sk, double fps, std
   const std::vector<double> cadence_sd = within_style_sd(cadence, within_style_slope(cadence, 0.2, 1.0, 0.5)),
                             lean_sd = within_style_sd(lean, within_style_slope(lean, -30, 30, 0)),
                             swing_sd = within_style_sd(swing, within_style_slope(swing, 0, 2, 0));
+  const double knee_exponent = within_style_slope(knee, 0, 1, 0);
   for (int s = 0; s < S; ++s) {
     // The take-to-take cadence factor at one speed; one take: 5 %.
     (*gait)[s].spread = std::isfinite(cadence_sd[s]) ? std::clamp(cadence_sd[s], 0.02, 0.15) : 0.05;
@@ -304,6 +313,8 @@ void train_take_spreads(const TrainData& td, const Skeleton& sk, double fps, std
     (*gait)[s].swing_height = std::clamp(percentile(mid_swings[s], 0.25), 0.0, 0.3);  // as GaitMeasures::swing_height
     (*gait)[s].ankle_floor = std::clamp(percentile(ankles[s], 0.01), 0.0, 0.3);         // as GaitMeasures::ankle_low
     (*gait)[s].accel_top = std::clamp(accel[s], 0.0, 1000.0);
+    (*gait)[s].speed_top = std::clamp(fastest[s] * top_factor, 0.0, 10.0);
+    (*gait)[s].knee_exponent = knee_exponent;
   }
 }
 
@@ -963,7 +974,7 @@ Status train_run_impl(const TrainOptions& o) {
       train_stance_set(table, &t.st.gait);
     }
     train_data_add_test(data, captured, 2 * mc.time_multiple(), &takes);
-    train_take_spreads(takes, data.skeleton, data.fps, &t.st.gait);
+    train_take_spreads(takes, data.skeleton, data.fps, train_top_factor(tc), &t.st.gait);
     if (tc.foot_stance) {
       if (!mc.phase) return Status::error("train 'foot_stance' needs a model with a gait phase ('phase': true)");
       t.st.stance = torch::tensor(table).view({S, 2, kStanceBins});

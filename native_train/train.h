@@ -145,8 +145,12 @@ void train_gait_stats(const TrainData& td, int num_styles, double fps, std::vect
 // feature about its slope in log speed fitted within styles over them
 // (GaitStyle's spread: log cadence, 5 % for a style with one take; lean_sd,
 // swing_sd: 0 for one take; step_sd; accel_top, the fastest take's
-// acceleration p99).
-void train_take_spreads(const TrainData& td, const Skeleton& skeleton, double fps, std::vector<GaitStyle>* gait);
+// acceleration p99; speed_top, the fastest take's speed times top_factor;
+// knee_exponent).
+void train_take_spreads(const TrainData& td, const Skeleton& skeleton, double fps, double top_factor, std::vector<GaitStyle>* gait);
+// The largest of a config's frame-rate factors (1 for none): how much faster
+// than its takes the network saw a style walk.
+double train_top_factor(const TrainConfig& tc);
 // Per style, foot and phase bin (kStanceBins per cycle), [S][2][bins]: the
 // share of td's captured-rate frames that foot is planted in (its toe
 // under kStanceToeHeight, slower than kToeStillSpeed). What the foot loss

@@ -116,6 +116,11 @@ double gait_swing_height(const GaitStyle& g, double v) {
   return ratio > 1 ? g.swing_height * std::pow(ratio, kSwingHeightExponent) : g.swing_height;
 }
 
+double gait_knee_gain(const GaitStyle& g, double v) {
+  if (!(g.speed_top > 0) || !(g.knee_exponent > 0) || !(v > g.speed_top)) return 1;
+  return std::min(std::pow(std::min(v, 5.0) / g.speed_top, g.knee_exponent), kMaxKneeGain);
+}
+
 double gait_plan_cadence(const GaitPlan& p, double v) {
   const double c = gait_cadence(p.gait, p.exponent, v);
   return p.max_step > 0 ? std::max(c, std::clamp(v, 0.05, 5.0) / p.max_step) : c;

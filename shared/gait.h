@@ -74,6 +74,13 @@ struct GaitStyle {
   // m/s^2: how fast it moves, GaitMeasures::accel_p99 of its takes at the
   // model's rate, the largest (0: not known).
   double accel_top = 0;
+  // m/s: the fastest the network saw it walk, its fastest take at the top
+  // frame-rate factor of training (0: not known).
+  double speed_top = 0;
+  // How its knee flexion range grows with speed, range ~ speed^knee_exponent:
+  // the slope of log range on log speed within styles, pooled over the
+  // model's styles (a style's few takes give no slope of their own).
+  double knee_exponent = 0;
   // When each foot is planted: per foot (left, right) and phase bin
   // (kStanceBins per cycle, bin 0 from phase 0), the share of the real
   // takes' frames the foot is planted in (its toe under 2 cm, slower than
@@ -100,6 +107,16 @@ double gait_cadence(const GaitStyle& g, double exponent, double v);
 // 0.5: default knee unchanged).
 constexpr double kSwingHeightExponent = 0.75;
 double gait_swing_height(const GaitStyle& g, double v);
+// How much further than the network the style's swinging knees bend walked
+// at v: 1 up to speed_top, (v / speed_top)^knee_exponent above it, at most
+// kMaxKneeGain. Frame-rate augmentation plays a take faster in the same
+// poses, so the network learns a knee range flat in speed past the style's
+// fastest take, where real knees flex more the faster one walks (Lelas et
+// al., Gait & Posture 2003): the wide model's sad (takes at up to 0.60
+// m/s) swung its knees 56-58 degrees at 0.6-1.8 m/s, the real range
+// extrapolated to 1.8 m/s 81. Used by walk_foot_cleanup.
+constexpr double kMaxKneeGain = 1.5;
+double gait_knee_gain(const GaitStyle& g, double v);
 
 // How a walk's phase is driven: a gait, the exponent, the starting phase,
 // how much one step's duration differs from the next, and the longest step.

@@ -79,6 +79,8 @@ Status model_gait_parse(const std::string& text, int styles, std::vector<GaitSty
   MG_TRY(per_style("swing_height", 0, 0.3, " m", &GaitStyle::swing_height));
   MG_TRY(per_style("ankle_floor", 0, 0.3, " m", &GaitStyle::ankle_floor));
   MG_TRY(per_style("accel_top", 0, 1000, " m/s^2", &GaitStyle::accel_top));
+  MG_TRY(per_style("speed_top", 0, 10, " m/s", &GaitStyle::speed_top));
+  MG_TRY(per_style("knee_exponent", 0, 1, "", &GaitStyle::knee_exponent));
   if (g.contains("stance")) {  // optional too: per style, 2 x kStanceBins shares
     const json& st = g["stance"];
     if (!st.is_array() || st.size() != static_cast<size_t>(styles)) return errorf("metadata gait 'stance' must be a list of %d lists", styles);
@@ -96,15 +98,16 @@ Status model_gait_parse(const std::string& text, int styles, std::vector<GaitSty
 }
 
 std::string model_gait_format(const std::vector<GaitStyle>& gait, double exponent) {
-  json sp = json::array(), ca = json::array(), sd = json::array(), lsd = json::array(), wsd = json::array(), ssd = json::array(), sc = json::array(), sh = json::array(), af = json::array(), ha = json::array(), st = json::array();
+  json sp = json::array(), ca = json::array(), sd = json::array(), lsd = json::array(), wsd = json::array(), ssd = json::array(), sc = json::array(), sh = json::array(), af = json::array(), ha = json::array(), vt = json::array(), ke = json::array(), st = json::array();
   bool stance = !gait.empty();
   for (const GaitStyle& g : gait) {
     sp.push_back(g.speed), ca.push_back(g.cadence), sd.push_back(g.spread);
     lsd.push_back(g.lean_sd), wsd.push_back(g.swing_sd), ssd.push_back(g.step_sd), sc.push_back(g.swing_clear), sh.push_back(g.swing_height), af.push_back(g.ankle_floor), ha.push_back(g.accel_top);
+    vt.push_back(g.speed_top), ke.push_back(g.knee_exponent);
     st.push_back(g.stance);
     stance &= g.stance.size() == 2 * kStanceBins;
   }
-  json j = {{"exponent", exponent}, {"speed", sp}, {"cadence", ca}, {"spread", sd}, {"lean_sd", lsd}, {"swing_sd", wsd}, {"step_sd", ssd}, {"swing_clear", sc}, {"swing_height", sh}, {"ankle_floor", af}, {"accel_top", ha}};
+  json j = {{"exponent", exponent}, {"speed", sp}, {"cadence", ca}, {"spread", sd}, {"lean_sd", lsd}, {"swing_sd", wsd}, {"step_sd", ssd}, {"swing_clear", sc}, {"swing_height", sh}, {"ankle_floor", af}, {"accel_top", ha}, {"speed_top", vt}, {"knee_exponent", ke}};
   if (stance) j["stance"] = st;
   return j.dump();
 }

@@ -851,6 +851,61 @@ void scale_arm_swing(const Skeleton& s, double gain, double fps, int T, Vec3* L)
   }
 }
 
+// Bends each swing's knee further by gain (gait_knee_gain): (gain - 1) times
+// its flexion above the line joining the flexion at the swing's ends (the
+// frames either side of it, in contact), the shank and foot turned about
+// the knee in the leg's plane, so the thigh, the contacts and the bones'
+// lengths are kept and the swing's own timing shapes the bend; only while
+// the other foot is down (planted, its toe under kFlightHeight; smoothed
+// over a generated frame), so the earlier lift leaves no frame without a
+// foot on the floor. A swing whose leg would then accelerate past
+// kLiftAccel, and faster than before, gets 3/4, 1/2 or 1/4 of it, or none
+// (as swing_clearance). mg eval, wide model: knee bar 670 -> 672 of 672
+// (sad at 1.8 m/s 56.0 / 53.2 -> 64.9 / 60.5 degrees, bar 56.6), contact
+// speed 650 -> 651, heels 445 -> 446; default model: bars unchanged (sad
+// at 1.8 m/s 52.6 -> 60.1). Bending while the other toe is up too: default
+// flight bar 443 -> 442.
+void bend_swing_knees(const GaitJoints& gj, int side, const std::vector<uint8_t>& contact, const std::vector<uint8_t>& other, Vec3* positions, int T, int J,
+                      double fps, double gain) {
+  if (!(gain > 1)) return;
+  auto P = [&](int f, int j) -> Vec3& { return positions[static_cast<size_t>(f) * J + j]; };
+  const int hip = gj.hip[side], knee = gj.knee[side], ankle = gj.ankle[side], toe = gj.toe[side];
+  std::vector<double> down(T);
+  for (int f = 0; f < T; ++f) down[f] = other[f] && P(f, gj.toe[1 - side]).y < kFlightHeight;
+  down = triangle_smooth(down, fps);
+  auto flex = [&](int f) {
+    const Vec3 a = P(f, knee) - P(f, hip), b = P(f, ankle) - P(f, knee);
+    return std::acos(std::clamp(dot(a, b) / std::max(norm(a) * norm(b), 1e-12), -1.0, 1.0));
+  };
+  LegFrames saved(gj, side, positions, J);
+  std::vector<double> bend(T, 0.0);
+  for (int a = 0; a < T;) {
+    if (contact[a]) {
+      ++a;
+      continue;
+    }
+    int b = a;
+    while (b < T && !contact[b]) ++b;
+    const int e0 = std::max(a - 1, 0), e1 = std::min(b, T - 1), lo = std::max(a - 2, 0), hi = std::min(b + 1, T - 1);
+    const double f0 = flex(e0), f1 = flex(e1);
+    for (int f = a; f < b; ++f) bend[f] = (gain - 1) * down[f] * std::max(0.0, flex(f) - (f0 + (f1 - f0) * (f - e0) / std::max(e1 - e0, 1)));
+    const double before = peak_accel(positions, J, fps, lo, hi, {knee, ankle, toe});
+    saved.save(a, b);
+    for (double scale = 1; scale > 0; scale -= 0.25) {
+      for (int f = a; f < b; ++f) {
+        const Vec3 n = cross(P(f, knee) - P(f, hip), P(f, ankle) - P(f, knee));
+        if (bend[f] <= 0 || norm(n) < 1e-9) continue;
+        const Quat q = quat_axis_angle(unitv(n), scale * bend[f]);
+        P(f, ankle) = P(f, knee) + rotate(q, P(f, ankle) - P(f, knee));
+        P(f, toe) = P(f, knee) + rotate(q, P(f, toe) - P(f, knee));
+      }
+      if (peak_accel(positions, J, fps, lo, hi, {knee, ankle, toe}) <= std::max(kLiftAccel, before)) break;
+      saved.restore();
+    }
+    a = b;
+  }
+}
+
 }  // namespace
 
 double walk_take_variation(const Skeleton& s, const TakeVariation& take, double fps, int T, Vec3* L) {
@@ -978,10 +1033,13 @@ void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w) {
   w->cleaned = true;
   w->swing_clear = std::max(kSwingClearance, opt.gait.gait.swing_clear);
   w->swing_height = opt.gait.gait.swing_height;
-  if (T > 1 && w->path.size() == static_cast<size_t>(T)) {  // the export raises swings to the style's height at the walk's median speed
+  double knee_gain = 1;
+  if (T > 1 && w->path.size() == static_cast<size_t>(T)) {  // the style's swing height and knee bend at the walk's median speed
     std::vector<double> v(T - 1);
     for (int f = 0; f + 1 < T; ++f) v[f] = std::hypot(w->path[f + 1].x - w->path[f].x, w->path[f + 1].z - w->path[f].z) * w->fps;
-    w->swing_height = gait_swing_height(opt.gait.gait, percentile(std::move(v), 0.5));
+    const double speed = percentile(std::move(v), 0.5);
+    w->swing_height = gait_swing_height(opt.gait.gait, speed);  // raised by the export
+    knee_gain = gait_knee_gain(opt.gait.gait, speed);
   }
   w->ankle_floor = opt.gait.gait.ankle_floor;
   for (int side = 0; side < 2; ++side) {
@@ -1145,6 +1203,7 @@ void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w) {
       kept.restore();
       for (int k = a; k < f; ++k) eased[k] = 0;
     }
+    bend_swing_knees(gj, side, planted[side], planted[1 - side], w->positions.data(), T, J, w->fps, knee_gain);
     steep_toes(gj, side, w->positions.data(), T, J, w->fps);
     flat_tiptoes(gj, side, w->positions.data(), T, J, w->fps);
     const double raise = swing_raise(gj, side, planted[side], w->positions.data(), T, J, w->fps, opt.gait.gait.swing_height);

@@ -105,6 +105,21 @@ TEST_CASE("gait: a plan's cadence is raised where the step would be longer than 
   CHECK(phase[150] - phase[0] == Approx(10 * 1.8 / 0.75 / 2));  // 10 s at 2.4 steps/s
 }
 
+TEST_CASE("gait: knees bend further only past the fastest the network saw the style walk", "[gait]") {
+  mg::GaitStyle g{0.6, 1.2, 0.05};
+  CHECK(mg::gait_knee_gain(g, 1.8) == 1);  // nothing known: the network's own knees
+  g.speed_top = 0.9;
+  g.knee_exponent = 0.3;
+  CHECK(mg::gait_knee_gain(g, 0.6) == 1);
+  CHECK(mg::gait_knee_gain(g, 0.9) == 1);
+  CHECK(mg::gait_knee_gain(g, 1.8) == Approx(std::pow(2.0, 0.3)));
+  CHECK(mg::gait_knee_gain(g, 5) == mg::kMaxKneeGain);  // (5 / 0.9)^0.3 = 1.67, bounded
+  CHECK(mg::gait_knee_gain(g, 1e300) == mg::kMaxKneeGain);
+  CHECK(mg::gait_knee_gain(g, NAN) == 1);
+  g.knee_exponent = 0;
+  CHECK(mg::gait_knee_gain(g, 1.8) == 1);
+}
+
 TEST_CASE("gait: steps vary in duration from step to step, by the seed", "[gait]") {
   mg::GaitStyle g{1.0, 2.0, 0.05};
   const int T = 15 * 120;  // 2 min: 240 steps

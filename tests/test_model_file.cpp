@@ -124,11 +124,21 @@ TEST_CASE("model file: gait metadata is checked, and a phase model needs it", "[
   const std::string height_ok = with_gait(good.substr(0, good.size() - 1) + ",\"swing_clear\":" + nlohmann::json(std::vector<double>(16, 0.03)).dump() +
                                           ",\"swing_height\":" + nlohmann::json(std::vector<double>(16, 0.045)).dump() +
                                           ",\"ankle_floor\":" + nlohmann::json(std::vector<double>(16, 0.07)).dump() +
-                                          ",\"accel_top\":" + nlohmann::json(std::vector<double>(16, 45.0)).dump() + "}");
+                                          ",\"accel_top\":" + nlohmann::json(std::vector<double>(16, 45.0)).dump() +
+                                          ",\"speed_top\":" + nlohmann::json(std::vector<double>(16, 1.8)).dump() +
+                                          ",\"knee_exponent\":" + nlohmann::json(std::vector<double>(16, 0.25)).dump() + "}");
   REQUIRE(mg::model_load(reinterpret_cast<const uint8_t*>(height_ok.data()), height_ok.size(), &m).ok());
   CHECK(m.gait[4].swing_height == Approx(0.045));
   CHECK(m.gait[4].ankle_floor == Approx(0.07));
   CHECK(m.gait[4].accel_top == Approx(45.0));  // how fast its takes move (optional): m/s^2 in [0, 1000]
+  CHECK(m.gait[4].speed_top == Approx(1.8));      // the fastest the network saw it walk (optional): m/s in [0, 10]
+  CHECK(m.gait[4].knee_exponent == Approx(0.25)); // knee range ~ speed^this past it (optional): [0, 1]
+  for (const auto& [key, bads] : std::vector<std::pair<std::string, std::vector<double>>>{{"speed_top", {-0.1, 11, 1e300}}, {"knee_exponent", {-0.1, 1.5, 1e300}}})
+    for (double bad : bads) {
+      mg::Status st = load(with_gait(good.substr(0, good.size() - 1) + ",\"" + key + "\":" + nlohmann::json(std::vector<double>(16, bad)).dump() + "}"));
+      INFO(key << " " << bad << " -> " << st.message());
+      CHECK(st.message().find(key) != std::string::npos);
+    }
   for (double bad : {-1.0, 1001.0, 1e300}) {
     mg::Status st = load(with_gait(good.substr(0, good.size() - 1) + ",\"accel_top\":" + nlohmann::json(std::vector<double>(16, bad)).dump() + "}"));
     INFO(bad << " -> " << st.message());
@@ -148,6 +158,8 @@ TEST_CASE("model file: gait metadata is checked, and a phase model needs it", "[
     CHECK(back[4].swing_height == Approx(0.045));
     CHECK(back[4].ankle_floor == Approx(0.07));
     CHECK(back[4].accel_top == Approx(45.0));
+    CHECK(back[4].speed_top == Approx(1.8));
+    CHECK(back[4].knee_exponent == Approx(0.25));
   }
   REQUIRE(mg::model_load(reinterpret_cast<const uint8_t*>(spread_ok.data()), spread_ok.size(), &m).ok());
   std::vector<mg::GaitStyle> back;

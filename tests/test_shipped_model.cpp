@@ -568,6 +568,59 @@ TEST_CASE("shipped model: a slow style walked fast bends its knees in the swing"
   }
 }
 
+// Frame-rate augmentation plays a take faster in the same poses, so past a
+// style's fastest take the network keeps its knee range flat: the wide
+// model's sad (fastest take 0.60 m/s, trained up to 0.90) swung its knees
+// 57-58 degrees at 0.6-1.8 m/s, and at 1.8 m/s fell under mg eval's bar,
+// 0.7 x the real style's range at that speed (80.9 degrees: 56.6), on the
+// line and the circle: 56.0 / 53.2. Swinging knees now bend as the real
+// takes' range grows with speed past the fastest seen (gait.h,
+// gait_knee_gain; walk.cpp, bend_swing_knees).
+TEST_CASE("shipped model: a slow style walked past its fastest take bends its knees as real ones do", "[shipped][gait]") {
+  DrawnWalks walks("wide");
+  CHECK(walks.gait("sad").speed_top == Approx(0.9).margin(0.05));
+  CHECK(walks.gait("sad").knee_exponent == Approx(0.31).margin(0.05));
+  mg::Model flat = walks.m;  // the same network, the fastest seen not known
+  for (mg::GaitStyle& g : flat.gait) g.speed_top = 0;
+  mg::Walker flat_walker;
+  REQUIRE(flat_walker.init(flat).ok());
+  auto flat_walk = [&](const char* path, double speed) {
+    mg::DrawnWalk d;
+    REQUIRE(mg::drawn_walk(flat, flat_walker, drawn_path(path), mg::StyleSpec{walks.mix("sad")}, speed, 1, &d).ok());
+    return d;
+  };
+  for (const char* path : {"line", "circle"}) {
+    const mg::DrawnWalk d = walks.walk("sad", path, 1.8), f = flat_walk(path, 1.8);
+    INFO("wide sad on the " << path << " at 1.8 m/s: knee range " << d.g30.knee_range << " degrees (without the bend " << f.g30.knee_range
+                            << "), acceleration p99 at 30 fps " << d.g30.accel_p99 << " m/s^2, both toes up in " << d.g30.flight << " % of frames (without "
+                            << f.g30.flight << "), contact toe speed " << d.g30.contact_speed << " cm/s, " << d.g30.spike_frames << " spike frames");
+    CHECK(d.g30.knee_range >= 56.6);
+    CHECK(d.g30.knee_range >= f.g30.knee_range + 4);
+    CHECK(d.g30.accel_p99 <= 51);
+    CHECK(d.g30.flight <= f.g30.flight);
+    CHECK(d.g30.contact_speed <= 15.0);
+    CHECK(d.g30.spike_frames == 0);
+    // Within the speeds it saw, the network's own knees.
+    const mg::DrawnWalk n = walks.walk("sad", path, 0), nf = flat_walk(path, 0);
+    REQUIRE(n.walk.positions.size() == nf.walk.positions.size());
+    double apart = 0;
+    for (size_t i = 0; i < n.walk.positions.size(); ++i) apart = std::max(apart, mg::norm(n.walk.positions[i] - nf.walk.positions[i]));
+    CHECK(apart == 0);
+  }
+  // A mix knows its fastest only where each style it draws on does (the
+  // wide model's depressed: too little data).
+  auto top = [&](const char* style) {
+    mg::GaitPlan p;
+    REQUIRE(mg::style_gait(walks.m, walks.mix(style), 1, 1.0f, &p));
+    return p.gait.speed_top;
+  };
+  CHECK(walks.gait("depressed").speed_top == 0);
+  CHECK(top("sad") == Approx(walks.gait("sad").speed_top));
+  CHECK(top("sad:0.5,old:0.5") == Approx((walks.gait("sad").speed_top + walks.gait("old").speed_top) / 2));
+  CHECK(top("sad:0.5,depressed:0.5") == 0);
+  CHECK(top("sad:0.5") == 0);  // the rest from the styles' mean, which depressed is in
+}
+
 // Knees bent back for one frame (11-14 cm behind the hip-ankle line, the
 // frames either side bent forward): wide marching on the S-curve (seed 3)
 // and clumsy on the corners (seed 2) at their natural speeds, 103 and 123
