@@ -554,7 +554,12 @@ Status url_state_decode(const std::string& text_in, UrlState* out) {
       s.seed = static_cast<uint32_t>(v);
     } else if (key == "k") {
       MG_TRY(number(-3, 3, &s.strength));
-    }  // unknown keys are ignored: newer pages may add some
+    } else if (s.ignored.size() < kUrlMaxIgnored) {  // ignored, and said: newer pages may add keys
+      std::string shown = key.substr(0, 24);
+      for (char& c : shown)
+        if (!name_char(c) && c != '.') c = '?';
+      s.ignored.push_back(shown);
+    }
   }
   if (!have_v) return Status::error("the link's state has no version ('v=')");
   *out = std::move(s);

@@ -163,7 +163,13 @@ struct UrlState {
   double speed = 0;  // m/s; 0: the mix's natural speed (no 'sp' in the link)
   uint32_t seed = 1;
   double strength = 1.0;
+  // Decoding: the keys the link has that this codec does not read (newer
+  // pages may add some, so they are not an error), the first kUrlMaxIgnored,
+  // each cut to 24 characters, anything but letters, digits, '-', '_' and
+  // '.' shown as '?'. Not encoded.
+  std::vector<std::string> ignored;
 };
+constexpr size_t kUrlMaxIgnored = 8;
 std::string url_state_encode(const UrlState& s);
 Status url_state_decode(const std::string& text, UrlState* out);  // accepts a leading '#' or '?'
 

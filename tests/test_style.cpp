@@ -164,6 +164,21 @@ TEST_CASE("url state: round trip", "[style][url]") {
   CHECK(mg::url_state_encode(d) == enc);
 }
 
+TEST_CASE("url state: keys it does not read are ignored and named", "[style][url]") {
+  mg::UrlState d;
+  REQUIRE(mg::url_state_decode("#v=1&s=sad&speed=1.8&sp=1.2", &d).ok());
+  CHECK(d.style == "sad");
+  CHECK(d.speed == Approx(1.2));
+  CHECK(d.ignored == std::vector<std::string>{"speed"});
+  std::string many = "v=1";
+  for (int i = 0; i < 20; ++i) many += "&k" + std::to_string(i) + "x=1";
+  REQUIRE(mg::url_state_decode(many + "&%3Cscript%3E=1", &d).ok());
+  CHECK(d.ignored.size() == mg::kUrlMaxIgnored);  // the first few
+  REQUIRE(mg::url_state_decode("v=1&<script>=1&" + std::string(100, 'z') + "=1", &d).ok());
+  CHECK(d.ignored == std::vector<std::string>{"?script?", std::string(24, 'z')});
+  CHECK(mg::url_state_encode(d).find("script") == std::string::npos);  // not written back
+}
+
 TEST_CASE("url state: hostile input is refused with a message", "[style][url][bad]") {
   mg::UrlState d;
   auto err = [&](const std::string& t) {

@@ -388,6 +388,7 @@ val url_decode(val text_v) {
   o.set("speed", s.speed);
   o.set("seed", s.seed);
   o.set("strength", s.strength);
+  o.set("ignored", val::array(s.ignored.begin(), s.ignored.end()));
   return o;
 }
 

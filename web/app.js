@@ -507,9 +507,11 @@ function readUrl(s, decodeError) {
   // A model this page does not have: said, and the walk made with the one it has.
   const missing = s.model !== modelId && !modelIds.includes(s.model) ? `This link names model '${s.model}', which this page does not have (it has ${modelIds.join(', ')}); using '${modelId}'. ` : '';
   if (!setWeightsFromText(s.style)) return note(`${missing}This link's style could not be used (${mg.lastError()}); showing the default walk instead.`);
+  // Keys this page does not read (a newer page's, or a typo such as 'speed' for 'sp'): said, and the rest used.
+  const ignored = s.ignored.length ? `This link's ${s.ignored.map((k) => `'${k}'`).join(', ')} ${s.ignored.length > 1 ? 'are' : 'is'} not known to this page and ignored (it reads v, m, p, s, sp, seed, k). ` : '';
   // A link without a path (a shared style mix): its style, speed and seed on the default path.
   const noPath = s.path.length < 4;
-  if (noPath || missing) note(`${missing}${noPath ? 'This link has no path; walking its style on the figure eight.' : ''}`.trim());
+  if (noPath || missing || ignored) note(`${missing}${ignored}${noPath ? 'This link has no path; walking its style on the figure eight.' : ''}`.trim());
   Object.assign(state, { path: noPath ? defaultPath() : Array.from(s.path), speed: s.speed, seed: s.seed, strength: s.strength });
   return true;
 }

@@ -301,6 +301,14 @@ test('the model picker switches models, the link keeps it, an unknown model fall
   assert.match(await other.page.evaluate(() => location.hash), /m=default/);
   assert.deepEqual(other.errors, []);
   await other.page.close();
+  // A key the page does not read (a typo for 'sp'): named, and the rest of the link used.
+  const typo = await openPage(browser, srv.url);
+  await typo.page.evaluate((h) => { location.href = h; }, link.replace(/&sp=[^&]*/, '') + '&speed=1.8');
+  await until(typo.page, () => /not known to this page/.test(document.getElementById('message').textContent), null, 20000);
+  assert.match(await typo.page.locator('#message').textContent(), /This link's 'speed' is not known to this page and ignored \(it reads v, m, p, s, sp, seed, k\)/);
+  assert.equal(await typo.page.evaluate(() => window.__mg.model), 'wide');
+  assert.deepEqual(typo.errors, []);
+  await typo.page.close();
   assert.deepEqual(errors, []);
   assert.deepEqual(fresh.errors, []);
   await page.close();

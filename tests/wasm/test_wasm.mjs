@@ -114,6 +114,9 @@ test('generates a walk along a path, exports BVH, round-trips URL state', () => 
   const dec = mg.urlDecode('#' + enc);
   assert.deepEqual(dec.path, path);
   assert.equal(dec.style, state.style);
+  assert.deepEqual(dec.ignored, []);
+  // Keys it does not read are ignored and named (cut, odd characters as '?').
+  assert.deepEqual(mg.urlDecode('#v=1&speed=1.8&s=sad&%3Cb%3E=1&' + 'x'.repeat(40) + '=2').ignored, ['speed', '?3Cb?3E', 'x'.repeat(24)]);
   assert.equal(mg.urlDecode('#v=1&p=%%%'), null);
   assert.match(mg.lastError(), /escape/);
 });
