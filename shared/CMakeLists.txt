@@ -15,6 +15,9 @@ add_library(mg_core STATIC
   winograd.cpp
   generator.cpp
   walk.cpp
+  walk_cleanup.cpp
+  walk_legs.cpp
+  walk_take.cpp
   style.cpp
 )
 target_include_directories(mg_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

@@ -74,7 +74,7 @@ void style_w(const Generator& g, const Model& m, const std::vector<float>& weigh
 // style's in 282 of 448 drawn walks, with drift 0.7 in 365 (knee range and
 // style accuracy no lower; 1.0 cost spikes and test-path accuracy).
 // A model may carry its own (Model::style_drift, which style_walk uses).
-// Once flicking arms were eased (walk.cpp, ease_arms): the default model at
+// Once flicking arms were eased (walk_cleanup.cpp, ease_arms): the default model at
 // 0.85, strides copies in 23 of 448 walks (0.7: 35; 1.0: 14, with 2
 // walks with a spike, active's seed 5); the wide model, whose mapping
 // varies w less, at 1.0: 96 of 672 (0.7: 173; 1.3, before the easing: 68,

@@ -64,7 +64,7 @@ struct WalkOptions {
   std::vector<float> fine_w, fine_track;
 };
 
-// m: the least height the cleanup keeps a swinging toe at (walk.cpp, swing_clearance).
+// m: the least height the cleanup keeps a swinging toe at (walk_legs.cpp, swing_clearance).
 constexpr double kSwingClearance = 0.01;
 
 struct Walk {
@@ -118,12 +118,12 @@ class Walker {
 // that the hands' fore-aft range about the hips (gait's arm swing) is about
 // swing_gain times as wide. Rigid turns of whole sub-chains: bone lengths
 // stay. Returns, where a wider swing was held to take.hands_accel, the
-// hands' range as walked over the take-free walk's (else 0).
+// hands' range as walked over the take-free walk's (else 0). In walk_take.cpp.
 double walk_take_variation(const Skeleton& s, const TakeVariation& take, double fps, int frames, Vec3* local);
 
 // Foot cleanup alone, on a walk's positions (used by generate; public for
 // tests): the body lowered onto its lower toe, planted toes locked, fast
-// swings that snap re-timed.
+// swings that snap re-timed. In walk_cleanup.cpp (its leg fixes: walk_legs.h).
 void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w);
 
 // The walk at out_fps: every joint follows a cubic B-spline close to the

@@ -370,7 +370,7 @@ TEST_CASE("shipped model: a slow style walked fast plants its feet: steps no lon
 // Fast walks dragged their swinging toes along the floor (toes at 0 cm
 // moving at up to 8 m/s: 4.2 % of the 30 fps frames of mg eval's drawn walks
 // in which a toe moves faster than 1 m/s; the real takes 0.4 %); the
-// cleanup now keeps a fast toe off the floor (walk.cpp, swing_clearance).
+// cleanup now keeps a fast toe off the floor (walk_legs.cpp, swing_clearance).
 TEST_CASE("shipped model: fast walks keep their swinging toes off the floor", "[shipped][gait]") {
   DrawnWalks walks;
   const struct {
@@ -418,7 +418,7 @@ TEST_CASE("shipped model: swinging toes clear the floor as high as the style's r
 // The network's swings stayed lower than the style's real ones (a foot
 // skimming the floor): of the toe frames faster than 2 m/s, 19-26 % under 3
 // cm for active, feminine and youthful (real 3-8 %); the cleanup now raises
-// them to the style's swing height (walk.cpp, swing_raise).
+// them to the style's swing height (walk_legs.cpp, swing_raise).
 TEST_CASE("shipped model: swings go as high as the style's real ones", "[shipped][gait]") {
   for (const char* model : {"default", "wide"}) {
     DrawnWalks walks(model);
@@ -438,7 +438,7 @@ TEST_CASE("shipped model: swings go as high as the style's real ones", "[shipped
 // Marching lifts its knees (real swings 24.5 cm): the wide model's seed 3
 // swung 17-19 cm with the knee's range at 91-94 degrees (0.7 x real: 94.9),
 // while the swing raise stopped at 5 cm; it may now go to a third of the
-// style's swing height (walk.cpp, swing_raise).
+// style's swing height (walk_legs.cpp, swing_raise).
 TEST_CASE("shipped model: high-knee swings are raised to the style's height", "[shipped][gait]") {
   DrawnWalks walks("wide");
   const double real = 100 * walks.gait("marching").swing_height;
@@ -473,7 +473,7 @@ TEST_CASE("shipped model: a slow style walked fast lifts its swings off the floo
 // The exported walks' heels dipped through the floor at landings (ankles
 // 1.4 cm under any real take's, the median over mg eval's walks); the
 // export now keeps an ankle over a slow toe at its style's real 1st
-// percentile (walk.cpp, heels_above_floor), and lifts a swinging leg whose
+// percentile (walk_legs.cpp, heels_above_floor), and lifts a swinging leg whose
 // ankle passes lower.
 TEST_CASE("shipped model: heels stay above the floor at landings and in swings", "[shipped][gait]") {
   DrawnWalks walks;
@@ -511,7 +511,7 @@ TEST_CASE("shipped model: heels stay above the floor at landings and in swings",
 // the hip-ankle line), and the heel fix, guarded against such jumps, then
 // left the heel through the floor: not-confident's ankles at 5.5-5.8 cm on
 // the line and the circle (real 7.5), musical's at 6.1 at 1.8 m/s. Such a
-// knee now bends toward the foot's forward direction (walk.cpp, two_bone_ik).
+// knee now bends toward the foot's forward direction (walk_legs.cpp, two_bone_ik).
 TEST_CASE("shipped model: lifted near-straight legs bend forward, and the heels stay up", "[shipped][gait]") {
   DrawnWalks walks;
   const struct {
@@ -533,7 +533,7 @@ TEST_CASE("shipped model: lifted near-straight legs bend forward, and the heels 
 // floor: the wide model's toe float (the lower toe's median height) was
 // 0.24-0.40 cm for not-confident at 1.8 m/s (its real takes' largest:
 // 0.001) and 0.63-0.98 for clumsy at 1.4-1.8 (0.525). The support foot now
-// turns down about the ankle to the floor (walk.cpp, lower_toe): 0, 0.12-0.45.
+// turns down about the ankle to the floor (walk_legs.cpp, lower_toe): 0, 0.12-0.45.
 TEST_CASE("shipped model: in a fast walk one toe is always down", "[shipped][gait]") {
   DrawnWalks walks("wide");
   const struct {
@@ -555,7 +555,7 @@ TEST_CASE("shipped model: in a fast walk one toe is always down", "[shipped][gai
 // anchor; over half of a fast walk's short swing it held the knee straighter:
 // sad at 1.8 m/s, knee range 49.8 / 48.7 degrees on the line / circle (mg
 // eval's bar, 0.7 x the real style's at that speed: 48.8). It now blends out
-// over at most a third of the gap (walk.cpp, walk_foot_cleanup): 52.4 / 52.7.
+// over at most a third of the gap (walk_cleanup.cpp, walk_foot_cleanup): 52.4 / 52.7.
 TEST_CASE("shipped model: a slow style walked fast bends its knees in the swing", "[shipped][gait]") {
   DrawnWalks walks;
   for (const char* path : {"line", "circle"}) {
@@ -575,7 +575,7 @@ TEST_CASE("shipped model: a slow style walked fast bends its knees in the swing"
 // 0.7 x the real style's range at that speed (80.9 degrees: 56.6), on the
 // line and the circle: 56.0 / 53.2. Swinging knees now bend as the real
 // takes' range grows with speed past the fastest seen (gait.h,
-// gait_knee_gain; walk.cpp, bend_swing_knees).
+// gait_knee_gain; walk_cleanup.cpp, bend_swing_knees).
 TEST_CASE("shipped model: a slow style walked past its fastest take bends its knees as real ones do", "[shipped][gait]") {
   DrawnWalks walks("wide");
   CHECK(walks.gait("sad").speed_top == Approx(0.9).margin(0.05));
@@ -624,7 +624,7 @@ TEST_CASE("shipped model: a slow style walked past its fastest take bends its kn
 // Knees bent back for one frame (11-14 cm behind the hip-ankle line, the
 // frames either side bent forward): wide marching on the S-curve (seed 3)
 // and clumsy on the corners (seed 2) at their natural speeds, 103 and 123
-// m/s^2 at 30 fps (walk.cpp, unflip_knees).
+// m/s^2 at 30 fps (walk_cleanup.cpp, unflip_knees).
 TEST_CASE("shipped model: knees do not pop backward for a frame", "[shipped][walk]") {
   DrawnWalks walks("wide");
   for (auto [style, path, seed] : {std::tuple<const char*, const char*, uint32_t>{"marching", "s-curve", 3}, {"clumsy", "corners", 2}}) {
@@ -738,7 +738,7 @@ TEST_CASE("shipped model: seeds spread in arm swing like the style's takes", "[s
 // natural speed both toes were off the floor in 29 % of the frames; its
 // real takes at most 11 %), and at 0.6 m/s on the circle its toes were
 // still in 26.3 % of the frames against the issue's 27.5. The cleanup now
-// plants the slower toe through such a flight (walk.cpp, support_flights).
+// plants the slower toe through such a flight (walk_cleanup.cpp, support_flights).
 TEST_CASE("shipped model: a walk keeps a foot on the floor", "[shipped][gait]") {
   DrawnWalks walks("wide");
   const double real_flight = 10.98, real_still_06 = 45.79;  // mg eval: marching's real takes (largest flight share; toes still at 0.6 m/s)
@@ -758,7 +758,7 @@ TEST_CASE("shipped model: a walk keeps a foot on the floor", "[shipped][gait]") 
 // toe frames a toe is 2-6 cm up moving slower than 20 cm/s, was 9.1 % for
 // childish on the line at 1.8 m/s, 9.7 % for sad at 1.4, 7.0 % for proud at
 // 1.4 (real takes: at most 0, 1.2, 0.3); the foot now turns about the toe
-// as it leaves and meets the floor, no steeper than a real foot (walk.cpp,
+// as it leaves and meets the floor, no steeper than a real foot (walk_legs.cpp,
 // steep_toes): 1.3, 3.3, 2.0.
 TEST_CASE("shipped model: feet leave and meet the floor moving, not in place", "[shipped][gait]") {
   DrawnWalks walks;
