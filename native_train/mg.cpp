@@ -279,6 +279,7 @@ int cmd_generate(const GenerateArgs& a) {
   if (model.config.phase) std::printf(", cadence %.2f steps/s", mg::gait_plan_cadence(wo.gait, co.speed));
   if (wo.take.lean != 0 || wo.take.swing_gain != 1) std::printf(", take: lean %+.1f degrees, arm swing x %.2f", wo.take.lean, wo.take.swing_gain);
   if (walk.swing_held > 0) std::printf(" (x %.2f as walked: its hands held to the fastest real take's acceleration)", walk.swing_held);
+  if (walk.knee_gain > 1) std::printf(", swinging knees bent x %.2f (faster than the %.2f m/s the style was trained up to)", walk.knee_gain, wo.gait.gait.speed_top);
   std::printf("\n");
   if (a.timings) {
     std::printf("timings:");

@@ -82,6 +82,7 @@ struct Walk {
   double swing_height = 0;      // m: with cleaned, the swing height the export raises swings to (gait_swing_height at the walk's speed; 0: none)
   double ankle_floor = 0;       // m: with cleaned, the least ankle height the cleanup kept under slow toes (GaitStyle::ankle_floor; 0: none)
   double swing_held = 0;        // a take's wider arm swing held to TakeVariation::hands_accel: the hands' range as walked over the take-free walk's (0: not held)
+  double knee_gain = 1;         // with cleaned: how much further than the network's the swinging knees bend (gait_knee_gain at the walk's median speed; 1: not)
   std::vector<Vec3> rest;       // J: rest offsets (the model's mean pose)
   const Vec3& at(int f, int j) const { return positions[static_cast<size_t>(f) * joints + j]; }
 };

@@ -344,6 +344,7 @@ void walk_foot_cleanup(const Skeleton& s, const WalkOptions& opt, Walk* w) {
     w->swing_height = gait_swing_height(opt.gait.gait, speed);  // raised by the export
     knee_gain = gait_knee_gain(opt.gait.gait, speed);
   }
+  w->knee_gain = knee_gain;
   w->ankle_floor = opt.gait.gait.ankle_floor;
   for (int side = 0; side < 2; ++side) {
     const int toe = gj.toe[side];

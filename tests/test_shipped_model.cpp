@@ -596,12 +596,15 @@ TEST_CASE("shipped model: a slow style walked past its fastest take bends its kn
                             << f.g30.flight << "), contact toe speed " << d.g30.contact_speed << " cm/s, " << d.g30.spike_frames << " spike frames");
     CHECK(d.g30.knee_range >= 56.6);
     CHECK(d.g30.knee_range >= f.g30.knee_range + 4);
+    CHECK(d.walk.knee_gain == Approx(std::pow(1.8 / walks.gait("sad").speed_top, walks.gait("sad").knee_exponent)).epsilon(0.01));
+    CHECK(f.walk.knee_gain == 1);
     CHECK(d.g30.accel_p99 <= 51);
     CHECK(d.g30.flight <= f.g30.flight);
     CHECK(d.g30.contact_speed <= 15.0);
     CHECK(d.g30.spike_frames == 0);
     // Within the speeds it saw, the network's own knees.
     const mg::DrawnWalk n = walks.walk("sad", path, 0), nf = flat_walk(path, 0);
+    CHECK(n.walk.knee_gain == 1);
     REQUIRE(n.walk.positions.size() == nf.walk.positions.size());
     double apart = 0;
     for (size_t i = 0; i < n.walk.positions.size(); ++i) apart = std::max(apart, mg::norm(n.walk.positions[i] - nf.walk.positions[i]));

@@ -181,14 +181,17 @@ int generate(val path_v, val style_v, val speed_v, val seed_v, val strength_v, v
   return g.shown.frames;
 }
 
-// The last walk's take: {lean: degrees forward, swing: arm swing gain, held:
-// the arm swing as walked where its hands were held to the fastest real
-// take's acceleration, else 0} (0, 1 and 0 for seed 0).
+// The last walk's take and how it walked: {lean: degrees forward, swing: arm
+// swing gain, held: the arm swing as walked where its hands were held to the
+// fastest real take's acceleration, else 0 (0, 1 and 0 for seed 0); knee: how
+// much further than the network's its swinging knees bent, walked faster than
+// the style was trained up to (1: not)}.
 val last_take() {
   val o = val::object();
   o.set("lean", g.take.lean);
   o.set("swing", g.take.swing_gain);
   o.set("held", g.walk.swing_held);
+  o.set("knee", g.walk.knee_gain);
   return o;
 }
 

@@ -460,9 +460,9 @@ function regenerate() {
   contacts = new Uint8Array(mg.contacts());
   hook.frames = n; hook.positions = positions; hook.generateMs = ms;
   hook.generatedFor = location.hash;  // the state (link) these positions belong to
-  $('ms').textContent = `${n} frames (${((n - 1) / fps).toFixed(1)} s) generated in ${ms.toFixed(1)} ms`;
   const take = mg.lastTake();
   hook.take = take;
+  $('ms').textContent = `${n} frames (${((n - 1) / fps).toFixed(1)} s) generated in ${ms.toFixed(1)} ms${take.knee > 1 ? `; swinging knees bent ×${take.knee.toFixed(2)}, faster than the style was trained up to` : ''}`;
   $('take').textContent = state.seed === 0 ? ' the mean take' : ` leans ${take.lean >= 0 ? '+' : ''}${take.lean.toFixed(1)}°, arm swing ×${take.swing.toFixed(2)}${take.held > 0 ? ` (×${take.held.toFixed(2)} as walked: hands held to the fastest real take's acceleration)` : ''}`;
   $('scrub').max = n - 1;
   frame = Math.min(frame, n - 1);

@@ -309,6 +309,14 @@ test('the model picker switches models, the link keeps it, an unknown model fall
   assert.equal(await typo.page.evaluate(() => window.__mg.model), 'wide');
   assert.deepEqual(typo.errors, []);
   await typo.page.close();
+  // A slow style walked fast says its swinging knees bend further than the
+  // network's (wide sad at 1.8 m/s: x (1.8 / 0.90)^0.31 = 1.24).
+  const fast = await openPage(browser, srv.url);
+  await fast.page.evaluate(() => { location.href = '#v=1&m=wide&s=sad&sp=1.8'; });
+  await until(fast.page, () => /knees bent/.test(document.getElementById('ms').textContent), null, 30000);
+  assert.match(await fast.page.locator('#ms').textContent(), /swinging knees bent ×1\.2[34], faster than the style was trained up to/);
+  assert.deepEqual(fast.errors, []);
+  await fast.page.close();
   assert.deepEqual(errors, []);
   assert.deepEqual(fresh.errors, []);
   await page.close();

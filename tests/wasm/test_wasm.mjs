@@ -188,7 +188,7 @@ test('a seed walks as one take: lastTake says its lean and arm swing, seed 0 the
   assert.equal(mg.load(bytes('models/default.safetensors')), true, mg.lastError());
   const path = [0, 0, 6, 0];
   const take = (seed) => { assert.ok(mg.generate(path, 'old', 0, seed, 1, true) > 0, mg.lastError()); return mg.lastTake(); };
-  assert.deepEqual(take(0), { lean: 0, swing: 1, held: 0 });
+  assert.deepEqual(take(0), { lean: 0, swing: 1, held: 0, knee: 1 });
   const a = take(3), b = take(3), c = take(4);
   assert.deepEqual(a, b, 'the same seed, the same take');
   assert.ok(a.lean !== 0 && a.swing > 0.29 && a.swing < 1.51, JSON.stringify(a));
@@ -202,4 +202,9 @@ test('a seed walks as one take: lastTake says its lean and arm swing, seed 0 the
   assert.ok(mg.generate([0, 0, 12, 0], 'angry', 0, 4, 1, true) > 0, mg.lastError());
   const h = mg.lastTake();
   assert.ok(Math.abs(h.swing - 1.28) < 0.005 && Math.abs(h.held - 1.02) < 0.01, JSON.stringify(h));
+  assert.equal(h.knee, 1, 'angry at its natural speed: the network\'s knees');
+  // Past the fastest it was trained at (sad: 0.90 m/s), the swinging knees
+  // bend further; the CLI, sad at 1.8 m/s: x (1.8 / 0.90)^0.19 = 1.14.
+  assert.ok(mg.generate([0, 0, 12, 0], 'sad', 1.8, 1, 1, true) > 0, mg.lastError());
+  assert.ok(Math.abs(mg.lastTake().knee - 1.14) < 0.01, JSON.stringify(mg.lastTake()));
 });
