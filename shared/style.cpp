@@ -298,17 +298,11 @@ bool style_gait(const Model& m, const std::vector<float>& a, uint32_t seed, floa
   r.gait.swing_clear = gait_mix(m, a, [](const GaitStyle& g) { return g.swing_clear; });
   r.gait.swing_height = gait_mix(m, a, [](const GaitStyle& g) { return g.swing_height; });
   r.gait.ankle_floor = gait_mix(m, a, [](const GaitStyle& g) { return g.ankle_floor; });
-  // The fastest seen: not known (0) where a style the mix draws on does not
-  // know it (its 0 would pull the mix's down; the styles' mean stands in for
-  // a mix whose weights sum below 1).
-  double weights = 0;
-  bool known = true;
-  for (int s = 0; s < S; ++s) {
-    const double as = s < static_cast<int>(a.size()) && std::isfinite(a[s]) ? a[s] : 0.0;
-    if (as > 0) weights += as, known &= m.gait[s].speed_top > 0;
-  }
-  if (weights < 1) known &= std::all_of(m.gait.begin(), m.gait.end(), [](const GaitStyle& g) { return g.speed_top > 0; });
-  if (known) r.gait.speed_top = gait_mix(m, a, [](const GaitStyle& g) { return g.speed_top; });
+  // The fastest seen: not known (0) unless every style the mix draws on
+  // knows it (the styles' mean stands in for the weight a mix lacks), as a
+  // 0 would pull the mix's down.
+  if (gait_mix(m, a, [](const GaitStyle& g) { return g.speed_top > 0 ? 1.0 : 0.0; }) > 1 - 1e-9)
+    r.gait.speed_top = gait_mix(m, a, [](const GaitStyle& g) { return g.speed_top; });
   r.gait.knee_exponent = gait_mix(m, a, [](const GaitStyle& g) { return g.knee_exponent; });
   // When each foot is planted: the mix's weighted shares (the styles' mean
   // for a mix that sums to 0 or less), each within [0, 1].
