@@ -140,6 +140,8 @@ run "13 --style layer mix without fine" fail "give both coarse=<style> and fine=
 run "13 --style layer mix split 0" fail "split='0'; expected a level from 1 to" -- "${GEN[@]}" --style "coarse=old;fine=happy;split=0" --out w.bvh
 run "13 --style 10000 semicolons" fail "longer than 4096 characters" -- "${GEN[@]}" --style "$(printf ';%.0s' $(seq 10000))" --out w.bvh
 run "13 --style a layer mix walks" ok "style coarse=old:1;fine=happy:1;split=1" -- "${GEN[@]}" --style "coarse=old;fine=happy;split=1" --out w.bvh
+run "   a slow style walked fast says its knees bend further" ok "swinging knees bent x 1\.1[0-9] \(faster than the 0\.90 m/s the style was trained up to\)" -- generate --model "$SRC/models/default.safetensors" --style sad --speed 1.8 --path "0,0;3,0" --out w.bvh
+run "   at its natural speed it does not" ok "^speed 0\.60 m/s \(the mix's natural speed\), cadence [0-9.]+ steps/s, take: lean [-+0-9.]+ degrees, arm swing x [0-9.]+$" -- generate --model "$SRC/models/default.safetensors" --style sad --path "0,0;3,0" --out w.bvh
 run "19 --path-file with broken JSON says where" fail "breaks at line 3, column 2" -- generate --model "$MODEL" --path-file badjson.json --out w.bvh
 run "19 --path and --path-file together" fail "excludes" -- generate --model "$MODEL" --path "0,0;1,0" --path-file good.json --out w.bvh
 run "   --path with one point" fail "at least two distinct points" -- generate --model "$MODEL" --path "1,1" --out w.bvh
