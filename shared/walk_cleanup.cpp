@@ -251,32 +251,20 @@ void bend_swing_knees(const GaitJoints& gj, int side, const std::vector<uint8_t>
     return std::acos(std::clamp(dot(a, b) / std::max(norm(a) * norm(b), 1e-12), -1.0, 1.0));
   };
   LegFrames saved(gj, side, positions, J);
-  std::vector<double> bend(T, 0.0);
-  for (int a = 0; a < T;) {
-    if (contact[a]) {
-      ++a;
-      continue;
-    }
-    int b = a;
-    while (b < T && !contact[b]) ++b;
-    const int e0 = std::max(a - 1, 0), e1 = std::min(b, T - 1), lo = std::max(a - 2, 0), hi = std::min(b + 1, T - 1);
+  std::vector<double> swing(T), bend(T, 0.0);
+  for (int f = 0; f < T; ++f) swing[f] = !contact[f];
+  for_each_run(swing, [&](int a, int b) {
+    const int e0 = std::max(a - 1, 0), e1 = std::min(b, T - 1);
     const double f0 = flex(e0), f1 = flex(e1);
     for (int f = a; f < b; ++f) bend[f] = (gain - 1) * down[f] * std::max(0.0, flex(f) - (f0 + (f1 - f0) * (f - e0) / std::max(e1 - e0, 1)));
-    const double before = peak_accel(positions, J, fps, lo, hi, {knee, ankle, toe});
-    saved.save(a, b);
-    for (double scale = 1; scale > 0; scale -= 0.25) {
-      for (int f = a; f < b; ++f) {
-        const Vec3 n = cross(P(f, knee) - P(f, hip), P(f, ankle) - P(f, knee));
-        if (bend[f] <= 0 || norm(n) < 1e-9) continue;
-        const Quat q = quat_axis_angle(unitv(n), scale * bend[f]);
-        P(f, ankle) = P(f, knee) + rotate(q, P(f, ankle) - P(f, knee));
-        P(f, toe) = P(f, knee) + rotate(q, P(f, toe) - P(f, knee));
-      }
-      if (peak_accel(positions, J, fps, lo, hi, {knee, ankle, toe}) <= std::max(kLiftAccel, before)) break;
-      saved.restore();
-    }
-    a = b;
-  }
+    guarded_move(gj, side, positions, T, J, fps, saved, a, b, [&](int f, double scale) {
+      const Vec3 n = cross(P(f, knee) - P(f, hip), P(f, ankle) - P(f, knee));
+      if (bend[f] <= 0 || norm(n) < 1e-9) return;
+      const Quat q = quat_axis_angle(unitv(n), scale * bend[f]);
+      P(f, ankle) = P(f, knee) + rotate(q, P(f, ankle) - P(f, knee));
+      P(f, toe) = P(f, knee) + rotate(q, P(f, toe) - P(f, knee));
+    });
+  });
 }
 
 }  // namespace

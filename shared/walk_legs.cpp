@@ -331,7 +331,7 @@ constexpr double kHeelToeSpeed = 1.0;
 bool heels_above_floor(const GaitJoints& gj, int side, Vec3* positions, int T, int J, double fps, double floor) {
   if (!(floor > 0)) return false;
   auto P = [&](int f, int j) -> Vec3& { return positions[static_cast<size_t>(f) * J + j]; };
-  const int knee = gj.knee[side], ankle = gj.ankle[side], toe = gj.toe[side];
+  const int ankle = gj.ankle[side], toe = gj.toe[side];
   std::vector<double> need(T, 0.0), swing(T, 0.0);
   for (int f = 0; f < T; ++f) {
     const Vec3 v = joint_velocity(positions, J, toe, T, f, fps);
@@ -339,25 +339,14 @@ bool heels_above_floor(const GaitJoints& gj, int side, Vec3* positions, int T, i
   }
   bool moved = false;
   LegFrames saved(gj, side, positions, J);
-  // Moves frames [a, b) by the whole amount, or a quarter less each time it
-  // would accelerate the leg too much, or not at all.
-  auto guarded = [&](int a, int b, auto move) {
-    const int lo = std::max(a - 2, 0), hi = std::min(b + 1, T - 1);
-    const double before = peak_accel(positions, J, fps, lo, hi, {knee, ankle, toe});
-    saved.save(a, b);
-    for (double scale = 1; scale > 0.1; scale -= 0.25) {
-      for (int f = a; f < b; ++f) move(f, scale);
-      if (peak_accel(positions, J, fps, lo, hi, {knee, ankle, toe}) <= std::max(kLiftAccel, before)) {
-        moved = true;
-        return;
-      }
-      saved.restore();
-    }
-  };
+  // Each run by the whole amount, or a quarter less each time it would
+  // accelerate the leg too much, or not at all.
   for_each_run(need, [&](int a, int b) {
-    guarded(a, b, [&](int f, double scale) { heel_up(gj, side, &P(f, 0), scale * need[f]); });
+    moved |= guarded_move(gj, side, positions, T, J, fps, saved, a, b, [&](int f, double scale) { heel_up(gj, side, &P(f, 0), scale * need[f]); });
   });
-  for_each_run(swing, [&](int a, int b) { guarded(a, b, [&](int f, double scale) { leg_move(gj, side, &P(f, 0), Vec3{0, scale * swing[f], 0}); }); });
+  for_each_run(swing, [&](int a, int b) {
+    moved |= guarded_move(gj, side, positions, T, J, fps, saved, a, b, [&](int f, double scale) { leg_move(gj, side, &P(f, 0), Vec3{0, scale * swing[f], 0}); });
+  });
   return moved;
 }
 

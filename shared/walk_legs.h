@@ -66,6 +66,23 @@ class LegFrames {
   std::vector<Vec3> saved_;
 };
 
+// Moves frames [a, b) of one leg by move(f, scale) at scale 1, 3/4, 1/2 and
+// 1/4 in turn (`saved` puts the frames back between tries), keeping the
+// first that leaves its knee, ankle and toe no faster than kLiftAccel or
+// than before; none fits: the frames as they were. True if one was kept.
+template <class Move>
+bool guarded_move(const GaitJoints& gj, int side, const Vec3* positions, int T, int J, double fps, LegFrames& saved, int a, int b, Move move) {
+  const int lo = std::max(a - 2, 0), hi = std::min(b + 1, T - 1), knee = gj.knee[side], ankle = gj.ankle[side], toe = gj.toe[side];
+  const double before = peak_accel(positions, J, fps, lo, hi, {knee, ankle, toe});
+  saved.save(a, b);
+  for (double scale = 1; scale > 0.1; scale -= 0.25) {
+    for (int f = a; f < b; ++f) move(f, scale);
+    if (peak_accel(positions, J, fps, lo, hi, {knee, ankle, toe}) <= std::max(kLiftAccel, before)) return true;
+    saved.restore();
+  }
+  return false;
+}
+
 // v averaged over a triangle of +-fps / 15 frames.
 std::vector<double> triangle_smooth(const std::vector<double>& v, double fps);
 
