@@ -472,7 +472,7 @@ Status eval_drawn(const Model& m, const Dataset& d, int seeds, bool quick, const
        "The last bar, in brackets, holds every speed to the style's own median range.\n\n";
   r += "| bar (from the issue) | walks that pass |\n|---|---|\n";
   for (int b = 0; b < kBars; ++b) r += "| " + std::to_string(b + 1) + ". " + bars[b].what + " | " + std::to_string(bars[b].pass) + " / " + std::to_string(bars[b].n) + " |\n";
-  {  // issue 11 holds the 30 fps export itself to the real clips' range (measured at their 30 fps: 14-51 m/s^2 for Bandai-Namco)
+  {  // issue 11 holds the 30 fps export itself to the real clips' range (its 14-51 m/s^2; the Bandai-Namco set built at 30 fps: 12.1-56.0)
     Agg a30;
     for (const Row& row : rows) a30.add(row.w.g30.accel_p99);
     if (!a30.v.empty())
